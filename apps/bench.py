@@ -10,7 +10,8 @@ For each scene the LAMMPS deck and data file are written from the very SceneConf
 that taichi_dem runs (taichi_dem/bench/lammps.py). taichi_dem and LAMMPS runs alternate, each
 configuration ``--repeats`` times, and medians of the wall and CPU times are reported with the
 LAMMPS / taichi_dem ratio. taichi_dem runs in a fresh process per run (the thread count is fixed
-at ti.init): 1 thread means the serial mode (K steps per kernel), more means the parallel mode.
+at ti.init): 1 thread means the serial mode (K steps per kernel), more the team mode (K steps
+per kernel on all threads; ``--modes both`` adds the parallel mode, a launch per step).
 
 Writes into --out (default out/bench): results.csv (one row per run), summary.json (medians,
 ratios, profiles), scaling.png (particle-steps per second against N, both codes), report.md
@@ -64,9 +65,9 @@ def parse(argv):
     p.add_argument("--paper-threads", default=None,
                    help="taichi_dem threads for the paper scene (default: --threads)")
     p.add_argument("--modes", default="auto", choices=("auto", "both"),
-                   help="auto: serial for 1 thread, parallel for more; both: also parallel "
-                        "with 1 thread")
-    p.add_argument("--precision", default="f64,mixed", help="f64, mixed (comma-separated)")
+                   help="auto: serial for 1 thread, team for more; both: also the parallel "
+                        "mode at every thread count")
+    p.add_argument("--precision", default="f64,mixed", help="f64, mixed, f32 (comma-separated)")
     p.add_argument("--ranks", default="1,2", help="LAMMPS MPI ranks, comma-separated")
     p.add_argument("--repeats", type=int, default=3, help="repeats of every configuration")
     p.add_argument("--big-repeats", type=int, default=1,
@@ -120,9 +121,9 @@ class Bench:
         out = []
         for prec in [s for s in self.args.precision.split(",") if s]:
             for t in threads:
-                out.append(("serial" if t == 1 else "parallel", t, prec))
-                if self.args.modes == "both" and t == 1:
-                    out.append(("parallel", 1, prec))
+                out.append(("serial" if t == 1 else "team", t, prec))
+                if self.args.modes == "both":
+                    out.append(("parallel", t, prec))
         return out
 
     def lammps_ranks(self) -> list[int]:
@@ -266,7 +267,10 @@ class Bench:
         self.profiles.append(prof)
         ph = prof["phases_us"]
         self.log(f"  profile {name} ({mode}, {threads}t, {precision}): step "
-                 f"{prof['step_us']:.1f} us; " + ", ".join(f"{k} {v:.1f}" for k, v in ph.items()))
+                 f"{prof['step_us']:.1f} us; " + ", ".join(f"{k} {v:.1f}" for k, v in ph.items())
+                 + (f"; team step {prof['team_step_us']:.1f} us on {prof['team_threads']} "
+                    f"threads, barrier {prof['team_barrier_us']:.2f} us, efficiency "
+                    f"{prof['team_efficiency']:.2f}" if "team_step_us" in prof else ""))
 
     # -- summary ------------------------------------------------------------------------------
 
@@ -354,6 +358,12 @@ def report(s: dict) -> str:
                   "neighbour build amortised_us"):
             if k in p:
                 out.append(f"| {k[:-3]} | {p[k]:.2f} | | |")
+        if "team_step_us" in p:
+            out += ["", f"Team mode on {p['team_threads']} threads (the phases above are its "
+                        f"functions on one thread): step {p['team_step_us']:.1f} us (CPU "
+                        f"{p['team_step_cpu_us']:.1f} us), one barrier "
+                        f"{p['team_barrier_us']:.2f} us (3 a step), parallel efficiency "
+                        f"{p['team_efficiency']:.2f} (serial step / threads / team step)."]
     return "\n".join(out) + "\n"
 
 
@@ -455,16 +465,16 @@ def main(argv=None) -> int:
         prec = [s for s in args.precision.split(",") if s][0]
         if paper_final.exists():
             d, _ = piles.load_disks(paper_final)
-            bench.profile("paper_settled", cfg, d, "serial", 1, prec)
+            bench.profile("paper_settled", cfg, d, "team", 2, prec)
         else:
             d = pile_cache.get(3600) or relaxed_pile(cfg, piles.pile_spec(cfg, 3600),
                                                      piles_dir, log=bench.log)[0]
-            bench.profile("pile_3600", cfg, d, "serial", 1, prec)
+            bench.profile("pile_3600", cfg, d, "team", 2, prec)
         big = max([n for n in sizes if n <= 36_000] or [36_000])
         d = pile_cache.get(big) or relaxed_pile(cfg, piles.pile_spec(cfg, big), piles_dir,
                                                 log=bench.log)[0]
+        bench.profile(f"pile_{big}", cfg, d, "team", 2, prec)
         bench.profile(f"pile_{big}", cfg, d, "parallel", 2, prec)
-        bench.profile(f"pile_{big}", cfg, d, "serial", 1, prec)
     bench.finish()
     return 0
 

@@ -246,7 +246,9 @@ class Numerics:
     rebuild: str = "skin"  # "skin": rebuild once a disk moved skin/2; "every_step": always
     cell_capacity_factor: float = 1.0  # cell size = factor * largest diameter + skin
     steps_per_call: int = 250  # steps inside one kernel launch (dispatch costs ~50 us)
-    mode: str = "auto"  # "serial" (one thread, K steps per kernel), "parallel", or "auto"
+    # "serial" (one thread, K steps per kernel), "team" (K steps per kernel on all CPU
+    # threads, met at spin barriers: for free cores), "parallel" (a launch per step), "auto"
+    mode: str = "auto"
     check_every: int = 1000  # run-time guards and progress every this many steps
     max_overlap_ratio: float = 0.1  # stop if any overlap exceeds this fraction of a radius
 
@@ -260,7 +262,7 @@ class Numerics:
                   "must be >= 1 (cells smaller than a diameter miss contacts)")
         _positive("numerics.steps_per_call", self.steps_per_call, integer=True,
                   max_int=I32_MAX)
-        _choice("numerics.mode", self.mode, ("auto", "serial", "parallel"))
+        _choice("numerics.mode", self.mode, ("auto", "serial", "team", "parallel"))
         _positive("numerics.check_every", self.check_every, integer=True, max_int=I32_MAX)
         _in_range("numerics.max_overlap_ratio", self.max_overlap_ratio, 0.0, 1.0, lo_open=True)
 

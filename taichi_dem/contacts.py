@@ -17,6 +17,8 @@ Two force loops over the same table:
   fused multiply-adds). No atomics and a result independent of thread order: parallel mode.
 """
 
+import math
+
 import taichi as ti
 
 from .contact_law import LawSwitches, contact_force, cross2, relative_velocity
@@ -35,6 +37,24 @@ class ModelSwitches:
         self.pair_law = LawSwitches(clamp, friction, tangential_damping)
         self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping)
 
+
+def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: float) -> int:
+    """The most disks of radius >= r_min whose surfaces can lie within ``skin`` of a disk of
+    radius r_max when no two overlap by more than ``overlap_ratio`` of a radius: neighbours sit
+    at most D = r_max + r_min + skin from its centre and at least 2 r_min (1 - overlap_ratio)
+    from each other, so each needs an angle 2 asin(r_min (1 - overlap_ratio) / D) of the turn.
+    (Disks that move apart only get more room; a blown-up pile overflows, with an error.)"""
+    d = r_max + r_min + skin
+    half_angle = math.asin(min(1.0, r_min * (1.0 - overlap_ratio) / d))
+    return max(1, math.floor(math.pi / half_angle + 1e-9))
+
+
+class _NoTeam:
+    split = False  # a Team has split = True (contacts never imports team.py)
+
+
+NO_TEAM = _NoTeam()  # the half loop's ``team`` argument outside team mode
+
 N_WALLS = 3  # 0: left (x = 0), 1: right (x = W), 2: bottom (y = 0)
 
 
@@ -51,6 +71,8 @@ class ContactTable:
     def __init__(self, n: int, slots: int, real, pos_real):
         self.n = n
         self.slots = slots
+        # One array per attribute: measured faster than one record per slot at 36,000 disks
+        # (streams from L3), slower at 3,600 with 16 slots; the table's size matters more.
         self.partner = ti.field(ti.i32, shape=(2, n, slots))
         self.xi = ti.Vector.field(2, real, shape=(2, n, slots))
         self.f_pair = ti.Vector.field(2, real, shape=(2, n, slots))
@@ -102,7 +124,9 @@ class ContactTable:
                             m_i, m_j = state.mass[i], state.mass[j]
                             self.partner[new, i, count] = j
                             self.xi[new, i, count] = self.old_spring(old, i, j)
-                            self.touching[new, i, count] = 0
+                            # 1 = "stores due": the next force pass writes this slot
+                            # (zeros, if the carried spring's pair is apart by then).
+                            self.touching[new, i, count] = 1
                             self.sqrt_m_eff[new, i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
                         else:
                             flags.set(CONTACT_SLOTS, i)
@@ -205,10 +229,13 @@ def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, table, p, model: ti.templat
         f, f_t, xi = contact_force(n, delta, v_rel, p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m,
                                    p.mu, xi_old, p.dt, model.pair_law)
         touching = 1
-    if ti.static(model.pair_law.friction):
-        table.xi[cur, i, k] = xi
-    table.f_pair[cur, i, k] = f
-    table.touching[cur, i, k] = touching
+    # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
+    # a settled pile are never touching).
+    if touching or table.touching[cur, i, k]:
+        if ti.static(model.pair_law.friction):
+            table.xi[cur, i, k] = xi
+        table.f_pair[cur, i, k] = f
+        table.touching[cur, i, k] = touching
     return j, f, n, f_t, delta
 
 
@@ -247,9 +274,12 @@ def half_body_forces(i, state, table, p, model: ti.template()):
 
 
 @ti.func
-def half_pair_forces(i, state, table, p, model: ti.template()):
+def half_pair_forces(i, state, table, p, model: ti.template(), team: ti.template(), t,
+                     own_end):
     """Second pass of the half loop: the pairs (i, j > i) of a half table, added to i and
-    subtracted from j. Serial use only (plain += on j's totals)."""
+    subtracted from j. ``team`` :data:`NO_TEAM`: serial use only (plain += on j's totals). A
+    :class:`~taichi_dem.team.Team`: thread t owns the disks below ``own_end`` (and i); j's
+    share goes to j if t owns it, else to ``team.cross_*[t, j]`` for j's owner to fold."""
     real = state.vel.dtype
     if state.active[i]:
         cur = table.parity[None]
@@ -263,13 +293,26 @@ def half_pair_forces(i, state, table, p, model: ti.template()):
                                              model)
             if delta > 0:
                 force += f
-                state.force[j] -= f
+                tau_j = ti.cast(0.0, real)
                 if ti.static(model.rotation):
                     tau = cross2(n, f_t)
                     torque += r_i * tau
-                    state.torque[j] += ti.cast(state.radius[j], real) * tau
-        state.force[i] += force
-        state.torque[i] += torque
+                    tau_j = ti.cast(state.radius[j], real) * tau
+                if ti.static(not team.split):
+                    state.force[j] = state.force[j] - f
+                    if ti.static(model.rotation):
+                        state.torque[j] = state.torque[j] + tau_j
+                else:
+                    if j < own_end:
+                        state.force[j] = state.force[j] - f
+                        if ti.static(model.rotation):
+                            state.torque[j] = state.torque[j] + tau_j
+                    else:
+                        team.cross_force[t, j] = team.cross_force[t, j] - f
+                        if ti.static(model.rotation):
+                            team.cross_torque[t, j] = team.cross_torque[t, j] + tau_j
+        state.force[i] = state.force[i] + force
+        state.torque[i] = state.torque[i] + torque
 
 
 @ti.func

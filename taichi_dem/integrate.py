@@ -42,6 +42,10 @@ the primed forces (jerk and snap start at zero) instead of starting from rest.
 
 import taichi as ti
 
+# Updates are written x[i] = x[i] + ..., never x[i] += ...: in a parallel loop Taichi makes a
+# += on a field atomic, and the team mode's loops (team.py) sit inside one (an atomic f64 add
+# is a compare-and-swap loop: the team step ran 3 times slower).
+
 # Allen & Tildesley table E.2, five values, second-order equation, with c0 = 19/90 (instead
 # of 19/120), their value for forces that depend on the velocity (the dashpots). Measured
 # here: with a dashpot both give the same second-order error; undamped, 19/120 is fifth and
@@ -54,14 +58,15 @@ _VELOCITY_ONLY = ("verlet", "euler", "pverlet")
 
 @ti.func
 def _drift(i, state, h):
-    state.pos[i] += ti.cast(h, state.pos.dtype) * ti.cast(state.vel[i], state.pos.dtype)
+    real = state.pos.dtype  # the step in position precision (mixed: f32 velocities)
+    state.pos[i] = state.pos[i] + ti.cast(h, real) * ti.cast(state.vel[i], real)
 
 
 @ti.func
 def _kick(i, state, h, rotation: ti.template()):
-    state.vel[i] += h * state.force[i] * state.inv_mass[i]
+    state.vel[i] = state.vel[i] + h * state.force[i] * state.inv_mass[i]
     if ti.static(rotation):
-        state.omega[i] += h * state.torque[i] * state.inv_inertia[i]
+        state.omega[i] = state.omega[i] + h * state.torque[i] * state.inv_inertia[i]
 
 
 @ti.func
@@ -78,13 +83,13 @@ def _gear_predict(i, state, dt, rotation: ti.template()):
         state.gear_ready[i] = 1
     a, b, c = state.acc[i], state.jerk[i], state.snap[i]
     step = dt * (state.vel[i] + dt * (a / 2.0 + dt * (b / 6.0 + dt * c / 24.0)))
-    state.pos[i] += ti.cast(step, state.pos.dtype)
-    state.vel[i] += dt * (a + dt * (b / 2.0 + dt * c / 6.0))
+    state.pos[i] = state.pos[i] + ti.cast(step, state.pos.dtype)
+    state.vel[i] = state.vel[i] + dt * (a + dt * (b / 2.0 + dt * c / 6.0))
     state.acc[i] = a + dt * (b + dt * c / 2.0)
     state.jerk[i] = b + dt * c
     if ti.static(rotation):
         al, bl, cl = state.ang_acc[i], state.ang_jerk[i], state.ang_snap[i]
-        state.omega[i] += dt * (al + dt * (bl / 2.0 + dt * cl / 6.0))
+        state.omega[i] = state.omega[i] + dt * (al + dt * (bl / 2.0 + dt * cl / 6.0))
         state.ang_acc[i] = al + dt * (bl + dt * cl / 2.0)
         state.ang_jerk[i] = bl + dt * cl
 
@@ -95,17 +100,17 @@ def _gear_correct(i, state, dt, rotation: ti.template()):
     scaled derivative r_k = dt^k x^(k) / k! by c_k dt^2 da / 2."""
     c0, c1, _, c3, c4 = ti.static(GEAR5)
     da = state.force[i] * state.inv_mass[i] - state.acc[i]
-    state.pos[i] += ti.cast(c0 * dt * dt / 2.0 * da, state.pos.dtype)
-    state.vel[i] += c1 * dt / 2.0 * da
-    state.acc[i] += da  # c2 = 1: the acceleration is the one of the forces just computed
-    state.jerk[i] += (3.0 * c3 / dt) * da
-    state.snap[i] += (12.0 * c4 / (dt * dt)) * da
+    state.pos[i] = state.pos[i] + ti.cast(c0 * dt * dt / 2.0 * da, state.pos.dtype)
+    state.vel[i] = state.vel[i] + c1 * dt / 2.0 * da
+    state.acc[i] = state.acc[i] + da  # c2 = 1: the acceleration of the forces just computed
+    state.jerk[i] = state.jerk[i] + (3.0 * c3 / dt) * da
+    state.snap[i] = state.snap[i] + (12.0 * c4 / (dt * dt)) * da
     if ti.static(rotation):
         dal = state.torque[i] * state.inv_inertia[i] - state.ang_acc[i]
-        state.omega[i] += c1 * dt / 2.0 * dal
-        state.ang_acc[i] += dal
-        state.ang_jerk[i] += (3.0 * c3 / dt) * dal
-        state.ang_snap[i] += (12.0 * c4 / (dt * dt)) * dal
+        state.omega[i] = state.omega[i] + c1 * dt / 2.0 * dal
+        state.ang_acc[i] = state.ang_acc[i] + dal
+        state.ang_jerk[i] = state.ang_jerk[i] + (3.0 * c3 / dt) * dal
+        state.ang_snap[i] = state.ang_snap[i] + (12.0 * c4 / (dt * dt)) * dal
 
 
 @ti.func

@@ -303,13 +303,13 @@ def _check_mass(d: Disks, material: Material) -> None:
                           f"SI units (kg/m^3, m, N/m)")
 
 
-def touching_pairs(pos: np.ndarray, radius: np.ndarray):
-    """All pairs i < j with |x_i - x_j| < R_i + R_j, by a cell sort (O(N)). Returns
-    (i, j, overlap)."""
+def touching_pairs(pos: np.ndarray, radius: np.ndarray, skin: float = 0.0):
+    """All pairs i < j with |x_i - x_j| < R_i + R_j + skin, by a cell sort (O(N)). Returns
+    (i, j, overlap), the overlap R_i + R_j - |x_i - x_j| (down to -skin)."""
     pos = np.asarray(pos, dtype=np.float64)
     r = np.asarray(radius, dtype=np.float64)
     n = len(r)
-    cell = 2.0 * float(r.max())
+    cell = 2.0 * float(r.max()) + skin
     key = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64)
     ny = int(key[:, 1].max()) + 3
     code = (key[:, 0] + 1) * ny + key[:, 1] + 1
@@ -330,7 +330,7 @@ def touching_pairs(pos: np.ndarray, radius: np.ndarray):
             keep = ii < jj
             ii, jj = ii[keep], jj[keep]
             ov = r[ii] + r[jj] - np.linalg.norm(pos[jj] - pos[ii], axis=1)
-            hit = ov > 0
+            hit = ov > -skin
             out_i.append(ii[hit])
             out_j.append(jj[hit])
             out_o.append(ov[hit])

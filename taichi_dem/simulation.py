@@ -7,12 +7,17 @@ loop costs 45-85 us of dispatch, more than a few thousand disks' arithmetic):
 
 - ``serial``: K steps inside one kernel whose outer loop is serialized: one task, one thread,
   no dispatch per step. Fastest for small scenes on the CPU.
+- ``team``: K steps inside one kernel on T persistent CPU threads that meet at spin barriers
+  (:mod:`taichi_dem.team`): the serial mode's half loop, split over the threads, with no
+  dispatch per step. For a CPU whose cores are free (a spinning thread that shares its core
+  with other work waits for the scheduler at every barrier).
 - ``parallel``: one kernel launch per step, each phase a parallel loop. For large N and GPUs.
 """
 
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,10 +27,12 @@ from . import observables
 from .config import SceneConfig
 from .contacts import (
     ContactTable,
+    NO_TEAM,
     ModelSwitches,
     gather_forces,
     half_body_forces,
     half_pair_forces,
+    neighbour_bound,
 )
 from .errors import ConfigError, SimulationError
 from .flags import MESSAGES, OK, Flags
@@ -33,11 +40,16 @@ from .grid import CellGrid
 from .integrate import after_forces, before_forces
 from .progress import Progress
 from .runtime import Runtime
-from .scene import Disks, initial_disks, mass_and_inertia
+from .scene import Disks, initial_disks, mass_and_inertia, touching_pairs
 from .stability import critical_step, expected_overlap, warn_precision
 from .state import ParticleState
+from .team import FAIL as TEAM_FAIL
+from .team import STRIDE as TEAM_STRIDE
+from .team import Team, handshake
 
-SERIAL_MAX_N = 20_000  # "auto" mode: serial below this many disks on the CPU
+# "auto" on the CPU: team mode from this many disks (on one thread it runs the serial mode),
+# serial below (a team's barriers and cross-thread traffic do not pay for a few hundred).
+TEAM_MIN_N = 2_000
 
 
 @dataclass
@@ -76,10 +88,10 @@ class Simulation:
         warn_precision(rt.precision, d.box, self.expected_overlap)
         n = d.n
         self.n = n
-        slots = cfg.numerics.contact_slots
         self.state = ParticleState(n, rt)
         d_max = 2.0 * float(np.max(d.radius))
         self.skin = cfg.numerics.skin * d_max  # m
+        slots = self._slots_needed(cfg)
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         self.table = ContactTable(n, slots, rt.real, rt.pos_real)
@@ -87,7 +99,10 @@ class Simulation:
         self._need = ti.field(ti.i32, shape=())
         mode = cfg.numerics.mode
         if mode == "auto":
-            mode = "serial" if rt.is_cpu and n <= SERIAL_MAX_N else "parallel"
+            mode = "parallel" if not rt.is_cpu else "team" if n >= TEAM_MIN_N else "serial"
+        self.team = None
+        if mode == "team":
+            mode, self.team = self._make_team(n)
         self.mode = mode
         self.material = cfg.material
         self.gravity = cfg.run.gravity_vector
@@ -105,6 +120,36 @@ class Simulation:
         self.time = 0.0
         self._prime(self.params(dt_history=0.0))
         self._raise_flags()
+
+    def _slots_needed(self, cfg: SceneConfig) -> int:
+        """Neighbour slots per disk: numerics.contact_slots, capped at what these disks can
+        need (a smaller table is faster: it fits the cache). The cap is the packing bound of
+        :func:`neighbour_bound`, a function of the radii only (so a resumed run gets the table
+        shape of its checkpoint), unless disks given here already break it (user disks that
+        start overlapping): then the most neighbours a disk has now, plus one."""
+        radius = self.disks.radius[:self.n_scene]
+        self.slot_radius_min = float(np.min(radius))
+        bound = neighbour_bound(self.slot_radius_min, float(np.max(radius)), self.skin,
+                                cfg.numerics.max_overlap_ratio)
+        i, j, _ = touching_pairs(self.disks.pos[:self.n_scene], radius, self.skin)
+        now = int(np.max(np.bincount(np.concatenate([i, j]), minlength=1)))
+        return min(cfg.numerics.contact_slots, bound if now <= bound else now + 1)
+
+    def _make_team(self, n: int):
+        """("team", Team) if the CPU pool's threads meet, else ("serial", None) with a warning."""
+        if not self.rt.is_cpu:
+            raise ConfigError(f"numerics.mode = 'team' runs on the CPU only (arch "
+                              f"{self.rt.arch}); use 'parallel' or 'auto'")
+        threads = self.rt.threads or ti.lang.impl.current_cfg().cpu_max_num_threads
+        if threads < 2:
+            return "serial", None
+        team = Team(threads, n, self.rt.real)
+        if not handshake(team):
+            warnings.warn(f"numerics.mode = 'team': the {threads} CPU threads did not meet "
+                          "within a second (a loaded machine?); running the serial mode",
+                          RuntimeWarning, stacklevel=3)
+            return "serial", None
+        return "team", team
 
     # -- parameters -------------------------------------------------------------------------
 
@@ -161,9 +206,11 @@ class Simulation:
         idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
         k = len(idx)
         r_max = float(np.max(self.disks.radius))
+        r_min = self.slot_radius_min
         radius = np.full(k, r_max) if radius is None else np.broadcast_to(radius, (k,))
-        if np.any(radius > r_max * (1 + 1e-12)) or np.any(radius <= 0):
-            raise ConfigError(f"radius must lie in (0, {r_max:g}] m, the grid's design size")
+        if np.any(radius > r_max * (1 + 1e-12)) or np.any(radius < r_min * (1 - 1e-12)):
+            raise ConfigError(f"radius must lie in [{r_min:g}, {r_max:g}] m, the scene's radii "
+                              "(the grid and the contact table are sized for them)")
         mass, inertia = mass_and_inertia(radius, self.material)
         st = self.state
         for field, values in ((st.pos, np.asarray(pos, dtype=np.float64).reshape(k, 2)),
@@ -199,7 +246,7 @@ class Simulation:
         half_skin2 = (skin / 2.0) ** 2
         every_step = getattr(self.cfg.numerics, "rebuild", "skin") == "every_step"
         need = self._need
-        half = self.mode == "serial"  # serial: half table and half loop; parallel: gather
+        half = self.mode != "parallel"  # serial, team: half table and half loop; else gather
 
         @ti.func
         def drift_and_check(i, p):
@@ -217,9 +264,9 @@ class Simulation:
             return rebuild
 
         @ti.func
-        def rebuild_table(enabled):
-            """Bin the disks and rebuild the neighbour table where ``enabled`` (a flag read in
-            every loop, so that the parallel kernel needs no host round trip)."""
+        def bin_disks(enabled):
+            """Bin the disks into the cell grid where ``enabled`` (a flag read in every loop,
+            so that the parallel kernel needs no host round trip)."""
             for c in range(n_cells):
                 if enabled[None]:
                     grid.cell_count[c] = 0
@@ -232,16 +279,30 @@ class Simulation:
             for i in range(n):
                 if enabled[None] and state.active[i]:
                     grid.scatter_particle(i)
+
+        @ti.func
+        def build_slots(i):
+            """Disk i's neighbours into the table's other buffer (from the binned grid)."""
+            if state.active[i]:
+                table.build_disk(i, state, grid, flags, skin, half)
+            else:
+                table.count[1 - table.parity[None], i] = 0
+
+        @ti.func
+        def flip_table(enabled):
+            table.parity[None] = 1 - table.parity[None]
+            table.n_builds[None] = table.n_builds[None] + 1
+            enabled[None] = 0
+
+        @ti.func
+        def rebuild_table(enabled):
+            """Bin the disks and rebuild the neighbour table where ``enabled``."""
+            bin_disks(enabled)
             for i in range(n):
                 if enabled[None]:
-                    if state.active[i]:
-                        table.build_disk(i, state, grid, flags, skin, half)
-                    else:
-                        table.count[1 - table.parity[None], i] = 0
+                    build_slots(i)
             if enabled[None]:
-                table.parity[None] = 1 - table.parity[None]
-                table.n_builds[None] += 1
-                enabled[None] = 0
+                flip_table(enabled)
 
         @ti.kernel
         def advance_serial(n_steps: ti.i32, p: P) -> ti.i32:
@@ -260,7 +321,7 @@ class Simulation:
                         half_body_forces(i, state, table, p, model)
                     rebuild_table(need)
                     for i in range(n):
-                        half_pair_forces(i, state, table, p, model)
+                        half_pair_forces(i, state, table, p, model, NO_TEAM, 0, 0)
                     done += 1
             if done > 0:
                 ti.loop_config(serialize=True)
@@ -268,6 +329,64 @@ class Simulation:
                     if state.active[i]:
                         after_forces(i, state, p, integrator, model.rotation)
             return done
+
+        team = self.team
+        n_team = team.threads if team is not None else 1
+
+        @ti.kernel
+        def advance_team(n_steps: ti.i32, p: P) -> ti.i32:
+            # The serial kernel's step, split over the team's threads (team.py): phase A (kicks,
+            # drift, rebuild test, body and wall forces of the thread's own disks), barrier,
+            # thread 0 rebuilds if needed, barrier, phase B (pairs from the own disks' half
+            # table), barrier. Only the rebuild writes flags, and every thread reads them after
+            # it: all threads take the same branches, so none waits at a barrier alone.
+            for _ in range(1):
+                team.reset()
+                team.done[None] = 0
+            for u in range(n_team * TEAM_STRIDE):
+                if u % TEAM_STRIDE == 0:
+                    t = u // TEAM_STRIDE
+                    lo, hi = team.lo[t], team.lo[t + 1]
+                    passed = 0
+                    s = 0
+                    go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
+                    while go and s < n_steps:
+                        for i in range(lo, hi):
+                            if s > 0:
+                                team.fold(i, state)
+                                if state.active[i]:
+                                    after_forces(i, state, p, integrator, model.rotation)
+                            if drift_and_check(i, p):
+                                need[None] = 1
+                            half_body_forces(i, state, table, p, model)
+                        passed = team.barrier(passed)
+                        # Every thread reads the request; thread 0 clears it only two barriers
+                        # later, and only phase A sets it: all take the same branch.
+                        if need[None]:
+                            if t == 0:
+                                bin_disks(need)
+                            passed = team.barrier(passed)
+                            for i in range(lo, hi):
+                                build_slots(i)
+                            passed = team.barrier(passed)
+                            if t == 0:
+                                flip_table(need)
+                                team.rebalance(table)
+                        passed = team.barrier(passed)
+                        lo, hi = team.lo[t], team.lo[t + 1]
+                        go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
+                        for i in range(lo, hi):
+                            half_pair_forces(i, state, table, p, model, team, t, hi)
+                        passed = team.barrier(passed)
+                        s += 1
+                    if s > 0:
+                        for i in range(lo, hi):
+                            team.fold(i, state)
+                            if state.active[i]:
+                                after_forces(i, state, p, integrator, model.rotation)
+                    if t == 0:
+                        team.done[None] = s
+            return team.done[None]
 
         serial_rebuild = rt.is_cpu  # a CPU rebuild is one task: dispatch costs ~50 us a loop
 
@@ -305,7 +424,7 @@ class Simulation:
                 for i in range(n):
                     half_body_forces(i, state, table, p, model)
                 for i in range(n):
-                    half_pair_forces(i, state, table, p, model)
+                    half_pair_forces(i, state, table, p, model, NO_TEAM, 0, 0)
 
         @ti.kernel
         def prime_parallel(p: P):
@@ -315,9 +434,10 @@ class Simulation:
                 gather_forces(i, state, table, p, model)
 
         self._advance_serial = advance_serial
+        self._advance_team = advance_team
         self._step_parallel = step_parallel
         self._finish_parallel = finish_parallel
-        self._prime = prime_serial if self.mode == "serial" else prime_parallel
+        self._prime = prime_parallel if self.mode == "parallel" else prime_serial
         wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32  # f64 atomics where they exist
         self._guard = observables.build_guard(state, table, wide)
 
@@ -335,6 +455,14 @@ class Simulation:
             if self.mode == "serial":
                 k = min(left, self.cfg.numerics.steps_per_call)
                 done = self._advance_serial(k, p)
+            elif self.mode == "team":  # 3 T barrier arrivals a step count in an i32
+                k = min(left, self.cfg.numerics.steps_per_call, 100_000_000)
+                done = self._advance_team(k, p)
+                if self.team.failed():
+                    raise SimulationError(
+                        f"step {self.step + done}: the team's threads lost each other (a "
+                        "barrier waited for tens of seconds: the machine is overloaded?); the "
+                        "state is no longer consistent; rerun with numerics.mode = 'serial'")
             else:
                 k = done = min(left, self.cfg.numerics.steps_per_call)
                 for s in range(k):
@@ -351,8 +479,14 @@ class Simulation:
             return
         what = MESSAGES[code].format(who=who)
         if code == 2:
-            fix = (f"raise numerics.contact_slots (now {self.cfg.numerics.contact_slots}), or "
-                   f"check for a blown-up pile (dt/dt_crit = {self.dt_ratio:.2f})")
+            if self.table.slots < self.cfg.numerics.contact_slots:
+                fix = (f"that is more than any packing of these radii allows ({self.table.slots}"
+                       f" slots, the bound): disks overlap far beyond "
+                       f"numerics.max_overlap_ratio, the pile has blown up? (dt/dt_crit = "
+                       f"{self.dt_ratio:.2f})")
+            else:
+                fix = (f"raise numerics.contact_slots (now {self.cfg.numerics.contact_slots}), "
+                       f"or check for a blown-up pile (dt/dt_crit = {self.dt_ratio:.2f})")
         else:
             fix = (f"a disk escaped: dt/dt_crit = {self.dt_ratio:.2f} may be too large for the "
                    f"stiffness, a wall too soft, or packing.box_height "

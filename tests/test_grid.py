@@ -64,7 +64,7 @@ def test_contact_slot_overflow_raises(rt):
         Simulation(scene(numerics={"contact_slots": 1}), rt, disks(pos, box=(0.2, 0.2)))
 
 
-@pytest.mark.parametrize("mode", ["serial", "parallel"])
+@pytest.mark.parametrize("mode", ["serial", "team", "parallel"])
 def test_neighbour_table_never_misses_a_contact(rt, mode):
     """A hot, dense gas (disks cross their skin in a few steps): at every check the contacts
     found through the neighbour table are exactly the brute-force ones."""

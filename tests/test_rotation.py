@@ -52,9 +52,10 @@ def test_spin_is_braked_by_friction(rt):
     assert t[1] < 0  # and turns the partner the other way, like meshing gears
 
 
-@pytest.mark.parametrize("mode", ["serial", "parallel"])
+@pytest.mark.parametrize("mode", ["serial", "team", "parallel"])
 def test_newtons_third_law(rt, mode):
-    """Serial mode evaluates each pair once and applies +f and -f. Parallel mode gathers:
+    """Serial and team modes evaluate each pair once and apply +f and -f (team: -f through
+    the other thread's cross buffer when j is not its own). Parallel mode gathers:
     both slots of a pair hold opposite forces, to round-off (the compiler's fused
     multiply-adds round the two sides differently in the last bit). Either way the disk
     forces sum to gravity plus the wall forces."""

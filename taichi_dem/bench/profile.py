@@ -27,7 +27,7 @@ import time
 
 import taichi as ti
 
-from ..contacts import gather_forces, half_body_forces, half_pair_forces
+from ..contacts import NO_TEAM, gather_forces, half_body_forces, half_pair_forces
 from ..integrate import after_forces, before_forces
 from ..io import live_fields
 from ..simulation import Simulation
@@ -82,7 +82,7 @@ def _engine_calls(sim: Simulation):
 
     @ti.func
     def pairs(i, p):
-        half_pair_forces(i, state, table, p, law)
+        half_pair_forces(i, state, table, p, law, NO_TEAM, 0, 0)
 
     @ti.func
     def gather(i, p):
@@ -263,7 +263,16 @@ def _reps_for(run) -> int:
 
 def profile_phases(cfg, rt, disks) -> dict:
     """Per-step cost of each phase (us, wall and CPU) on ``disks`` (a settled pile), in the
-    mode of ``cfg.numerics.mode``, plus the real step and the builds it did."""
+    mode of ``cfg.numerics.mode``, plus the real step and the builds it did.
+
+    Team mode runs the serial mode's functions on each thread's share of the disks, so its
+    phases are the serial ones (timed on one thread); :func:`profile_team` adds the team's
+    real step, its barrier and its parallel efficiency."""
+    if cfg.numerics.mode == "team":
+        out = profile_phases(cfg.replace(numerics={"mode": "serial"}), rt, disks)
+        out.update(profile_team(cfg, rt, disks, out["step_us"]))
+        out["mode"] = "team"
+        return out
     sim = Simulation(cfg, rt, disks)
     sim.advance(10)  # compile the real step; the forces of the state are current
     fields = live_fields(sim)
@@ -334,3 +343,35 @@ def profile_phases(cfg, rt, disks) -> dict:
         out["net_us"] = net
         out["step minus net work_us"] = out["step_us"] - sum(net.values()) - amortised
     return out
+
+
+def profile_team(cfg, rt, disks, serial_step_us: float) -> dict:
+    """The team mode's real step on ``disks``, what one barrier costs, and the parallel
+    efficiency: serial step / (threads x team step)."""
+    from ..team import STRIDE
+
+    sim = Simulation(cfg, rt, disks)
+    if sim.mode != "team":
+        return {"team": f"not run: the simulation chose {sim.mode} mode"}
+    team = sim.team
+    sim.advance(10)
+
+    @ti.kernel
+    def barriers(reps: ti.i32):
+        for _ in range(1):
+            team.reset()
+        for u in range(team.threads * STRIDE):
+            if u % STRIDE == 0:
+                passed = 0
+                for _k in range(reps):
+                    passed = team.barrier(passed)
+
+    barriers(10)
+    n_bar = 100_000
+    w_bar, _ = _time(barriers, n_bar)
+    reps = _reps_for(sim.advance)
+    w, c = _time(sim.advance, reps)
+    return {"team_threads": team.threads, "team_step_us": w * 1e6, "team_step_cpu_us": c * 1e6,
+            "team_barrier_us": w_bar * 1e6,
+            "team_barriers_per_step_us": 3 * w_bar * 1e6,
+            "team_efficiency": serial_step_us / (team.threads * w * 1e6)}

@@ -1,0 +1,141 @@
+"""A team of persistent CPU threads inside one kernel, met at spin barriers ("team" mode).
+
+Why: on this 2-core CPU each parallel top-level loop costs 45-85 us to dispatch (FINDINGS.md),
+as much as a whole step of the 3,600-disk scene, so the parallel mode cannot pay below tens of
+thousands of disks and the serial mode leaves a core idle. Here one kernel launch runs K steps
+on T threads that never return to the pool between phases: they meet at barriers built from
+atomics (~0.1-1 us each) instead.
+
+How the threads get started: Taichi's CPU backend splits a top-level loop into tasks of at
+least 512 iterations (``loop_config(block_dim=...)`` is overridden by its adaptive block size),
+so a loop over ``range(T * STRIDE)`` whose first iteration of each STRIDE runs the team body
+gives T tasks, each on its own pool thread. The pool must have at least T threads, or the
+first task would wait for a partner that never starts: :func:`handshake` checks that before a
+simulation uses the mode, and every barrier gives up (setting ``fail``) after ``SPIN_LIMIT``
+spins rather than hang.
+
+Work split: thread t owns the disks [lo[t], lo[t+1]) (balanced by neighbour count at every
+table build). In the half loop a pair's force goes to j directly when t owns j, else into
+``cross_force[t, j]``, which j's owner folds into j's total after the next barrier: no atomics,
+and the sums are in a fixed order, so a run is reproducible for a given thread count.
+"""
+
+import taichi as ti
+
+STRIDE = 1024  # >= Taichi's largest adaptive CPU block (1024): one team member per task
+SPIN_LIMIT = 2_000_000_000  # spins (tens of seconds, not forever) before a barrier gives up
+HANDSHAKE_SPINS = 50_000_000  # ~1 s: the team's first meeting
+BAR, FAIL, SPINS = 16, 17, 18  # entries of Team.sync: arrivals, timed out, spin limit
+
+
+@ti.data_oriented
+class Team:
+    """Sync fields of a T-thread team over n disks."""
+
+    split = True  # the half loop sends shares of other threads' disks to cross_force
+
+    def __init__(self, threads: int, n: int, real):
+        self.threads = int(threads)
+        self.n = n
+        # The spinning threads hammer the barrier's cache line: it must hold nothing that
+        # working threads read (a shared 0-d field there made a step 1.7x slower). Entries
+        # 16-18 of a 48-entry array sit 64 bytes from either end, on lines of their own.
+        self.sync = ti.field(ti.i32, shape=48)  # [BAR]: arrivals since the launch, [FAIL]
+        self.done = ti.field(ti.i32, shape=())  # steps done by the last launch
+        self.sync[SPINS] = SPIN_LIMIT
+        self.lo = ti.field(ti.i32, shape=self.threads + 1)
+        self.cross_force = ti.Vector.field(2, real, shape=(self.threads, n))
+        self.cross_torque = ti.field(real, shape=(self.threads, n))
+        self.split_evenly()
+
+    def split_evenly(self) -> None:
+        T, n = self.threads, self.n
+        for t in range(T + 1):
+            self.lo[t] = t * n // T
+
+    @ti.func
+    def reset(self):
+        """At the launch, before the team loop (a separate top-level loop: no race)."""
+        self.sync[BAR] = 0
+
+    @ti.func
+    def barrier(self, passed):
+        """Wait until all T threads have arrived here (their ``passed``-th barrier); returns
+        the new count. Atomic reads in the spin: plain loads could be hoisted out of it."""
+        target = (passed + 1) * self.threads
+        ti.atomic_add(self.sync[BAR], 1)
+        limit = self.sync[SPINS]
+        spins = 0
+        while (ti.atomic_add(self.sync[BAR], 0) < target
+               and ti.atomic_add(self.sync[FAIL], 0) == 0):
+            spins += 1
+            if spins >= limit:
+                self.sync[FAIL] = 1
+        return passed + 1
+
+    def failed(self) -> bool:
+        return bool(self.sync[FAIL])
+
+    @ti.func
+    def fold(self, i, state):
+        """Add the forces other threads left for disk i to its totals, and clear them."""
+        f = state.force[i]
+        tau = state.torque[i]
+        for t in ti.static(range(self.threads)):
+            f += self.cross_force[t, i]
+            tau += self.cross_torque[t, i]
+            self.cross_force[t, i] = f * 0.0
+            self.cross_torque[t, i] = 0.0
+        state.force[i] = f
+        state.torque[i] = tau
+
+    @ti.func
+    def _cost(self, table, cur, i):
+        """Work of disk i in a step, in neighbour slots of the table just built: a touching
+        pair (last step's, in the old buffer) costs about three non-touching ones, a disk's
+        integration and walls about two."""
+        touching = 0
+        for k in range(table.count[1 - cur, i]):
+            touching += table.touching[1 - cur, i, k]
+        return table.count[cur, i] + 2 * touching + 2
+
+    @ti.func
+    def rebalance(self, table):
+        """Split the disks into T index ranges of about the same cost. Serial."""
+        cur = table.parity[None]
+        total = 0
+        for i in range(self.n):
+            total += self._cost(table, cur, i)
+        t = 1
+        acc = 0
+        self.lo[0] = 0
+        for i in range(self.n):
+            if t < self.threads and acc * self.threads >= t * total:
+                self.lo[t] = i
+                t += 1
+            acc += self._cost(table, cur, i)
+        while t <= self.threads:
+            self.lo[t] = self.n
+            t += 1
+
+
+def handshake(team: Team) -> bool:
+    """True if T pool threads really run the team's tasks at once (they all pass a barrier)."""
+
+    @ti.kernel
+    def meet():
+        for _ in range(1):
+            team.reset()
+            team.sync[FAIL] = 0
+        for u in range(team.threads * STRIDE):
+            if u % STRIDE == 0:
+                passed = 0
+                for _k in range(3):
+                    passed = team.barrier(passed)
+
+    team.sync[SPINS] = HANDSHAKE_SPINS
+    meet()
+    ok = team.sync[FAIL] == 0 and team.sync[BAR] == 3 * team.threads
+    team.sync[FAIL] = 0
+    team.sync[SPINS] = SPIN_LIMIT
+    return bool(ok)

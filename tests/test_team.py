@@ -1,0 +1,96 @@
+"""Team mode (taichi_dem/team.py): persistent CPU threads met at spin barriers, the half loop
+split over them. The physics tests that run in every mode are parametrized with it (grid,
+rotation, golden); here what is particular to it."""
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from taichi_dem import config, runtime
+from taichi_dem.contacts import neighbour_bound
+from taichi_dem.errors import ConfigError
+from taichi_dem.scene import touching_pairs
+from taichi_dem.simulation import Simulation
+from taichi_dem.team import Team, handshake
+
+
+def small(steps=3000):
+    return config.preset("small").replace(packing={"n_columns": 12, "n_rows": 12},
+                                          numerics={"mode": "team", "steps_per_call": 400})
+
+
+def test_team_mode_runs_on_all_threads_and_is_reproducible(rt):
+    runs = []
+    for _ in range(2):
+        sim = Simulation(small(), rt)
+        assert sim.mode == "team" and sim.team.threads == 2
+        sim.advance(3000)
+        runs.append(sim.snapshot())
+    for key in ("pos", "vel", "omega", "contact_force"):
+        np.testing.assert_array_equal(runs[0][key], runs[1][key], err_msg=key)
+    lo = sim.team.lo.to_numpy()
+    assert lo[0] == 0 and lo[-1] == sim.n and np.all(np.diff(lo) >= 0)
+    assert 0 < lo[1] < sim.n  # rebalanced, both threads have disks
+    assert int(sim.table.n_builds[None]) > 5
+
+
+def test_team_mode_matches_the_serial_mode_before_chaos_sets_in(rt):
+    snaps = {}
+    for mode in ("serial", "team"):
+        sim = Simulation(small().replace(numerics={"mode": mode}), rt)
+        sim.advance(1500)
+        snaps[mode] = sim.snapshot()
+    for key, tol in (("pos", 1e-10), ("vel", 1e-7)):
+        np.testing.assert_allclose(snaps["team"][key], snaps["serial"][key], rtol=0, atol=tol)
+    # forces too: the cross-thread shares arrive in every disk's totals
+    np.testing.assert_allclose(snaps["team"]["contact_force"], snaps["serial"]["contact_force"],
+                               rtol=1e-6, atol=1e-9)
+
+
+def test_team_mode_with_one_thread_runs_the_serial_mode():
+    rt = runtime.init("cpu", "f64", threads=1)
+    try:
+        assert Simulation(small(), rt).mode == "serial"
+    finally:
+        ti.reset()
+
+
+def test_the_handshake_fails_when_the_pool_has_fewer_threads_than_the_team():
+    runtime.init("cpu", "f64", threads=1)
+    try:
+        assert not handshake(Team(2, 10, ti.f64))  # gives up after ~1 s instead of hanging
+    finally:
+        ti.reset()
+
+
+def test_team_mode_is_refused_off_the_cpu(rt, monkeypatch):
+    from dataclasses import replace
+
+    with pytest.raises(ConfigError, match="CPU only"):
+        Simulation(small(), replace(rt, arch="cuda"))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_no_packing_exceeds_the_neighbour_bound(seed):
+    """The contact table is sized by a packing bound: check it on the densest packings, hexagonal
+    (monodisperse) and random bidisperse compressed to the largest overlaps the guard allows."""
+    rng = np.random.default_rng(seed)
+    r_small, r_large, ratio = 0.008, 0.009, 0.1
+    skin = 0.1 * 2 * r_large
+    bound = neighbour_bound(r_small, r_large, skin, ratio)
+    # hexagonal, pitch shrunk so neighbours overlap by the allowed ratio
+    pitch = 2 * r_small * (1 - ratio / 2)
+    a, b = np.meshgrid(np.arange(20), np.arange(20))
+    hexagonal = np.stack([(a + 0.5 * (b % 2)) * pitch, b * pitch * np.sqrt(3) / 2], -1)
+    # random bidisperse: each large disk ringed by as many small ones as fit, overlapping
+    centre = np.zeros((1, 2))
+    ring_r = r_large + r_small + rng.uniform(0, skin)
+    k = int(np.floor(np.pi / np.arcsin(r_small * (1 - ratio) / ring_r)))
+    angles = np.arange(k) * 2 * np.pi / k + rng.uniform(0, 2 * np.pi)
+    ring = np.stack([ring_r * np.cos(angles), ring_r * np.sin(angles)], -1)
+    for pos, radius in ((hexagonal.reshape(-1, 2), np.full(400, r_small)),
+                        (np.vstack([centre, ring]), np.r_[r_large, np.full(k, r_small)])):
+        i, j, _ = touching_pairs(pos, radius, skin)
+        most = np.max(np.bincount(np.concatenate([i, j])))
+        assert most <= bound, (most, bound)
+    assert bound == 7  # the paper's radii: 7 of 16 slots
