@@ -209,9 +209,14 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     sim = Simulation(cfg, rt, disks)
     if ck is not None:
         io.restore(sim, ck)
-        if str(ck["mode"]) != sim.mode:
-            log(f"the checkpoint ran in {str(ck['mode'])} mode, this run in {sim.mode} mode: "
-                f"the continuation will differ from an uninterrupted run by round-off")
+        ck_lo = ck.get(io.FIELD_PREFIX + "team.lo")
+        ck_threads = 0 if ck_lo is None else ck_lo.shape[0] - 1
+        threads = sim.team.threads if sim.team is not None else 0
+        if str(ck["mode"]) != sim.mode or ck_threads != threads:
+            log(f"the checkpoint ran in {str(ck['mode'])} mode"
+                + (f" on {ck_threads} threads" if ck_threads else "")
+                + f", this run in {sim.mode} mode" + (f" on {threads}" if threads else "")
+                + ": the continuation will differ from an uninterrupted run by round-off")
         log(f"resuming {cfg.name!r} at step {sim.step} of {cfg.run.steps}")
     else:
         from .render import figures

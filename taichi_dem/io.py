@@ -155,6 +155,7 @@ def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
 # are found by introspection, so a field the engine adds is saved with no change here.
 
 _OWNERS_SKIPPED = ("flags",)  # error flags: OK when a checkpoint is written; cleared on restore
+_TEAM = "team."  # fields of the team mode's threads (see restore)
 
 
 def live_fields(sim) -> dict[str, object]:
@@ -246,6 +247,14 @@ def restore(sim, ck: dict[str, np.ndarray]) -> None:
                           f"resume with --precision {str(ck['precision'])}")
     fields = live_fields(sim)
     saved = {k[len(FIELD_PREFIX):] for k in ck if k.startswith(FIELD_PREFIX)}
+    # The team's fields (team mode only) are its work split and barrier state: restored when
+    # the checkpoint ran the same team (for a bit-identical resume), skipped when it ran
+    # another mode or thread count (then the sums, hence round-off, differ anyway).
+    team = {k for k in fields if k.startswith(_TEAM)}
+    same_team = team and all(FIELD_PREFIX + k in ck and ck[FIELD_PREFIX + k].shape
+                             == fields[k].shape for k in team)
+    fields = {k: f for k, f in fields.items() if same_team or k not in team}
+    saved = {k for k in saved if not k.startswith(_TEAM) or (same_team and k in team)}
     if saved != set(fields):
         missing, unknown = sorted(set(fields) - saved), sorted(saved - set(fields))
         raise ConfigError(

@@ -94,3 +94,26 @@ def test_no_packing_exceeds_the_neighbour_bound(seed):
         most = np.max(np.bincount(np.concatenate([i, j])))
         assert most <= bound, (most, bound)
     assert bound == 7  # the paper's radii: 7 of 16 slots
+
+
+def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_path):
+    from taichi_dem import io
+
+    cfg = small()
+    sim = Simulation(cfg, rt)
+    sim.advance(1200)
+    path = io.save_checkpoint(tmp_path / "ck.npz", sim)
+    sim.advance(1500)
+    straight = sim.snapshot()
+    ck = io.load_checkpoint(path)
+    again = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
+    io.restore(again, ck)
+    again.advance(1500)
+    resumed = again.snapshot()
+    for key in ("pos", "vel", "omega", "contact_force"):
+        np.testing.assert_array_equal(resumed[key], straight[key], err_msg=key)
+    # another mode: the team's split is not needed, the physics goes on
+    serial = Simulation(cfg.replace(numerics={"mode": "serial"}), rt, io.disks_of_checkpoint(ck))
+    io.restore(serial, ck)
+    serial.advance(300)
+    assert serial.step == 1500 and np.all(np.isfinite(serial.snapshot()["pos"]))
