@@ -91,6 +91,8 @@ class Simulation:
         self.state = ParticleState(n, rt)
         d_max = 2.0 * float(np.max(d.radius))
         self.skin = cfg.numerics.skin * d_max  # m
+        # activate() accepts no smaller disk: the contact table is sized for these radii
+        self.slot_radius_min = float(np.min(d.radius[:self.n_scene]))
         slots = self._slots_needed(cfg)
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
@@ -128,7 +130,6 @@ class Simulation:
         shape of its checkpoint), unless disks given here already break it (user disks that
         start overlapping): then the most neighbours a disk has now, plus one."""
         radius = self.disks.radius[:self.n_scene]
-        self.slot_radius_min = float(np.min(radius))
         bound = neighbour_bound(self.slot_radius_min, float(np.max(radius)), self.skin,
                                 cfg.numerics.max_overlap_ratio)
         i, j, _ = touching_pairs(self.disks.pos[:self.n_scene], radius, self.skin)
@@ -434,6 +435,7 @@ class Simulation:
                 gather_forces(i, state, table, p, model)
 
         self._advance_serial = advance_serial
+        self._bin_disks, self._build_slots = bin_disks, build_slots  # for bench/profile.py
         self._advance_team = advance_team
         self._step_parallel = step_parallel
         self._finish_parallel = finish_parallel

@@ -14,7 +14,7 @@ from taichi_dem.simulation import Simulation
 from taichi_dem.team import Team, handshake
 
 
-def small(steps=3000):
+def small():
     return config.preset("small").replace(packing={"n_columns": 12, "n_rows": 12},
                                           numerics={"mode": "team", "steps_per_call": 400})
 
@@ -63,37 +63,49 @@ def test_the_handshake_fails_when_the_pool_has_fewer_threads_than_the_team():
         ti.reset()
 
 
-def test_team_mode_is_refused_off_the_cpu(rt, monkeypatch):
+def test_team_mode_is_refused_off_the_cpu(rt):
     from dataclasses import replace
 
     with pytest.raises(ConfigError, match="CPU only"):
         Simulation(small(), replace(rt, arch="cuda"))
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_no_packing_exceeds_the_neighbour_bound(seed):
-    """The contact table is sized by a packing bound: check it on the densest packings, hexagonal
-    (monodisperse) and random bidisperse compressed to the largest overlaps the guard allows."""
-    rng = np.random.default_rng(seed)
+def _most_neighbours(pos, radius, skin) -> int:
+    i, j, _ = touching_pairs(pos, radius, skin)
+    return int(np.max(np.bincount(np.concatenate([i, j]))))
+
+
+def test_no_packing_exceeds_the_neighbour_bound():
+    """The contact table is sized by a packing bound (conservative: it lets neighbours overlap
+    each other by 2 x the guard's limit). Checked on packings built independently of its
+    formula: the densest ring the guard allows, hexagonal packing squeezed to that limit, and
+    random bidisperse piles by drop and roll."""
+    from taichi_dem.bench.piles import drop_and_roll
+
     r_small, r_large, ratio = 0.008, 0.009, 0.1
     skin = 0.1 * 2 * r_large
     bound = neighbour_bound(r_small, r_large, skin, ratio)
-    # hexagonal, pitch shrunk so neighbours overlap by the allowed ratio
-    pitch = 2 * r_small * (1 - ratio / 2)
+    assert bound == 7  # the paper's radii: 7 slots instead of 16
+    # the most small disks a ring at the skin's edge holds with overlaps of ratio x r_small
+    ring_r = r_large + r_small + 0.999 * skin
+    k = 1
+    while 2 * ring_r * np.sin(np.pi / (k + 1)) >= 2 * r_small - ratio * r_small:
+        k += 1
+    angles = np.arange(k) * 2 * np.pi / k
+    ring = np.stack([ring_r * np.cos(angles), ring_r * np.sin(angles)], -1)
+    assert 2 * r_small - np.linalg.norm(ring[1] - ring[0]) <= ratio * r_small
+    assert _most_neighbours(np.vstack([[0.0, 0.0], ring]),
+                            np.r_[r_large, np.full(k, r_small)], skin) == k <= bound
+    # hexagonal, the pitch shrunk so that neighbours overlap by the allowed ratio
+    pitch = 2 * r_small - ratio * r_small
     a, b = np.meshgrid(np.arange(20), np.arange(20))
     hexagonal = np.stack([(a + 0.5 * (b % 2)) * pitch, b * pitch * np.sqrt(3) / 2], -1)
-    # random bidisperse: each large disk ringed by as many small ones as fit, overlapping
-    centre = np.zeros((1, 2))
-    ring_r = r_large + r_small + rng.uniform(0, skin)
-    k = int(np.floor(np.pi / np.arcsin(r_small * (1 - ratio) / ring_r)))
-    angles = np.arange(k) * 2 * np.pi / k + rng.uniform(0, 2 * np.pi)
-    ring = np.stack([ring_r * np.cos(angles), ring_r * np.sin(angles)], -1)
-    for pos, radius in ((hexagonal.reshape(-1, 2), np.full(400, r_small)),
-                        (np.vstack([centre, ring]), np.r_[r_large, np.full(k, r_small)])):
-        i, j, _ = touching_pairs(pos, radius, skin)
-        most = np.max(np.bincount(np.concatenate([i, j])))
-        assert most <= bound, (most, bound)
-    assert bound == 7  # the paper's radii: 7 of 16 slots
+    assert _most_neighbours(hexagonal.reshape(-1, 2), np.full(400, r_small), skin) <= bound
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        radius = rng.choice([r_small, r_large], 600, p=[0.75, 0.25])
+        pos = drop_and_roll(radius, 0.3, rng)
+        assert _most_neighbours(pos, radius, skin) <= bound
 
 
 def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_path):

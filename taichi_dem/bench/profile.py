@@ -22,7 +22,6 @@ copy before the next. Times are the minimum of three timings of ``reps`` repetit
 """
 
 
-import inspect
 import time
 
 import taichi as ti
@@ -35,110 +34,62 @@ from ..simulation import Simulation
 TARGET_S = 0.4  # seconds per timing of a phase
 
 
-def _params_of(f) -> list[str]:
-    return list(inspect.signature(inspect.unwrap(f)).parameters)
-
-
-def _engine_calls(sim: Simulation):
-    """ti.funcs calling the engine's with the arguments its present signatures take (the
-    engine is being optimised: its law switches and integrator flags change)."""
-    state, table, grid, flags = sim.state, sim.table, sim.grid, sim.flags
-    integrator = sim.cfg.run.integrator
-    model = getattr(sim, "model", None)
-    law = model if _params_of(half_body_forces)[-1] == "model" else sim.cfg.material.clamp_normal
-    rotation = getattr(model, "rotation", True)
-    half = sim.mode == "serial"
-    skin = sim.skin
-
-    if len(_params_of(before_forces)) >= 5:
-        @ti.func
-        def before(i, p):
-            before_forces(i, state, p, integrator, rotation)
-
-        @ti.func
-        def after(i, p):
-            after_forces(i, state, p, integrator, rotation)
-    else:
-        @ti.func
-        def before(i, p):
-            before_forces(i, state, p, integrator)
-
-        @ti.func
-        def after(i, p):
-            after_forces(i, state, p, integrator)
-
-    if "half" in _params_of(type(table).build_disk):
-        @ti.func
-        def build(i):
-            table.build_disk(i, state, grid, flags, skin, half)
-    else:
-        @ti.func
-        def build(i):
-            table.build_disk(i, state, grid, flags, skin)
-
-    @ti.func
-    def body(i, p):
-        half_body_forces(i, state, table, p, law)
-
-    @ti.func
-    def pairs(i, p):
-        half_pair_forces(i, state, table, p, law, NO_TEAM, 0, 0)
-
-    @ti.func
-    def gather(i, p):
-        gather_forces(i, state, table, p, law)
-
-    return before, after, build, body, pairs, gather
-
-
 def _kernels(sim: Simulation):
     """Micro-kernels of each phase: name -> callable(reps) running ``reps`` repetitions; and
-    the rebuild switch (a 0-d field: 1 rebuilds, 0 runs the loops with rebuilding off)."""
-    state, table, grid, flags = sim.state, sim.table, sim.grid, sim.flags
-    n, n_cells = sim.n, grid.n_cells
+    the rebuild switch (a 0-d field: 1 rebuilds, 0 runs the loops with rebuilding off). The
+    phases call the engine's own functions (the rebuild: the simulation's bin and slot
+    passes, less the buffer flip, so it can repeat)."""
+    state, table = sim.state, sim.table
+    n = sim.n
     P = sim.Params
+    integrator, model = sim.cfg.run.integrator, sim.model
     half_skin2 = (sim.skin / 2.0) ** 2
-    serial_scatter = grid.deterministic
     enabled = ti.field(ti.i32, shape=())
     moved = ti.field(ti.i32, shape=())
-    before, after, build, body, pairs, gather = _engine_calls(sim)
+    bin_disks, build_slots = sim._bin_disks, sim._build_slots
 
     @ti.func
     def drift(i, p):
         if state.active[i]:
-            before(i, p)
+            before_forces(i, state, p, integrator, model.rotation)
             d = state.pos[i] - table.ref_pos[i]
             if not d.dot(d) <= half_skin2:
                 moved[None] = 1
 
     @ti.func
+    def body(i, p):
+        half_body_forces(i, state, table, p, model)
+
+    @ti.func
+    def pairs(i, p):
+        half_pair_forces(i, state, table, p, model, NO_TEAM, 0, 0)
+
+    @ti.func
+    def gather(i, p):
+        gather_forces(i, state, table, p, model)
+
+    @ti.func
+    def kick(i, p):
+        if state.active[i]:
+            after_forces(i, state, p, integrator, model.rotation)
+
+    @ti.func
     def rebuild_loops():
-        """The engine's rebuild_table, less the buffer flip (so it can repeat)."""
-        for c in range(n_cells):
-            if enabled[None]:
-                grid.cell_count[c] = 0
-        for i in range(n):
-            if enabled[None] and state.active[i]:
-                grid.count_particle(i, state.pos[i], flags)
-        grid.prefix_sum(enabled)
-        ti.loop_config(serialize=serial_scatter)
-        for i in range(n):
-            if enabled[None] and state.active[i]:
-                grid.scatter_particle(i)
+        bin_disks(enabled)
         for i in range(n):
             if enabled[None]:
-                if state.active[i]:
-                    build(i)
-                else:
-                    table.count[1 - table.parity[None], i] = 0
+                build_slots(i)
 
     if sim.mode == "serial":
-        @ti.kernel
-        def k_drift(reps: ti.i32, p: P):
-            ti.loop_config(serialize=True)
-            for _ in range(reps):
-                for i in range(n):
-                    drift(i, p)
+        def serial(per_disk):
+            """K repetitions of one loop over the disks inside one serialized kernel."""
+            @ti.kernel
+            def k(reps: ti.i32, p: P):
+                ti.loop_config(serialize=True)
+                for _ in range(reps):
+                    for i in range(n):
+                        per_disk(i, p)
+            return lambda reps: k(reps, sim.params())
 
         @ti.kernel
         def k_rebuild(reps: ti.i32):
@@ -147,59 +98,43 @@ def _kernels(sim: Simulation):
                 rebuild_loops()
 
         @ti.kernel
-        def k_body(reps: ti.i32, p: P):
-            ti.loop_config(serialize=True)
-            for _ in range(reps):
-                for i in range(n):
-                    body(i, p)
-
-        @ti.kernel
-        def k_pairs(reps: ti.i32, p: P):
-            ti.loop_config(serialize=True)
-            for _ in range(reps):
-                for i in range(n):
-                    pairs(i, p)
-
-        @ti.kernel
-        def k_kick(reps: ti.i32, p: P):
-            ti.loop_config(serialize=True)
-            for _ in range(reps):
-                for i in range(n):
-                    if state.active[i]:
-                        after(i, p)
-
-        @ti.kernel
         def k_launch(reps: ti.i32, p: P):
             moved[None] = reps
-
-        def serial(kernel, with_p=True):
-            return lambda reps: kernel(reps, sim.params()) if with_p else kernel(reps)
 
         def launch(reps):  # one launch per repetition, as advance() pays per kernel call
             p = sim.params()
             for _ in range(reps):
                 k_launch(1, p)
 
-        return {"launch (empty kernel)": launch, "drift": serial(k_drift),
-                "rebuild": serial(k_rebuild, False), "body+walls": serial(k_body),
-                "pairs": serial(k_pairs), "kick": serial(k_kick)}, enabled
+        return {"launch (empty kernel)": launch, "drift": serial(drift), "rebuild": k_rebuild,
+                "body+walls": serial(body), "pairs": serial(pairs), "kick": serial(kick)}, enabled
 
     serial_rebuild = sim.rt.is_cpu  # as the engine: a CPU rebuild is one serial task
+
+    def repeat(kernel, *args):
+        def run(reps):
+            values = [sim.params() if a is P else a for a in args]
+            for _ in range(reps):
+                kernel(*values)
+            ti.sync()
+        return run
+
+    def parallel(per_disk):
+        """One launch per repetition, the loop over the disks a parallel task."""
+        @ti.kernel
+        def k(p: P):
+            for i in range(n):
+                per_disk(i, p)
+        return repeat(k, P)
 
     @ti.kernel
     def p_launch(p: P):
         moved[None] = 0
 
-    @ti.kernel
-    def p_empty(p: P):
-        for i in range(n):
-            if state.active[i] == -1:  # never: a parallel loop that does no work
-                moved[None] = 1
-
-    @ti.kernel
-    def p_drift(p: P):
-        for i in range(n):
-            drift(i, p)
+    @ti.func
+    def nothing(i, p):
+        if state.active[i] == -1:  # never: a parallel loop that does no work
+            moved[None] = 1
 
     @ti.kernel
     def p_rebuild():
@@ -210,35 +145,11 @@ def _kernels(sim: Simulation):
         else:
             rebuild_loops()
 
-    @ti.kernel
-    def p_body(p: P):
-        for i in range(n):
-            body(i, p)
-
-    @ti.kernel
-    def p_gather(p: P):
-        for i in range(n):
-            gather(i, p)
-
-    @ti.kernel
-    def p_kick(p: P):
-        for i in range(n):
-            if state.active[i]:
-                after(i, p)
-
-    def parallel(kernel, with_p=True):
-        def run(reps):
-            p = sim.params()
-            for _ in range(reps):
-                kernel(p) if with_p else kernel()
-            ti.sync()
-        return run
-
-    return {"launch (empty kernel)": parallel(p_launch),
-            "dispatch (empty parallel loop)": parallel(p_empty),
-            "drift": parallel(p_drift), "rebuild": parallel(p_rebuild, False),
-            "body+walls": parallel(p_body), "gather (body+walls+pairs)": parallel(p_gather),
-            "kick": parallel(p_kick)}, enabled
+    return {"launch (empty kernel)": repeat(p_launch, P),
+            "dispatch (empty parallel loop)": parallel(nothing),
+            "drift": parallel(drift), "rebuild": repeat(p_rebuild),
+            "body+walls": parallel(body), "gather (body+walls+pairs)": parallel(gather),
+            "kick": parallel(kick)}, enabled
 
 
 def _time(run, reps: int) -> tuple[float, float]:
