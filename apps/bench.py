@@ -432,7 +432,7 @@ def main(argv=None) -> int:
         bench.log(f"LAMMPS skipped: {bench.lammps_skip}")
     paper_steps = args.steps or (300_000 if full else 30_000)
     sizes = ([int(v) for v in args.n.split(",")] if args.n
-             else sorted((FULL_PILE_STEPS if full else QUICK_PILE_STEPS)))
+             else sorted(FULL_PILE_STEPS if full else QUICK_PILE_STEPS))
     cfg = config.preset("paper")
     piles_dir = bench.out / "piles"
     if not args.profile_only and not args.skip_paper:

@@ -2,7 +2,7 @@
 """Headless deposition: a pile of disks settling under gravity, with movie and figures.
 
     python apps/deposit.py                      # the small scene, a few seconds
-    python apps/deposit.py --scene paper        # MODEL.md exactly: 3600 disks, 300,000 steps
+    python apps/deposit.py --scene paper        # docs/MODEL.md, 1.6: 3600 disks, 300,000 steps
     python apps/deposit.py --scene my.toml --arch gpu --out out/mine
     python apps/deposit.py --resume out/mine    # continue a run stopped by Ctrl-C
 

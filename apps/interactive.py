@@ -64,7 +64,7 @@ def has_display() -> bool:
 def open_front(kind: str, ctl, res, log):
     """The window front end; 'auto' falls back from GGUI to ti.GUI where Vulkan is missing."""
     from taichi_dem.interactive.window import GGUIFront, LegacyFront
-    from taichi_dem.render.ggui import VULKAN_PACKAGE, VulkanUnavailable
+    from taichi_dem.render.ggui import VULKAN_PACKAGE, VulkanUnavailableError
 
     if kind == "offscreen":
         return GGUIFront(ctl, res, show=False)
@@ -72,7 +72,7 @@ def open_front(kind: str, ctl, res, log):
         return LegacyFront(ctl, res)
     try:
         return GGUIFront(ctl, res, show=True)
-    except VulkanUnavailable as exc:
+    except VulkanUnavailableError as exc:
         if kind == "ggui":
             raise ConfigError(str(exc)) from None
         log(f"{exc}.\nFalling back to the legacy ti.GUI window (X11 only; the same keys, "

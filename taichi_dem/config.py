@@ -2,8 +2,8 @@
 
 A scene is four groups of settings, each its own table in a TOML file:
 
-- ``[material]``: the contact law and the disks' material (MODEL.md sections 2-3);
-- ``[packing]``: the initial condition and the box (MODEL.md section 1);
+- ``[material]``: the contact law and the disks' material (docs/MODEL.md, sections 2-4);
+- ``[packing]``: the initial condition and the box (docs/MODEL.md, section 1);
 - ``[run]``: time step, integrator, step count, stop criterion, seed, frames;
 - ``[numerics]``: capacities and how the steps are driven (no physics).
 
@@ -98,7 +98,7 @@ def _choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
 
 
 def damping_ratio_from_restitution(e: float) -> float:
-    """zeta = |ln e| / sqrt(pi^2 + ln^2 e) (MODEL.md section 3, paper eq. 6)."""
+    """zeta = |ln e| / sqrt(pi^2 + ln^2 e) (docs/MODEL.md, 3.6; Yi, Mu & Miao 2009, eq. 6)."""
     _in_range("restitution", e, 0.0, 1.0, lo_open=True,
               unit="(1: elastic; the paper's e ~ 0.57 gives zeta = 0.176)")
     ln_e = math.log(e)
@@ -113,7 +113,7 @@ def restitution_from_damping_ratio(zeta: float) -> float:
 
 @dataclass(frozen=True)
 class Material:
-    """The disks and the contact law (MODEL.md section 3; paper Table 1)."""
+    """The disks and the contact law (docs/MODEL.md, sections 2-4; Yi, Mu & Miao 2009, Table 1)."""
 
     density: float = 1180.0  # kg/m^3
     k_n: float = 1.0e7  # disk-disk normal stiffness, N/m
@@ -127,7 +127,7 @@ class Material:
     gamma_r: float = 2.0e-5  # rotational global damping, 1/s
     mass_model: str = "sphere"  # "sphere": m = 4/3 pi rho R^3, I = 2/5 m R^2; "disc": rho pi R^2 h
     thickness: float = 0.016  # disc thickness h for mass_model = "disc", m
-    clamp_normal: bool = True  # f_n >= 0: dry grains do not pull (MODEL.md interpretation)
+    clamp_normal: bool = True  # f_n >= 0: dry grains do not pull (docs/MODEL.md, 8.6)
 
     def __post_init__(self):
         for key in ("density", "k_n", "k_t", "k_wall", "thickness"):
@@ -151,7 +151,7 @@ class Material:
 
 @dataclass(frozen=True)
 class Packing:
-    """Initial condition and box (MODEL.md section 1).
+    """Initial condition and box (docs/MODEL.md, section 1).
 
     Either a seeded lattice (the paper's start) or disks read from ``particle_file``
     (CSV or npz with columns x, y, vx, vy, omega, radius).
@@ -233,8 +233,13 @@ class Run:
 
     @property
     def gravity_vector(self) -> tuple[float, float]:
-        a = math.radians(self.gravity_angle)
-        return (self.gravity * math.sin(a), -self.gravity * math.cos(a))
+        return gravity_vector(self.gravity, self.gravity_angle)
+
+
+def gravity_vector(g: float, angle_deg: float) -> tuple[float, float]:
+    """Gravity of magnitude g (m/s^2) turned from -y towards +x by ``angle_deg`` degrees."""
+    a = math.radians(angle_deg)
+    return (g * math.sin(a), -g * math.cos(a))
 
 
 @dataclass(frozen=True)
@@ -459,7 +464,7 @@ def load_toml(path: str | Path) -> SceneConfig:
 
 
 def preset(name: str) -> SceneConfig:
-    """``paper``: MODEL.md exactly. ``small``: 400 disks, same physics, a few seconds."""
+    """``paper``: docs/MODEL.md, section 1.6. ``small``: 400 disks, same physics, a few seconds."""
     if name == "paper":
         return SceneConfig(name="paper")
     if name == "small":

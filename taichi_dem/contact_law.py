@@ -1,41 +1,26 @@
-"""The contact law, written once for disk-disk and disk-wall contacts (MODEL.md section 3).
+"""The contact law, written once for disk-disk and disk-wall contacts (docs/MODEL.md,
+section 3; Yi, Mu & Miao, Acta Physica Sinica 2009, eqs. 5-7).
 
-Pure ``ti.func``s of explicit arguments. Conventions: ``n`` is the unit normal from disk i
-towards the other body; ``v_rel`` is the velocity of the other body relative to i at the
-contact point; every force returned is the force *on i*. A wall is "body j" with infinite mass,
-zero velocity and zero radius, so it enters with ``m_eff = m_i`` and ``R_j = 0``.
+Pure ``ti.func``s of explicit arguments. Conventions (:mod:`taichi_dem.geometry`): ``n`` is the
+unit normal from disk i towards the other body; ``v_rel`` is the velocity of the other body
+relative to i at the contact point; every force returned is the force *on i*. A wall is "body
+j" with infinite mass and zero radius, so it enters with ``m_eff = m_i`` and ``R_j = 0``.
 """
 
 import taichi as ti
 
 
 @ti.func
-def perp(a):
-    """Rotate a 2D vector by +90 degrees: z x a."""
-    return ti.Vector([-a[1], a[0]])
-
-
-@ti.func
-def cross2(a, b):
-    """z component of a x b."""
-    return a[0] * b[1] - a[1] * b[0]
-
-
-@ti.func
-def relative_velocity(v_i, v_j, w_i, w_j, r_i, r_j, n):
-    """Velocity of j relative to i at the contact point: (v_j - v_i) - (w_i R_i + w_j R_j) perp(n)."""
-    return (v_j - v_i) - (w_i * r_i + w_j * r_j) * perp(n)
-
-
-@ti.func
 def dashpot(zeta, k, m_eff):
-    """Damping coefficient b = 2 zeta sqrt(k m_eff) (paper eq. 6 with zeta from e)."""
+    """Damping coefficient b = 2 zeta sqrt(k m_eff) (Yi, Mu & Miao 2009, eq. 6, with zeta from
+    the restitution: docs/MODEL.md, section 3.6)."""
     return 2.0 * zeta * ti.sqrt(k * m_eff)
 
 
 @ti.func
 def normal_force(delta, v_n, k_n, b_n, clamp: ti.template()):
-    """Spring-dashpot normal force magnitude (paper eqs. 5-6): f_n = k_n delta - b_n v_n.
+    """Spring-dashpot normal force magnitude (Yi, Mu & Miao 2009, eqs. 5-6; docs/MODEL.md,
+    section 3.2): f_n = k_n delta - b_n v_n.
     With ``clamp`` it is repulsive only (f_n >= 0)."""
     f_n = k_n * delta - b_n * v_n
     if ti.static(clamp):
@@ -45,7 +30,8 @@ def normal_force(delta, v_n, k_n, b_n, clamp: ti.template()):
 
 @ti.func
 def tangential_force(xi_old, v_t, n, f_n, k_t, b_t, mu, dt):
-    """Cundall-Strack spring with Coulomb limit (paper eq. 7). Returns (F_t on i, new xi).
+    """Cundall-Strack spring with Coulomb limit (Yi, Mu & Miao 2009, eq. 7; docs/MODEL.md,
+    section 3.3). Returns (F_t on i, new xi).
 
     The old spring is first projected onto the current tangent (the contact has rotated),
     then grows by v_t dt. If |k_t xi + b_t v_t| > mu f_n the contact slides: the force is

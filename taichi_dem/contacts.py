@@ -1,4 +1,4 @@
-"""Verlet neighbour table with contact history, and the force loops (pairs and walls, one law).
+"""Verlet neighbour table with contact history (pairs and walls), and its size.
 
 The table lists, for each disk i, every disk j whose surface is within ``skin`` of i's
 (slots [parity, i, k]). It is rebuilt from the cell grid only when some disk has moved more
@@ -7,35 +7,28 @@ missed. The tangential spring of pair (i, j) lives in the slot of j in i's list;
 carries it over to the new slot, and a pair that is in the list but not touching holds zero,
 so a contact that opens and closes again starts afresh.
 
-Two force loops over the same table:
+Two kinds of table, for the two force loops of :mod:`taichi_dem.forces`:
 
-- ``half``: each pair once, from the slot of i = min(i, j), the force added to i and
-  subtracted from j. Half the arithmetic; needs a serial loop (or atomics) to be
-  race-free, so it drives the serial mode. Newton's third law holds exactly.
-- ``gather``: each disk sums the forces on itself from all its slots and writes only its own
-  entries (both slots of a pair carry the spring, exactly opposite up to the last bit of
-  fused multiply-adds). No atomics and a result independent of thread order: parallel mode.
+- ``half`` (serial and team modes): i lists only j > i, each pair once, its spring as seen
+  from i = min(i, j);
+- ``full`` (parallel mode): i lists every neighbour, and both slots of a pair carry the
+  spring, exactly opposite up to the last bit of fused multiply-adds.
+
+:meth:`ContactTable.build_disk` with ``carry_both`` converts one kind into the other at a
+rebuild, carrying every spring over (a checkpoint resumed in another mode).
 """
 
 import math
 
+import numpy as np
 import taichi as ti
 
-from .contact_law import LawSwitches, contact_force, cross2, relative_velocity
 from .flags import CONTACT_SLOTS
+from .geometry import separation
+from .scene import touching_pairs
+from .walls import N_WALLS
 
-
-@ti.data_oriented
-class ModelSwitches:
-    """The physics a scene compiles in (config ``[model]``): ``pair_law`` and ``wall_law``
-    (:class:`LawSwitches`), ``rotation`` (spins and torques), ``global_damping``."""
-
-    def __init__(self, rotation=True, friction=True, tangential_damping=True,
-                 global_damping=True, wall_friction=True, clamp=True):
-        self.rotation = bool(rotation)
-        self.global_damping = bool(global_damping)
-        self.pair_law = LawSwitches(clamp, friction, tangential_damping)
-        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping)
+HALF, FULL = "half", "full"  # table kinds
 
 
 def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: float) -> int:
@@ -49,28 +42,37 @@ def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: floa
     return max(1, math.floor(math.pi / half_angle + 1e-9))
 
 
-class _NoTeam:
-    split = False  # a Team has split = True (contacts never imports team.py)
-
-
-NO_TEAM = _NoTeam()  # the half loop's ``team`` argument outside team mode
-
-N_WALLS = 3  # 0: left (x = 0), 1: right (x = W), 2: bottom (y = 0)
+def slots_needed(pos, radius, r_min: float, skin: float, overlap_ratio: float,
+                 contact_slots: int) -> int:
+    """Neighbour slots per disk: ``contact_slots`` (numerics.contact_slots), capped at what
+    these disks can need (a smaller table is faster: it fits the cache). The cap is the
+    packing bound of :func:`neighbour_bound`, a function of the radii only (so a resumed run
+    gets the table shape of its checkpoint), unless the disks ``pos``, ``radius`` already break
+    it (user disks that start overlapping): then the most neighbours a disk has now, plus one.
+    """
+    bound = neighbour_bound(r_min, float(np.max(radius)), skin, overlap_ratio)
+    i, j, _ = touching_pairs(pos, radius, skin)
+    now = int(np.max(np.bincount(np.concatenate([i, j]), minlength=1)))
+    return min(contact_slots, bound if now <= bound else now + 1)
 
 
 @ti.data_oriented
 class ContactTable:
     """Neighbour slots (2, n, slots): ``partner``, ``xi`` (spring, m), ``f_pair`` (force on i
     from the partner, N; zero when not touching), ``touching``, ``sqrt_m_eff`` (kg^0.5, for
-    the dashpots); ``count`` (2, n); ``parity``
-    selects the current buffer. ``ref_pos`` (n): positions at the last build; ``n_builds``.
-    Walls (n, 3): ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the largest
-    delta / R of each disk's wall contacts at the last step (pair overlaps are measured by
-    the guard from positions, at check time only: tracking them per contact cost ~5 %)."""
+    the dashpots); ``count`` (2, n); ``parity`` selects the current buffer. ``ref_pos`` (n):
+    positions at the last build; ``n_builds``; ``need`` (0-d): a rebuild is due at the next
+    step. Walls (n, N_WALLS): ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the
+    largest delta / R of each disk's wall contacts at the last step (pair overlaps are
+    measured by the guard from positions, at check time only: tracking them per contact cost
+    ~5 %). ``kind``: :data:`HALF` or :data:`FULL` (compiled in)."""
 
-    def __init__(self, n: int, slots: int, real, pos_real):
+    def __init__(self, n: int, slots: int, kind: str, real, pos_real):
+        if kind not in (HALF, FULL):
+            raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
         self.n = n
         self.slots = slots
+        self.kind = kind
         # One array per attribute: measured faster than one record per slot at 36,000 disks
         # (streams from L3), slower at 3,600 with 16 slots; the table's size matters more.
         self.partner = ti.field(ti.i32, shape=(2, n, slots))
@@ -82,6 +84,7 @@ class ContactTable:
         self.parity = ti.field(ti.i32, shape=())
         self.ref_pos = ti.Vector.field(2, pos_real, shape=n)
         self.n_builds = ti.field(ti.i32, shape=())
+        self.need = ti.field(ti.i32, shape=())
         self.wall_xi = ti.Vector.field(2, real, shape=(n, N_WALLS))
         self.wall_f = ti.Vector.field(2, real, shape=(n, N_WALLS))
         self.wall_on = ti.field(ti.i32, shape=(n, N_WALLS))
@@ -89,7 +92,8 @@ class ContactTable:
 
     @ti.func
     def old_spring(self, old, i, j):
-        """The spring of pair (i, j) in buffer ``old``, or zero if it is not listed there."""
+        """The spring of pair (i, j) in buffer ``old`` as i's list holds it, or zero if it is
+        not listed there."""
         xi = ti.Vector.zero(self.xi.dtype, 2)
         for k in range(ti.min(self.count[old, i], self.slots)):
             if self.partner[old, i, k] == j:
@@ -97,18 +101,48 @@ class ContactTable:
         return xi
 
     @ti.func
-    def build_disk(self, i, state, grid, flags, skin, half: ti.template()):
+    def _slot_of(self, buf, i, j):
+        """The slot of j in i's list in buffer ``buf``, or -1."""
+        found = -1
+        for k in range(ti.min(self.count[buf, i], self.slots)):
+            if self.partner[buf, i, k] == j:
+                found = k
+        return found
+
+    @ti.func
+    def _carry_either(self, old, new, i, slot, j):
+        """Slot ``slot`` of i in ``new`` takes pair (i, j)'s spring, force and touching flag
+        from i's list in ``old``, else from j's, negated (a half table holds the pair on one
+        side only; converting needs both). Not listed: an empty slot, apart."""
+        owner, k, sign = i, self._slot_of(old, i, j), 1.0
+        if k < 0:
+            owner, k, sign = j, self._slot_of(old, j, i), -1.0
+        xi = ti.Vector.zero(self.xi.dtype, 2)
+        f = ti.Vector.zero(self.xi.dtype, 2)
+        touching = 0
+        if k >= 0:
+            xi = sign * self.xi[old, owner, k]
+            f = sign * self.f_pair[old, owner, k]
+            touching = self.touching[old, owner, k]
+        self.xi[new, i, slot] = xi
+        self.f_pair[new, i, slot] = f
+        self.touching[new, i, slot] = touching
+
+    @ti.func
+    def build_disk(self, i, state, props, grid, flags, skin, carry_both: ti.template()):
         """List i's neighbours within ``skin`` into the other buffer, carrying the springs over;
-        with ``half`` only those j > i (each pair once, for the serial half loop: no branch on
-        the order in the force loop). Needs the grid binned with cells >= 2 R_max + skin.
-        Run for every disk, then flip."""
+        in a half table only those j > i (each pair once, for the half loop: no branch on the
+        order in the force loop). ``carry_both``: carry each pair's spring, force and touching
+        flag from whichever side lists it (a change of kind: the table is then complete
+        before any force pass). Needs the grid binned with cells >= 2 R_max + skin. Run for
+        every disk, then flip."""
         old = self.parity[None]
         new = 1 - old
         x_i = state.pos[i]
-        reach = state.radius[i] + skin
+        reach = props.radius[i] + skin
         count = 0
         lo = 0  # the half table lists only j > i
-        if ti.static(half):
+        if ti.static(self.kind == HALF):
             lo = i + 1
         cx, cy = grid.cell_coords(x_i)
         for dx, dy in ti.static(ti.ndrange((-1, 2), (-1, 2))):
@@ -117,16 +151,19 @@ class ContactTable:
                 c = ny * grid.nx + nx
                 for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
                     j = grid.sorted_ids[k]
-                    d = state.pos[j] - x_i
-                    r = reach + state.radius[j]
+                    d = separation(x_i, state.pos[j])
+                    r = reach + props.radius[j]
                     if j >= lo and j != i and d.dot(d) < r * r:
                         if count < self.slots:
-                            m_i, m_j = state.mass[i], state.mass[j]
+                            m_i, m_j = props.mass[i], props.mass[j]
                             self.partner[new, i, count] = j
-                            self.xi[new, i, count] = self.old_spring(old, i, j)
-                            # 1 = "stores due": the next force pass writes this slot
-                            # (zeros, if the carried spring's pair is apart by then).
-                            self.touching[new, i, count] = 1
+                            if ti.static(carry_both):
+                                self._carry_either(old, new, i, count, j)
+                            else:
+                                self.xi[new, i, count] = self.old_spring(old, i, j)
+                                # 1 = "stores due": the next force pass writes this slot
+                                # (zeros, if the carried spring's pair is apart by then).
+                                self.touching[new, i, count] = 1
                             self.sqrt_m_eff[new, i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
                         else:
                             flags.set(CONTACT_SLOTS, i)
@@ -134,191 +171,9 @@ class ContactTable:
         self.count[new, i] = ti.min(count, self.slots)
         self.ref_pos[i] = x_i
 
-
-@ti.func
-def wall_geometry(w: ti.template(), x, r, width, dtype: ti.template()):
-    """Unit normal from the disk towards wall w, and the overlap."""
-    n = ti.Vector([0.0, -1.0], dt=dtype)
-    delta = r - x[1]
-    if ti.static(w == 0):
-        n = ti.Vector([-1.0, 0.0], dt=dtype)
-        delta = r - x[0]
-    elif ti.static(w == 1):
-        n = ti.Vector([1.0, 0.0], dt=dtype)
-        delta = r - (width - x[0])
-    return n, delta
-
-
-@ti.func
-def body_and_wall_forces(i, state, table, p, model: ti.template()):
-    """Gravity, global damping, the external force, and the three walls' contacts on disk i.
-
-    Returns (force, torque, largest delta/R); updates the wall history of i."""
-    real = state.vel.dtype
-    x_i, v_i, w_i = state.pos[i], state.vel[i], state.omega[i]
-    r_i = ti.cast(state.radius[i], real)
-    m_i = state.mass[i]
-    force = m_i * ti.Vector([p.gx, p.gy]) + state.ext_force[i]
-    torque = ti.cast(0.0, real)
-    if ti.static(model.global_damping):
-        force -= p.gamma_t * m_i * v_i
-        if ti.static(model.rotation):
-            torque -= p.gamma_r * state.inertia[i] * w_i
-    worst = ti.cast(0.0, real)
-    for w in ti.static(range(N_WALLS)):
-        n_p, delta_p = wall_geometry(w, x_i, state.radius[i], p.width, state.pos.dtype)
-        if ti.static(w == 2):  # no floor over the orifice
-            if p.hole_x0 < x_i[0] < p.hole_x1:
-                delta_p = -1.0
-        if delta_p > 0:
-            n = ti.cast(n_p, real)
-            delta = ti.cast(delta_p, real)
-            v_rel = relative_velocity(v_i, ti.Vector.zero(real, 2), w_i, 0.0, r_i, 0.0, n)
-            xi_old = ti.Vector.zero(real, 2)
-            if ti.static(model.wall_law.friction):
-                if table.wall_on[i, w]:
-                    xi_old = table.wall_xi[i, w]
-            # A wall is body j of infinite mass: m_eff = m_i (sqrt_m[i] holds sqrt(m_i)).
-            s_m = state.sqrt_mass[i]
-            f, f_t, xi = contact_force(n, delta, v_rel, p.k_wall, p.c_wall * s_m, p.k_t,
-                                       p.c_t * s_m, p.mu_wall, xi_old, p.dt, model.wall_law)
-            force += f
-            if ti.static(model.rotation):
-                torque += r_i * cross2(n, f_t)
-            worst = ti.max(worst, delta / r_i)
-            if ti.static(model.wall_law.friction):
-                table.wall_xi[i, w] = xi
-            table.wall_f[i, w] = f
-            table.wall_on[i, w] = 1
-        elif table.wall_on[i, w]:  # the contact just opened (no writes for disks far away)
-            table.wall_xi[i, w] = ti.Vector.zero(real, 2)
-            table.wall_f[i, w] = ti.Vector.zero(real, 2)
-            table.wall_on[i, w] = 0
-    return force, torque, worst
-
-
-@ti.func
-def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, table, p, model: ti.template()):
-    """The contact of slot k of disk i (buffer ``cur``; i's position, velocity, spin and
-    radius passed in): (force on i, n, F_t on i, delta), updating the slot's spring, force and
-    touching flag. All zero, and the spring reset, if the pair is not touching."""
-    real = state.vel.dtype
-    j = table.partner[cur, i, k]
-    d = state.pos[j] - x_i
-    r_j = state.radius[j]
-    r_sum = r_i + r_j
-    dist2 = d.dot(d)
-    f = ti.Vector.zero(real, 2)
-    f_t = ti.Vector.zero(real, 2)
-    n = ti.Vector.zero(real, 2)
-    delta = ti.cast(0.0, real)
-    xi = ti.Vector.zero(real, 2)
-    touching = 0
-    if dist2 < r_sum * r_sum:
-        dist = ti.sqrt(dist2)
-        n = ti.cast(d * (1.0 / dist), real)
-        delta = ti.cast(r_sum - dist, real)
-        v_rel = state.vel[j] - v_i
-        if ti.static(model.rotation):
-            v_rel = relative_velocity(v_i, state.vel[j], w_i, state.omega[j],
-                                      ti.cast(r_i, real), ti.cast(r_j, real), n)
-        s_m = table.sqrt_m_eff[cur, i, k]  # sqrt(m_i m_j / (m_i + m_j)), set at the build
-        xi_old = ti.Vector.zero(real, 2)
-        if ti.static(model.pair_law.friction):
-            xi_old = table.xi[cur, i, k]
-        f, f_t, xi = contact_force(n, delta, v_rel, p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m,
-                                   p.mu, xi_old, p.dt, model.pair_law)
-        touching = 1
-    # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
-    # a settled pile are never touching).
-    if touching or table.touching[cur, i, k]:
-        if ti.static(model.pair_law.friction):
-            table.xi[cur, i, k] = xi
-        table.f_pair[cur, i, k] = f
-        table.touching[cur, i, k] = touching
-    return j, f, n, f_t, delta
-
-
-@ti.func
-def gather_forces(i, state, table, p, model: ti.template()):
-    """All forces on disk i from its own slots (parallel-safe: writes only i's entries)."""
-    real = state.vel.dtype
-    if state.active[i]:
-        force, torque, worst = body_and_wall_forces(i, state, table, p, model)
-        cur = table.parity[None]
-        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], state.radius[i]
-        r_i = ti.cast(r_p, real)
-        for k in range(table.count[cur, i]):
-            _j, f, n, f_t, _delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, table,
-                                               p, model)
-            force += f
-            if ti.static(model.rotation):
-                torque += r_i * cross2(n, f_t)
-        state.force[i] = force
-        state.torque[i] = torque
-        table.max_overlap[i] = worst
-    else:
-        _park(i, state, table)
-
-
-@ti.func
-def half_body_forces(i, state, table, p, model: ti.template()):
-    """First pass of the half loop: body and wall forces of disk i, overwriting its totals."""
-    if state.active[i]:
-        force, torque, worst = body_and_wall_forces(i, state, table, p, model)
-        state.force[i] = force
-        state.torque[i] = torque
-        table.max_overlap[i] = worst
-    else:
-        _park(i, state, table)
-
-
-@ti.func
-def half_pair_forces(i, state, table, p, model: ti.template(), team: ti.template(), t,
-                     own_end):
-    """Second pass of the half loop: the pairs (i, j > i) of a half table, added to i and
-    subtracted from j. ``team`` :data:`NO_TEAM`: serial use only (plain += on j's totals). A
-    :class:`~taichi_dem.team.Team`: thread t owns the disks below ``own_end`` (and i); j's
-    share goes to j if t owns it, else to ``team.cross_*[t, j]`` for j's owner to fold."""
-    real = state.vel.dtype
-    if state.active[i]:
-        cur = table.parity[None]
-        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], state.radius[i]
-        r_i = ti.cast(r_p, real)
-        # i's totals accumulate in registers; j's go straight to memory (j != i, j > i).
-        force = ti.Vector.zero(real, 2)
-        torque = ti.cast(0.0, real)
-        for k in range(table.count[cur, i]):  # a half table: every slot has j > i
-            j, f, n, f_t, delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, table, p,
-                                             model)
-            if delta > 0:
-                force += f
-                tau_j = ti.cast(0.0, real)
-                if ti.static(model.rotation):
-                    tau = cross2(n, f_t)
-                    torque += r_i * tau
-                    tau_j = ti.cast(state.radius[j], real) * tau
-                if ti.static(not team.split):
-                    state.force[j] = state.force[j] - f
-                    if ti.static(model.rotation):
-                        state.torque[j] = state.torque[j] + tau_j
-                else:
-                    if j < own_end:
-                        state.force[j] = state.force[j] - f
-                        if ti.static(model.rotation):
-                            state.torque[j] = state.torque[j] + tau_j
-                    else:
-                        team.cross_force[t, j] = team.cross_force[t, j] - f
-                        if ti.static(model.rotation):
-                            team.cross_torque[t, j] = team.cross_torque[t, j] + tau_j
-        state.force[i] = state.force[i] + force
-        state.torque[i] = state.torque[i] + torque
-
-
-@ti.func
-def _park(i, state, table):
-    state.force[i] = ti.Vector.zero(state.force.dtype, 2)
-    state.torque[i] = 0.0
-    table.max_overlap[i] = 0.0
-    for w in ti.static(range(N_WALLS)):
-        table.wall_on[i, w] = 0
+    @ti.func
+    def flip(self):
+        """Make the buffer just built the current one."""
+        self.parity[None] = 1 - self.parity[None]
+        self.n_builds[None] = self.n_builds[None] + 1
+        self.need[None] = 0

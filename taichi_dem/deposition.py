@@ -88,19 +88,11 @@ def preflight(cfg: SceneConfig, opts: Options):
 
     Returns the disks (so a particle file is read once)."""
     from .scene import initial_disks, mass_and_inertia
-    from .stability import critical_step
+    from .stability import check_time_step
 
     check_options(opts)
     disks = initial_disks(cfg)
-    mass, _ = mass_and_inertia(disks.radius, cfg.material)
-    limit = critical_step(cfg.material, mass)
-    ratio = cfg.run.dt / limit.dt_crit
-    if ratio > 1.0 and not cfg.run.allow_unstable_dt:
-        raise ConfigError(
-            f"run.dt = {cfg.run.dt:g} s: exceeds the critical step 2/w_max = "
-            f"{limit.dt_crit:.3g} s of the stiffest contact ({limit.mode}), dt/dt_crit = "
-            f"{ratio:.2f}; lower run.dt below {limit.dt_crit:.3g} s (0.3 dt_crit is a safe "
-            f"margin) or set run.allow_unstable_dt = true")
+    check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0])
     return disks
 
 

@@ -1,8 +1,10 @@
 """Uniform cell grid built by counting sort (count, prefix sum, scatter): O(N), every backend.
 
-Cells are at least one largest diameter wide, so every contact of a disk lies in its own
-cell or one of the eight around it. A disk outside the gridded domain sets a flag that the
-driver turns into an error; the cell index is clamped only to keep memory accesses safe.
+Cells are at least one largest diameter (plus the skin) wide, so every contact of a disk lies
+in its own cell or one of the eight around it; a box narrower than that is one column of
+cells (a column one disk wide is a real scene). A disk outside the gridded domain sets a flag
+that the driver turns into an error; the cell index is clamped only to keep memory accesses
+safe.
 """
 
 from __future__ import annotations
@@ -26,7 +28,12 @@ class CellGrid:
         self.ny = max(1, math.floor(height / min_cell))
         self.cell_w = width / self.nx
         self.cell_h = height / self.ny
-        assert self.cell_w >= min_cell and self.cell_h >= min_cell
+        # A box narrower (or lower) than one cell has a single column (row) of cells: every
+        # pair is then in the same column, so a cell narrower than min_cell misses nothing.
+        if not ((self.nx == 1 or self.cell_w >= min_cell)
+                and (self.ny == 1 or self.cell_h >= min_cell)):
+            raise ValueError(f"cells {self.cell_w:g} x {self.cell_h:g} m are smaller than "
+                             f"{min_cell:g} m")  # cannot happen: nx = floor(width / min_cell)
         self.n_cells = self.nx * self.ny
         self.box = box
         self.deterministic = deterministic

@@ -34,10 +34,14 @@ unused angle). The tangential spring xi is integrated by the contact law itself,
 xi += v_t dt with the velocity the forces see: second order with ``verlet``, ``pverlet`` and
 ``euler`` (it is their drift), first order with ``gear5`` (not its fourth-order predictor).
 
-Gear's derivatives live in ``state.acc, jerk, snap`` (and ``ang_acc, ang_jerk, ang_snap``),
-unscaled (m/s^2, m/s^3, m/s^4), so a change of dt between calls needs no rescaling.
-``state.gear_ready`` is 0 after ``load``: the first predictor then takes the acceleration from
-the primed forces (jerk and snap start at zero) instead of starting from rest.
+Gear's derivatives live in a :class:`~taichi_dem.state.GearState` (``acc, jerk, snap``,
+``ang_acc, ang_jerk, ang_snap``), allocated only when gear5 runs, unscaled (m/s^2, m/s^3,
+m/s^4), so a change of dt between calls needs no rescaling. ``gear.ready`` is 0 after
+``load``: the first predictor then takes the acceleration from the primed forces (jerk and
+snap start at zero) instead of starting from rest.
+
+Every function takes the disk's ``state`` (what moves), ``props`` (mass and inertia) and
+``gear`` (Gear's derivatives, or :class:`~taichi_dem.state.NoGear`).
 """
 
 import taichi as ti
@@ -63,82 +67,82 @@ def _drift(i, state, h):
 
 
 @ti.func
-def _kick(i, state, h, rotation: ti.template()):
-    state.vel[i] = state.vel[i] + h * state.force[i] * state.inv_mass[i]
+def _kick(i, state, props, h, rotation: ti.template()):
+    state.vel[i] = state.vel[i] + h * state.force[i] * props.inv_mass[i]
     if ti.static(rotation):
-        state.omega[i] = state.omega[i] + h * state.torque[i] * state.inv_inertia[i]
+        state.omega[i] = state.omega[i] + h * state.torque[i] * props.inv_inertia[i]
 
 
 @ti.func
-def _gear_predict(i, state, dt, rotation: ti.template()):
+def _gear_predict(i, state, props, gear, dt, rotation: ti.template()):
     """Taylor predictor: x, v, a, a', a'' at t + dt from their values at t."""
-    if state.gear_ready[i] == 0:  # first step after load: a = F/m of the primed forces
-        state.acc[i] = state.force[i] * state.inv_mass[i]
-        state.jerk[i] = ti.Vector.zero(state.vel.dtype, 2)
-        state.snap[i] = ti.Vector.zero(state.vel.dtype, 2)
+    if gear.ready[i] == 0:  # first step after load: a = F/m of the primed forces
+        gear.acc[i] = state.force[i] * props.inv_mass[i]
+        gear.jerk[i] = ti.Vector.zero(state.vel.dtype, 2)
+        gear.snap[i] = ti.Vector.zero(state.vel.dtype, 2)
         if ti.static(rotation):
-            state.ang_acc[i] = state.torque[i] * state.inv_inertia[i]
-            state.ang_jerk[i] = 0.0
-            state.ang_snap[i] = 0.0
-        state.gear_ready[i] = 1
-    a, b, c = state.acc[i], state.jerk[i], state.snap[i]
+            gear.ang_acc[i] = state.torque[i] * props.inv_inertia[i]
+            gear.ang_jerk[i] = 0.0
+            gear.ang_snap[i] = 0.0
+        gear.ready[i] = 1
+    a, b, c = gear.acc[i], gear.jerk[i], gear.snap[i]
     step = dt * (state.vel[i] + dt * (a / 2.0 + dt * (b / 6.0 + dt * c / 24.0)))
     state.pos[i] = state.pos[i] + ti.cast(step, state.pos.dtype)
     state.vel[i] = state.vel[i] + dt * (a + dt * (b / 2.0 + dt * c / 6.0))
-    state.acc[i] = a + dt * (b + dt * c / 2.0)
-    state.jerk[i] = b + dt * c
+    gear.acc[i] = a + dt * (b + dt * c / 2.0)
+    gear.jerk[i] = b + dt * c
     if ti.static(rotation):
-        al, bl, cl = state.ang_acc[i], state.ang_jerk[i], state.ang_snap[i]
+        al, bl, cl = gear.ang_acc[i], gear.ang_jerk[i], gear.ang_snap[i]
         state.omega[i] = state.omega[i] + dt * (al + dt * (bl / 2.0 + dt * cl / 6.0))
-        state.ang_acc[i] = al + dt * (bl + dt * cl / 2.0)
-        state.ang_jerk[i] = bl + dt * cl
+        gear.ang_acc[i] = al + dt * (bl + dt * cl / 2.0)
+        gear.ang_jerk[i] = bl + dt * cl
 
 
 @ti.func
-def _gear_correct(i, state, dt, rotation: ti.template()):
+def _gear_correct(i, state, props, gear, dt, rotation: ti.template()):
     """Corrector: the error of the predicted acceleration, da = F/m - a_p, corrects every
     scaled derivative r_k = dt^k x^(k) / k! by c_k dt^2 da / 2."""
     c0, c1, _, c3, c4 = ti.static(GEAR5)
-    da = state.force[i] * state.inv_mass[i] - state.acc[i]
+    da = state.force[i] * props.inv_mass[i] - gear.acc[i]
     state.pos[i] = state.pos[i] + ti.cast(c0 * dt * dt / 2.0 * da, state.pos.dtype)
     state.vel[i] = state.vel[i] + c1 * dt / 2.0 * da
-    state.acc[i] = state.acc[i] + da  # c2 = 1: the acceleration of the forces just computed
-    state.jerk[i] = state.jerk[i] + (3.0 * c3 / dt) * da
-    state.snap[i] = state.snap[i] + (12.0 * c4 / (dt * dt)) * da
+    gear.acc[i] = gear.acc[i] + da  # c2 = 1: the acceleration of the forces just computed
+    gear.jerk[i] = gear.jerk[i] + (3.0 * c3 / dt) * da
+    gear.snap[i] = gear.snap[i] + (12.0 * c4 / (dt * dt)) * da
     if ti.static(rotation):
-        dal = state.torque[i] * state.inv_inertia[i] - state.ang_acc[i]
+        dal = state.torque[i] * props.inv_inertia[i] - gear.ang_acc[i]
         state.omega[i] = state.omega[i] + c1 * dt / 2.0 * dal
-        state.ang_acc[i] = state.ang_acc[i] + dal
-        state.ang_jerk[i] = state.ang_jerk[i] + (3.0 * c3 / dt) * dal
-        state.ang_snap[i] = state.ang_snap[i] + (12.0 * c4 / (dt * dt)) * dal
+        gear.ang_acc[i] = gear.ang_acc[i] + dal
+        gear.ang_jerk[i] = gear.ang_jerk[i] + (3.0 * c3 / dt) * dal
+        gear.ang_snap[i] = gear.ang_snap[i] + (12.0 * c4 / (dt * dt)) * dal
 
 
 @ti.func
-def before_forces(i, state, p, integrator: ti.template(), rotation: ti.template()):
+def before_forces(i, state, props, gear, p, integrator: ti.template(), rotation: ti.template()):
     """Move disk i to where the forces are evaluated (reads force/torque of the last
     evaluation; writes pos, vel, omega and, for gear5, the derivatives)."""
     ti.static_assert(integrator in _VELOCITY_ONLY or integrator == "gear5",
                      "unknown integrator")
     if ti.static(integrator == "verlet"):
-        _kick(i, state, 0.5 * p.dt, rotation)
+        _kick(i, state, props, 0.5 * p.dt, rotation)
         _drift(i, state, p.dt)
     elif ti.static(integrator == "euler"):
         _drift(i, state, p.dt)
     elif ti.static(integrator == "pverlet"):
         _drift(i, state, 0.5 * p.dt)
     else:
-        _gear_predict(i, state, p.dt, rotation)
+        _gear_predict(i, state, props, gear, p.dt, rotation)
 
 
 @ti.func
-def after_forces(i, state, p, integrator: ti.template(), rotation: ti.template()):
+def after_forces(i, state, props, gear, p, integrator: ti.template(), rotation: ti.template()):
     """Finish the step of disk i with the forces just evaluated."""
     if ti.static(integrator == "verlet"):
-        _kick(i, state, 0.5 * p.dt, rotation)
+        _kick(i, state, props, 0.5 * p.dt, rotation)
     elif ti.static(integrator == "euler"):
-        _kick(i, state, p.dt, rotation)
+        _kick(i, state, props, p.dt, rotation)
     elif ti.static(integrator == "pverlet"):
-        _kick(i, state, p.dt, rotation)
+        _kick(i, state, props, p.dt, rotation)
         _drift(i, state, 0.5 * p.dt)
     else:
-        _gear_correct(i, state, p.dt, rotation)
+        _gear_correct(i, state, props, gear, p.dt, rotation)

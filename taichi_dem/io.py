@@ -22,8 +22,8 @@ from .errors import ConfigError
 STATE_FORMAT = "taichi_dem.state"
 CHECKPOINT_FORMAT = "taichi_dem.checkpoint"
 FORMAT_VERSION = 1  # of final.npz
-CHECKPOINT_VERSION = 2  # 2: every Taichi field of the simulation (1: a hand-picked subset)
-FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<owner>.<name>
+CHECKPOINT_VERSION = 3  # 3: fields named by Simulation.fields(), the table kind (2: by attribute)
+FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<part>.<name>
 TMP_SUFFIX = ".tmp"
 
 
@@ -148,38 +148,20 @@ def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
 
 # -- checkpoints ----------------------------------------------------------------------------
 #
-# A checkpoint holds every Taichi field of the simulation verbatim (positions, velocities,
-# spins, forces, both buffers of the contact table with its tangential springs, the neighbour
-# table and the grid), so a resumed run repeats the arithmetic of the uninterrupted one, plus
-# the Python-side state (step, time, live material and gravity) and the configuration. Fields
-# are found by introspection, so a field the engine adds is saved with no change here.
-
-_OWNERS_SKIPPED = ("flags",)  # error flags: OK when a checkpoint is written; cleared on restore
-_TEAM = "team."  # fields of the team mode's threads (see restore)
-
-
-def live_fields(sim) -> dict[str, object]:
-    """``{"<owner>.<name>": field}`` for every Taichi field on ``sim`` (owner ``sim``) and on its
-    ``@ti.data_oriented`` parts (``state``, ``table``, ``grid``, ...)."""
-    from taichi.lang.field import Field
-
-    owners = [("sim", sim)] + [(k, v) for k, v in vars(sim).items()
-                               if getattr(type(v), "_data_oriented", False)
-                               and k not in _OWNERS_SKIPPED]
-    out = {}
-    for owner, obj in owners:
-        for name, value in vars(obj).items():
-            if isinstance(value, Field):
-                out[f"{owner}.{name}"] = value
-    return out
-
+# A checkpoint holds every Taichi field of the simulation verbatim (Simulation.fields():
+# positions, velocities, spins, forces, both buffers of the contact table with its tangential
+# springs, the grid, the walls), so a resumed run repeats the arithmetic of the uninterrupted
+# one, plus the host-side state (Simulation.run_state(): step, time, live material and
+# gravity), the contact table's kind and the configuration. A field the engine adds is saved
+# with no change here.
 
 def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
     """Everything a run needs to continue bit-identically on the same backend and mode.
 
     Holds: ``pos, vel, omega, radius`` (f64 copies, for readers), ``box``, ``step``, ``time``,
     ``gravity``, ``material_toml`` (the live material: set_material changes survive),
-    ``precision``, ``mode``, ``seed``, ``config_toml``, the format and version, every Taichi
+    ``precision``, ``mode``, ``table_kind`` (``half`` or ``full``), ``seed``,
+    ``config_toml``, the format and version, every Taichi
     field as ``field.<owner>.<name>``, and ``extra.<key>`` for the caller's own values
     (the deposition stores its movie and settle state there).
 
@@ -187,19 +169,19 @@ def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
     initial lattice (``run.seed``, stored as ``seed``), which a resume does not rebuild. So the
     seed is the whole RNG state.
     """
-    s = sim.state
+    s, rs = sim.state, sim.run_state()
     arrays = {
         "pos": s.pos.to_numpy().astype(np.float64), "vel": s.vel.to_numpy().astype(np.float64),
         "omega": s.omega.to_numpy().astype(np.float64),
-        "radius": s.radius.to_numpy().astype(np.float64),
-        "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(sim.step),
-        "time": np.float64(sim.time), "gravity": np.asarray(sim.gravity, dtype=np.float64),
+        "radius": sim.props.radius.to_numpy().astype(np.float64),
+        "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(rs.step),
+        "time": np.float64(rs.time), "gravity": np.asarray(rs.gravity, dtype=np.float64),
         "material_toml": np.asarray(to_toml(sim.cfg.replace(
-            material=dataclasses.asdict(sim.material)))),
+            material=dataclasses.asdict(rs.material)))),
         "precision": np.asarray(sim.rt.precision), "mode": np.asarray(sim.mode),
-        "seed": np.int64(sim.cfg.run.seed),
+        "table_kind": np.asarray(sim.table.kind), "seed": np.int64(sim.cfg.run.seed),
     }
-    for key, f in live_fields(sim).items():
+    for key, f in sim.fields().items():
         arrays[FIELD_PREFIX + key] = f.to_numpy()
     for key, value in (extra or {}).items():
         arrays["extra." + key] = np.asarray(value)
@@ -207,12 +189,14 @@ def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
 
 
 _CHECKPOINT_KEYS = {"pos": 2, "vel": 2, "omega": 1, "radius": 1, "box": 1, "step": 0,
-                    "time": 0, "gravity": 1, "material_toml": 0, "precision": 0, "mode": 0}
+                    "time": 0, "gravity": 1, "material_toml": 0, "precision": 0, "mode": 0,
+                    "table_kind": 0}
 
 
 def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
     """Read and check a checkpoint (format, version, keys, shapes, finite disks); text
-    scalars (``config_toml``, ``material_toml``, ``precision``, ``mode``) come back as str."""
+    scalars (``config_toml``, ``material_toml``, ``precision``, ``mode``, ``table_kind``) come
+    back as str."""
     arrays = _load(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION)
     name = str(path)
     for key, ndim in _CHECKPOINT_KEYS.items():
@@ -220,7 +204,7 @@ def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
         if a is None or a.ndim != ndim:
             raise ConfigError(f"{name!r}: checkpoint lacks {key!r} or has it in the wrong shape "
                               f"({'missing' if a is None else a.shape}): the file is damaged")
-    for key in ("material_toml", "precision", "mode"):
+    for key in ("material_toml", "precision", "mode", "table_kind"):
         arrays[key] = str(_scalar(arrays, key, "U", path))
     n = arrays["radius"].shape[0]
     for key, shape in (("pos", (n, 2)), ("vel", (n, 2)), ("omega", (n,)), ("box", (2,)),
@@ -239,41 +223,22 @@ def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def restore(sim, ck: dict[str, np.ndarray]) -> None:
-    """Overwrite a freshly built Simulation (same config and disks) with a checkpoint."""
+    """Overwrite a freshly built Simulation (same config and disks) with a checkpoint. A
+    checkpoint of another mode (its table of the other kind) is converted: the continuation
+    then differs from an uninterrupted run by round-off (another summation order), not in
+    the physics."""
+    from .simulation import RunState
+
     if ck["pos"].shape[0] != sim.n:
         raise ConfigError(f"checkpoint holds {ck['pos'].shape[0]} disks, the scene {sim.n}")
     if str(ck["precision"]) != sim.rt.precision:
         raise ConfigError(f"checkpoint was written in precision {str(ck['precision'])!r}; "
                           f"resume with --precision {str(ck['precision'])}")
-    fields = live_fields(sim)
-    saved = {k[len(FIELD_PREFIX):] for k in ck if k.startswith(FIELD_PREFIX)}
-    # The team's fields (team mode only) are its work split and barrier state: restored when
-    # the checkpoint ran the same team (for a bit-identical resume), skipped when it ran
-    # another mode or thread count (then the sums, hence round-off, differ anyway).
-    team = {k for k in fields if k.startswith(_TEAM)}
-    same_team = team and all(FIELD_PREFIX + k in ck and ck[FIELD_PREFIX + k].shape
-                             == fields[k].shape for k in team)
-    fields = {k: f for k, f in fields.items() if same_team or k not in team}
-    saved = {k for k in saved if not k.startswith(_TEAM) or (same_team and k in team)}
-    if saved != set(fields):
-        missing, unknown = sorted(set(fields) - saved), sorted(saved - set(fields))
-        raise ConfigError(
-            f"checkpoint fields differ from this engine's (missing {missing}, unknown "
-            f"{unknown}): it was written by taichi_dem {str(ck.get('taichi_dem_version', '?'))}"
-            f" with another layout; resume it with that version")
-    for key, f in fields.items():
-        a = ck[FIELD_PREFIX + key]
-        want = f.to_numpy()
-        if a.shape != want.shape or a.dtype != want.dtype:
-            raise ConfigError(f"checkpoint field {key} is {a.dtype} {a.shape}, this scene needs "
-                              f"{want.dtype} {want.shape} (another configuration or precision)")
-    for key, f in fields.items():
-        f.from_numpy(ck[FIELD_PREFIX + key])
-    sim.step = int(ck["step"])
-    sim.time = float(ck["time"])
-    sim.gravity = tuple(float(g) for g in ck["gravity"])
-    sim.material = loads_toml(str(ck["material_toml"])).material
-    sim.flags.clear()
+    fields = {k[len(FIELD_PREFIX):]: v for k, v in ck.items() if k.startswith(FIELD_PREFIX)}
+    sim.load_fields(fields, str(ck["table_kind"]))
+    sim.restore_run_state(RunState(int(ck["step"]), float(ck["time"]),
+                                   tuple(float(g) for g in ck["gravity"]),
+                                   loads_toml(str(ck["material_toml"])).material))
 
 
 def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:

@@ -1,12 +1,13 @@
 """Reductions over the fields (energies, overlaps, NaN count) and NumPy contact lists."""
 
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
 
-from .contacts import N_WALLS
+from .geometry import pair_overlap
 
 
 @dataclass(frozen=True)
@@ -17,7 +18,7 @@ class Guard:
     max_speed: float  # m/s
 
 
-def build_guard(state, table, wide=ti.f64):
+def build_guard(state, props, table, wide=ti.f64):
     """A callable returning :class:`Guard` from one kernel launch and one small copy.
 
     ``wide``: the accumulation type: f64 where the backend has f64 atomics (CPU, CUDA), f32
@@ -35,20 +36,19 @@ def build_guard(state, table, wide=ti.f64):
             v = ti.cast(state.vel[i], wide)
             w = ti.cast(state.omega[i], wide)
             x = ti.cast(state.pos[i], wide)
-            ke = ti.cast(0.5 * state.mass[i] * v.dot(v) + 0.5 * state.inertia[i] * w * w, wide)
+            ke = ti.cast(0.5 * props.mass[i] * v.dot(v) + 0.5 * props.inertia[i] * w * w, wide)
             finite = ke == ke and ke < 1e300 and x.dot(x) == x.dot(x) and x.dot(x) < 1e300
             if finite:
                 ti.atomic_add(out[0], ke)
                 ti.atomic_max(out[1], ti.cast(table.max_overlap[i], wide))
                 ti.atomic_max(out[3], v.norm())
                 cur = table.parity[None]
-                r_i = ti.cast(state.radius[i], wide)
+                r_i = ti.cast(props.radius[i], wide)
                 for k in range(table.count[cur, i]):
                     if table.touching[cur, i, k]:
                         j = table.partner[cur, i, k]
-                        r_j = ti.cast(state.radius[j], wide)
-                        d = ti.cast(state.pos[j], wide) - x
-                        delta = r_i + r_j - d.norm()
+                        r_j = ti.cast(props.radius[j], wide)
+                        delta = pair_overlap(x, ti.cast(state.pos[j], wide), r_i, r_j)
                         ti.atomic_max(out[1], delta / ti.min(r_i, r_j))
             else:
                 ti.atomic_add(out[2], 1.0)
@@ -95,4 +95,18 @@ def drop_parked(snap: dict[str, np.ndarray], active: np.ndarray) -> dict[str, np
     return out
 
 
-assert N_WALLS == 3
+
+def trimmed_ke_per_disk(state, props, trim: float) -> float:
+    """Mean kinetic energy (J) of the active disks, the fastest ``trim`` fraction left out:
+    the few floor disks that keep rolling (nothing in the paper's law resists rolling) and
+    rattlers would otherwise hold the settle test up."""
+    on = state.active.to_numpy().astype(bool)
+    if not on.any():
+        return 0.0
+    vel = state.vel.to_numpy().astype(np.float64)[on]
+    w = state.omega.to_numpy().astype(np.float64)[on]
+    mass = props.mass.to_numpy().astype(np.float64)[on]
+    inertia = props.inertia.to_numpy().astype(np.float64)[on]
+    ke = 0.5 * mass * np.sum(vel**2, axis=1) + 0.5 * inertia * w**2
+    keep = max(1, int(math.floor(len(ke) * (1.0 - trim))))
+    return float(np.mean(np.partition(ke, keep - 1)[:keep]))

@@ -1,6 +1,7 @@
 """The one wrapper around ``ti.init``: arch and precision are chosen here and nowhere else.
 
-Precision modes (FINDINGS.md: pure f32 cannot resolve the paper scene's overlaps at 1 m):
+Precision modes (pure f32 cannot resolve the paper scene's overlaps at 1 m: docs/MODEL.md,
+section 5.4; measured in docs/PERFORMANCE.md, paper scene):
 
 - ``f64``: everything in double precision (default);
 - ``mixed``: positions and contact geometry in f64, velocities, forces and history in f32;

@@ -36,20 +36,25 @@ class Disks:
         return len(self.radius)
 
 
+def inertia_factor(material: Material) -> float:
+    """I / (m R^2): 2/5 for a sphere, 1/2 for a disc (docs/MODEL.md, section 2.2)."""
+    return 0.4 if material.mass_model == "sphere" else 0.5
+
+
 def mass_and_inertia(radius: np.ndarray, material: Material) -> tuple[np.ndarray, np.ndarray]:
-    """Mass and moment of inertia per disk for the chosen mass model (MODEL.md section 3)."""
+    """Mass and moment of inertia per disk for the chosen mass model (docs/MODEL.md, section 2)."""
     r = np.asarray(radius, dtype=np.float64)
     if material.mass_model == "sphere":
         m = 4.0 / 3.0 * math.pi * material.density * r**3
-        return m, 0.4 * m * r**2
-    m = math.pi * material.density * r**2 * material.thickness
-    return m, 0.5 * m * r**2
+    else:
+        m = math.pi * material.density * r**2 * material.thickness
+    return m, inertia_factor(material) * m * r**2
 
 
 def lattice(cfg: SceneConfig) -> Disks:
     """Disks on a regular lattice with gaps, sizes shuffled, random initial velocities.
 
-    MODEL.md section 1: exactly round(large_fraction * N) large disks; speeds uniform in
+    docs/MODEL.md, section 1: exactly round(large_fraction * N) large disks; speeds uniform in
     [0, max_initial_speed] in a uniformly random direction; one seeded generator for all.
     """
     p = cfg.packing
@@ -137,7 +142,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     """CSV with a header row; blank lines and lines starting with # are skipped. Line numbers
     in messages are the file's physical lines (1-based)."""
     name = str(path)
-    header, header_line, values, lines = None, 0, [], []
+    header, values, lines = None, [], []
     try:
         with path.open(newline="", encoding="utf-8-sig") as fh:
             reader = csv.reader(fh)
@@ -146,7 +151,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
                 if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
                     continue
                 if header is None:
-                    header, header_line = _csv_header(row, name, line), line
+                    header = _csv_header(row, name, line)
                     continue
                 values.append(_csv_row(row, header, name, line))
                 lines.append(line)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Material
+from .scene import inertia_factor
 
 
 class PrecisionWarning(UserWarning):
@@ -24,11 +25,6 @@ class StepLimit:
     dt_crit: float
 
 
-def _rot_factor(material: Material) -> float:
-    """R^2 m / I: 2.5 for a sphere (I = 2/5 m R^2), 2 for a disc (I = 1/2 m R^2)."""
-    return 2.5 if material.mass_model == "sphere" else 2.0
-
-
 def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
     """dt_crit = 2 / w_max over the stiffest contact: normal and tangential, pair and wall.
 
@@ -36,7 +32,7 @@ def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
     mass is 1 / (1/m_i + R_i^2/I_i + 1/m_j + R_j^2/I_j): the lightest disks bound it.
     """
     m = float(np.min(mass))
-    c = 1.0 + _rot_factor(material)
+    c = 1.0 + 1.0 / inertia_factor(material)  # m R^2 / I: 2.5 sphere, 2 disc
     modes = {
         "disk-disk normal": material.k_n / (m / 2.0),
         "disk-disk tangential": material.k_t / (m / (2.0 * c)),
@@ -77,3 +73,20 @@ def warn_precision(precision: str, box: tuple[float, float], overlap: float) -> 
             f"(use --precision f64 or mixed)", PrecisionWarning, stacklevel=3)
         return resolution
     return None
+
+
+def check_time_step(cfg, mass: np.ndarray) -> StepLimit:
+    """The scene's :class:`StepLimit`; ConfigError if run.dt exceeds it (unless
+    run.allow_unstable_dt). Called by the Simulation and, before Taichi starts, by the
+    deposition's preflight."""
+    from .errors import ConfigError
+
+    limit = critical_step(cfg.material, mass)
+    ratio = cfg.run.dt / limit.dt_crit
+    if ratio > 1.0 and not cfg.run.allow_unstable_dt:
+        raise ConfigError(
+            f"run.dt = {cfg.run.dt:g} s: exceeds the critical step 2/w_max = "
+            f"{limit.dt_crit:.3g} s of the stiffest contact ({limit.mode}), dt/dt_crit = "
+            f"{ratio:.2f}; lower run.dt below {limit.dt_crit:.3g} s (0.3 dt_crit is a safe "
+            f"margin) or set run.allow_unstable_dt = true")
+    return limit

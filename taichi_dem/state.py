@@ -1,10 +1,10 @@
-"""Particle state: one Taichi field per attribute. No physics here.
+"""The disks' fields: time-varying state, per-disk constants, and Gear's derivatives apart.
 
-Each attribute is its own field (struct of arrays to the code), but where in memory they lie is
-a Taichi placement choice: with ``layout="grouped"`` (default) the attributes a contact reads of
-its partner (position, velocity, spin, radius) share one dense SNode, so they sit in one cache
-line per disk, and the totals a contact adds to (force, torque) share another. ``"soa"``
-places every field on its own. Measured on the paper scene: see README, Performance.
+No physics here. Each attribute is its own field (struct of arrays to the code), but where in
+memory they lie is a Taichi placement choice: with ``layout="grouped"`` (default) what a
+contact reads of its partner (position, velocity, spin, radius) shares one dense SNode, so it
+sits in one cache line per disk, and the totals a contact adds to (force, torque) share
+another. ``"soa"`` places every field on its own. Measured: docs/PERFORMANCE.md.
 """
 
 from __future__ import annotations
@@ -15,84 +15,133 @@ import taichi as ti
 from .runtime import Runtime
 
 
+def taichi_fields(obj) -> dict[str, object]:
+    """``{name: field}`` of the Taichi fields that are attributes of ``obj``."""
+    from taichi.lang.field import Field
+
+    return {k: v for k, v in vars(obj).items() if isinstance(v, Field)}
+
+
 @ti.data_oriented
 class ParticleState:
-    """Per-disk fields, all of shape (n,).
+    """What changes as the disks move, all of shape (n,): pos (2, pos_real) m; vel (2, real)
+    m/s; omega (real) rad/s, counter-clockwise; force (2, real) N and torque (real) N m, the
+    totals of the last force evaluation; ext_force (2, real) N, an external force on each
+    disk (a mouse spring, a probe); active (i32): 0 parks a disk (not binned, not moved,
+    touching nothing), so disks can be removed and poured in without reallocating."""
 
-    pos (2, pos_real) m; vel (2, real) m/s; omega (real) rad/s, counter-clockwise;
-    force (2, real) N and torque (real) N m: the totals of the last force evaluation;
-    radius, mass, inertia and their inverses (real); ext_force (2, real) N, an external force
-    added to each disk (a mouse spring, a probe); active (i32): 0 parks a disk (not binned,
-    not moved, touching nothing), so disks can be removed and poured in without reallocating.
-    Gear predictor-corrector (``run.integrator = "gear5"``, only it reads or writes them):
-    acc, jerk, snap (2, real) m/s^2, m/s^3, m/s^4 and ang_acc, ang_jerk, ang_snap (real)
-    rad/s^2, rad/s^3, rad/s^4, the unscaled derivatives; gear_ready (i32) 0 until the first
-    predictor has taken the acceleration from the primed forces.
-    """
-
-    def __init__(self, n: int, rt: Runtime, layout: str = "grouped"):
+    def __init__(self, n: int, rt: Runtime, grouped: bool):
         self.n = n
-        self.rt = rt
         real, pos_real = rt.real, rt.pos_real
-        shape = None if layout == "grouped" else n
+        shape = None if grouped else n
         self.pos = ti.Vector.field(2, pos_real, shape=shape)
         self.vel = ti.Vector.field(2, real, shape=shape)
         self.omega = ti.field(real, shape=shape)
         self.force = ti.Vector.field(2, real, shape=shape)
         self.torque = ti.field(real, shape=shape)
-        # Geometry is needed at position precision so overlaps R_i + R_j - r keep their digits.
-        self.radius = ti.field(pos_real, shape=shape)
-        if layout == "grouped":
-            ti.root.dense(ti.i, n).place(self.pos, self.vel, self.omega, self.radius)
-            ti.root.dense(ti.i, n).place(self.force, self.torque)
-        self.mass = ti.field(real, shape=n)
-        self.inv_mass = ti.field(real, shape=n)
-        self.sqrt_mass = ti.field(real, shape=n)  # for wall dashpots, b = 2 zeta sqrt(k m)
-        self.inertia = ti.field(real, shape=n)
-        self.inv_inertia = ti.field(real, shape=n)
         self.ext_force = ti.Vector.field(2, real, shape=n)
         self.active = ti.field(ti.i32, shape=n)
-        # Gear's derivatives, each on its own: the other integrators never touch them.
+
+
+@ti.data_oriented
+class DiskProperties:
+    """What a disk is, set at load (and when a parked slot is reused), all of shape (n,):
+    radius (pos_real: overlaps R_i + R_j - r keep their digits), mass, inv_mass, sqrt_mass
+    (for the wall dashpots, b = 2 zeta sqrt(k m)), inertia, inv_inertia (real)."""
+
+    def __init__(self, n: int, rt: Runtime, grouped: bool):
+        self.n = n
+        real = rt.real
+        self.radius = ti.field(rt.pos_real, shape=None if grouped else n)
+        self.mass = ti.field(real, shape=n)
+        self.inv_mass = ti.field(real, shape=n)
+        self.sqrt_mass = ti.field(real, shape=n)
+        self.inertia = ti.field(real, shape=n)
+        self.inv_inertia = ti.field(real, shape=n)
+
+    def set(self, radius, mass, inertia, idx=None) -> None:
+        """Radius, mass and inertia (NumPy) of every disk, or of the slots ``idx``; the
+        inverses and sqrt(m) follow."""
+        real = _np(self.mass.dtype)
+        mass = np.asarray(mass, dtype=np.float64)
+        inertia = np.asarray(inertia, dtype=np.float64)
+        radius = np.asarray(radius, dtype=np.float64).astype(_np(self.radius.dtype))
+        values = ((self.radius, radius),
+                  (self.mass, mass.astype(real)), (self.inv_mass, (1.0 / mass).astype(real)),
+                  (self.sqrt_mass, np.sqrt(mass).astype(real)),
+                  (self.inertia, inertia.astype(real)),
+                  (self.inv_inertia, (1.0 / inertia).astype(real)))
+        for field, v in values:
+            set_rows(field, v, idx)
+
+
+@ti.data_oriented
+class GearState:
+    """Gear predictor-corrector's unscaled derivatives (``run.integrator = "gear5"`` only: no
+    other integrator allocates them): acc, jerk, snap (2, real) m/s^2, m/s^3, m/s^4; ang_acc,
+    ang_jerk, ang_snap (real) rad/s^2, rad/s^3, rad/s^4; ready (i32) 0 until the first
+    predictor has taken the acceleration from the primed forces."""
+
+    def __init__(self, n: int, rt: Runtime):
+        real = rt.real
         self.acc = ti.Vector.field(2, real, shape=n)
         self.jerk = ti.Vector.field(2, real, shape=n)
         self.snap = ti.Vector.field(2, real, shape=n)
         self.ang_acc = ti.field(real, shape=n)
         self.ang_jerk = ti.field(real, shape=n)
         self.ang_snap = ti.field(real, shape=n)
-        self.gear_ready = ti.field(ti.i32, shape=n)
+        self.ready = ti.field(ti.i32, shape=n)
 
-    def load(self, pos, vel, omega, radius, mass, inertia) -> None:
-        """Copy NumPy arrays in; forces and Gear's derivatives are zeroed (the driver recomputes
-        the forces; the first Gear predictor takes its acceleration from them)."""
-        self.pos.from_numpy(np.asarray(pos, dtype=_np(self.rt.pos_real)))
-        self.vel.from_numpy(np.asarray(vel, dtype=_np(self.rt.real)))
-        self.omega.from_numpy(np.asarray(omega, dtype=_np(self.rt.real)))
-        self.radius.from_numpy(np.asarray(radius, dtype=_np(self.rt.pos_real)))
-        mass = np.asarray(mass, dtype=np.float64)
-        inertia = np.asarray(inertia, dtype=np.float64)
-        real = _np(self.rt.real)
-        self.mass.from_numpy(mass.astype(real))
-        self.inv_mass.from_numpy((1.0 / mass).astype(real))
-        self.sqrt_mass.from_numpy(np.sqrt(mass).astype(real))
-        self.inertia.from_numpy(inertia.astype(real))
-        self.inv_inertia.from_numpy((1.0 / inertia).astype(real))
-        self.force.fill(0)
-        self.torque.fill(0)
-        self.ext_force.fill(0)
-        self.active.fill(1)
-        for f in (self.acc, self.jerk, self.snap, self.ang_acc, self.ang_jerk, self.ang_snap,
-                  self.gear_ready):
-            f.fill(0)
 
-    def to_numpy(self) -> dict[str, np.ndarray]:
-        """pos, vel, omega, radius, mass (float64 copies)."""
-        return {
-            "pos": self.pos.to_numpy().astype(np.float64),
-            "vel": self.vel.to_numpy().astype(np.float64),
-            "omega": self.omega.to_numpy().astype(np.float64),
-            "radius": self.radius.to_numpy().astype(np.float64),
-            "mass": self.mass.to_numpy().astype(np.float64),
-        }
+@ti.data_oriented
+class NoGear:
+    """The integrators' ``gear`` argument when gear5 does not run (it is never read)."""
+
+
+def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped"):
+    """(state, props, gear) for n disks; gear is a :class:`GearState` or :class:`NoGear`."""
+    grouped = layout == "grouped"
+    state = ParticleState(n, rt, grouped)
+    props = DiskProperties(n, rt, grouped)
+    if grouped:
+        ti.root.dense(ti.i, n).place(state.pos, state.vel, state.omega, props.radius)
+        ti.root.dense(ti.i, n).place(state.force, state.torque)
+    return state, props, (GearState(n, rt) if gear else NoGear())
+
+
+def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
+    """Copy NumPy arrays in; forces, external forces and Gear's derivatives are zeroed (the
+    driver recomputes the forces; the first Gear predictor takes its acceleration from
+    them); every disk active."""
+    pos_np, real = _np(state.pos.dtype), _np(state.vel.dtype)
+    state.pos.from_numpy(np.asarray(pos, dtype=pos_np))
+    state.vel.from_numpy(np.asarray(vel, dtype=real))
+    state.omega.from_numpy(np.asarray(omega, dtype=real))
+    props.set(radius, mass, inertia)
+    for f in (state.force, state.torque, state.ext_force):
+        f.fill(0)
+    state.active.fill(1)
+    for f in taichi_fields(gear).values():
+        f.fill(0)
+
+
+def to_numpy(state, props) -> dict[str, np.ndarray]:
+    """pos, vel, omega, radius, mass (float64 copies)."""
+    return {"pos": state.pos.to_numpy().astype(np.float64),
+            "vel": state.vel.to_numpy().astype(np.float64),
+            "omega": state.omega.to_numpy().astype(np.float64),
+            "radius": props.radius.to_numpy().astype(np.float64),
+            "mass": props.mass.to_numpy().astype(np.float64)}
+
+
+def set_rows(field, values, idx=None) -> None:
+    """field[idx] = values (all rows when idx is None), through one NumPy round trip."""
+    if idx is None:
+        field.from_numpy(np.ascontiguousarray(values))
+        return
+    a = field.to_numpy()
+    a[idx] = values
+    field.from_numpy(a)
 
 
 def _np(dtype) -> type:

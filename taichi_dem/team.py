@@ -1,6 +1,7 @@
 """A team of persistent CPU threads inside one kernel, met at spin barriers ("team" mode).
 
-Why: on this 2-core CPU each parallel top-level loop costs 45-85 us to dispatch (FINDINGS.md),
+Why: on a 2-core CPU each parallel top-level loop costs 45-85 us to dispatch (measured:
+docs/PERFORMANCE.md),
 as much as a whole step of the 3,600-disk scene, so the parallel mode cannot pay below tens of
 thousands of disks and the serial mode leaves a core idle. Here one kernel launch runs K steps
 on T threads that never return to the pool between phases: they meet at barriers built from
@@ -20,7 +21,11 @@ table build). In the half loop a pair's force goes to j directly when t owns j, 
 and the sums are in a fixed order, so a run is reproducible for a given thread count.
 """
 
+import warnings
+
 import taichi as ti
+
+from .errors import ConfigError
 
 STRIDE = 1024  # >= Taichi's largest adaptive CPU block (1024): one team member per task
 SPIN_LIMIT = 2_000_000_000  # spins (tens of seconds, not forever) before a barrier gives up
@@ -31,8 +36,6 @@ BAR, FAIL, SPINS = 16, 17, 18  # entries of Team.sync: arrivals, timed out, spin
 @ti.data_oriented
 class Team:
     """Sync fields of a T-thread team over n disks."""
-
-    split = True  # the half loop sends shares of other threads' disks to cross_force
 
     def __init__(self, threads: int, n: int, real):
         self.threads = int(threads)
@@ -75,6 +78,20 @@ class Team:
 
     def failed(self) -> bool:
         return bool(self.sync[FAIL])
+
+    @ti.func
+    def share(self, state, t, own_end, j, f, tau_j, rotation: ti.template()):
+        """The half loop's accumulator (forces.DirectSums on one thread): thread t adds the
+        reaction -f and torque tau_j of a pair to j if it owns j (j < own_end: the half table
+        has j > i >= the thread's first disk), else leaves them for j's owner to fold."""
+        if j < own_end:
+            state.force[j] = state.force[j] - f
+            if ti.static(rotation):
+                state.torque[j] = state.torque[j] + tau_j
+        else:
+            self.cross_force[t, j] = self.cross_force[t, j] - f
+            if ti.static(rotation):
+                self.cross_torque[t, j] = self.cross_torque[t, j] + tau_j
 
     @ti.func
     def fold(self, i, state):
@@ -139,3 +156,21 @@ def handshake(team: Team) -> bool:
     team.sync[FAIL] = 0
     team.sync[SPINS] = SPIN_LIMIT
     return bool(ok)
+
+
+def make_team(rt, n: int):
+    """A :class:`Team` of the CPU pool's threads over n disks, or None (with a warning when
+    the threads did not meet) where the team mode cannot run: then the serial mode runs."""
+    if not rt.is_cpu:
+        raise ConfigError(f"numerics.mode = 'team' runs on the CPU only (arch {rt.arch}); use "
+                          "'parallel' or 'auto'")
+    threads = rt.threads or ti.lang.impl.current_cfg().cpu_max_num_threads
+    if threads < 2:
+        return None
+    team = Team(threads, n, rt.real)
+    if not handshake(team):
+        warnings.warn(f"numerics.mode = 'team': the {threads} CPU threads did not meet within "
+                      "a second (a loaded machine?); running the serial mode", RuntimeWarning,
+                      stacklevel=4)
+        return None
+    return team

@@ -1,5 +1,5 @@
-"""Taichi on the CPU backend, initialised and reset around every test (FINDINGS.md: fields of
-an earlier init fail after ti.reset, so each test builds its own state)."""
+"""Taichi on the CPU backend, initialised and reset around every test (fields made before a
+ti.reset fail after it, so each test builds its own state)."""
 
 import matplotlib
 import pytest

@@ -28,5 +28,5 @@ def disks(pos, vel=None, radius=0.008, omega=None, box=(1.0, 1.0)):
 
 def in_contact_pair(sim) -> bool:
     p = sim.state.pos.to_numpy()
-    r = sim.state.radius.to_numpy()
+    r = sim.props.radius.to_numpy()
     return bool(np.linalg.norm(p[1] - p[0]) < r[0] + r[1])

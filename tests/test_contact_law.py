@@ -1,4 +1,4 @@
-"""Binary collisions against the analytic linear spring-dashpot (MODEL.md section 3).
+"""Binary collisions against the analytic linear spring-dashpot (docs/MODEL.md, 3.2, 3.6).
 
 Reference: a linear spring-dashpot contact is a damped oscillator in the overlap, w0 =
 sqrt(k/m_eff), w_d = w0 sqrt(1 - zeta^2). Without the force clamp it lasts pi/w_d =

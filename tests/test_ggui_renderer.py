@@ -15,8 +15,15 @@ import numpy as np
 import pytest
 
 from taichi_dem.errors import ConfigError
-from taichi_dem.render.ggui import (GGUIFrameRenderer, View, box_view, chain_widths,
-                                    colour_map, quad_vertices, segment_widths)
+from taichi_dem.render.ggui import (
+    GGUIFrameRenderer,
+    View,
+    box_view,
+    chain_widths,
+    colour_map,
+    quad_vertices,
+    segment_widths,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")

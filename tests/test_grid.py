@@ -16,7 +16,7 @@ def brute_force(pos, r, width):
     walls = set()
     for k, gap in enumerate((pos[:, 0] - r, width - pos[:, 0] - r, pos[:, 1] - r)):
         walls |= {(int(a), k) for a in np.flatnonzero(gap < 0)}
-    return set(zip(i.tolist(), j.tolist())), walls
+    return set(zip(i.tolist(), j.tolist(), strict=True)), walls
 
 
 @pytest.mark.parametrize("kind", ["dense", "edges", "bidisperse"])
@@ -46,8 +46,8 @@ def test_grid_matches_brute_force(rt, kind):
     s = sim.snapshot()
     pairs, walls = brute_force(pos, r, w)
     assert len(pairs) > 20
-    assert set(zip(s["contact_i"].tolist(), s["contact_j"].tolist())) == pairs
-    assert set(zip(s["wall_contact_i"].tolist(), s["wall_id"].tolist())) == walls
+    assert set(zip(s["contact_i"].tolist(), s["contact_j"].tolist(), strict=True)) == pairs
+    assert set(zip(s["wall_contact_i"].tolist(), s["wall_id"].tolist(), strict=True)) == walls
 
 
 def test_disk_leaving_domain_raises(rt):
@@ -80,6 +80,27 @@ def test_neighbour_table_never_misses_a_contact(rt, mode):
         sim.advance(37)
         s = sim.snapshot()
         pairs, walls = brute_force(s["pos"], s["radius"], 0.3)
-        assert set(zip(s["contact_i"].tolist(), s["contact_j"].tolist())) == pairs
-        assert set(zip(s["wall_contact_i"].tolist(), s["wall_id"].tolist())) == walls
+        assert set(zip(s["contact_i"].tolist(), s["contact_j"].tolist(), strict=True)) == pairs
+        assert set(zip(s["wall_contact_i"].tolist(), s["wall_id"].tolist(), strict=True)) == walls
     assert int(sim.table.n_builds[None]) > 20  # rebuilt every ~40 steps
+
+
+def test_a_column_one_disk_wide_is_one_column_of_cells(rt):
+    """A box narrower than one grid cell (largest diameter plus skin): one column of cells,
+    every contact found (against brute force), and the column settles under gravity with the
+    floor carrying the weight (no side wall touched: the box is 1.05 diameters wide)."""
+    r, n = 0.008, 6
+    width = 2.1 * r  # narrower than a cell, 2 r + skin: the grid used to refuse it
+    pos = np.stack([np.full(n, width / 2), r + 2 * r * np.arange(n) * (1 - 1e-7)], 1)
+    cfg = scene(run={"gravity": 9.81}, material={"gamma_t": 5.0})
+    sim = Simulation(cfg, rt, disks(pos, radius=r, box=(width, 0.3)))
+    assert sim.grid.nx == 1 and sim.grid.cell_w < 2 * r * (1 + cfg.numerics.skin)
+    pairs, walls = brute_force(pos, np.full(n, r), width)
+    s = sim.snapshot()
+    assert set(zip(s["contact_i"].tolist(), s["contact_j"].tolist(), strict=True)) == pairs
+    assert len(pairs) == n - 1
+    sim.advance(20_000)
+    s = sim.snapshot()
+    weight = 9.81 * s["mass"].sum()
+    assert set(s["wall_id"].tolist()) == {2}
+    assert s["wall_force"][:, 1].sum() == pytest.approx(weight, rel=1e-3)

@@ -131,12 +131,26 @@ def test_ensemble_reproduces_the_engine(rt, method):
 
 
 def test_load_zeroes_gear_derivatives(rt):
-    from taichi_dem.state import ParticleState
+    from taichi_dem import state
 
-    st = ParticleState(3, rt)
-    st.acc.fill(1.0)
-    st.gear_ready.fill(1)
+    st, props, gear = state.allocate(3, rt, gear=True)
+    gear.acc.fill(1.0)
+    gear.ready.fill(1)
     z = np.zeros(3)
-    st.load(np.zeros((3, 2)), np.zeros((3, 2)), z, z + 0.01, z + 1.0, z + 1.0)
-    for f in (st.acc, st.jerk, st.snap, st.ang_acc, st.ang_jerk, st.ang_snap, st.gear_ready):
+    state.load(st, props, gear, np.zeros((3, 2)), np.zeros((3, 2)), z, z + 0.01, z + 1.0,
+               z + 1.0)
+    for f in (gear.acc, gear.jerk, gear.snap, gear.ang_acc, gear.ang_jerk, gear.ang_snap,
+              gear.ready):
         assert not np.any(f.to_numpy())
+
+
+def test_gear_fields_exist_only_when_gear5_runs(rt):
+    from taichi_dem.simulation import Simulation
+    from taichi_dem.state import GearState, NoGear
+
+    cfg = scene(numerics={"mode": "serial"})
+    two = disks([[0.3, 0.5], [0.6, 0.5]])
+    assert isinstance(Simulation(cfg, rt, two).gear, NoGear)
+    sim = Simulation(cfg.replace(run={"integrator": "gear5", "dt": 1e-6}), rt, two)
+    assert isinstance(sim.gear, GearState)
+    assert any(k.startswith("gear.") for k in sim.fields())

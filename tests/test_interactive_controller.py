@@ -4,7 +4,6 @@ Two tiny scenes only (48 disks on a lattice with 20 spare slots; one disk in a b
 the kernels compile twice and come from Taichi's offline cache after that. No display needed.
 """
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -12,11 +11,9 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.config import damping_ratio_from_restitution
-from taichi_dem.interactive import Controller, contact_pressure
-from taichi_dem.interactive.controller import ORIFICE_PENDING
-from taichi_dem.interactive.window import KEYMAP, KEYS, Input, apply_action, read_script
 from taichi_dem.errors import ConfigError
-from taichi_dem.simulation import Simulation
+from taichi_dem.interactive import Controller, contact_pressure
+from taichi_dem.interactive.window import KEYMAP, KEYS, Input, apply_action, read_script
 
 from .helpers import disks, scene
 
@@ -225,12 +222,6 @@ def test_orifice_lets_disks_leave_cleanly(rt, tmp_path):
     ctl = lattice(rt, tmp_path, 500)
     for _ in range(100):
         ctl.frame()
-    if not hasattr(Simulation, "set_orifice"):
-        with pytest.raises(NotImplementedError, match=re.escape("set_orifice(x0, x1)")):
-            ctl.open_orifice()
-        ctl.toggle_orifice()  # the key: a message, no crash
-        assert ctl.message == ORIFICE_PENDING and ctl.orifice is None
-        pytest.xfail("engine orifice pending")
     ctl.open_orifice()
     x0, x1 = ctl.orifice
     assert x1 - x0 == pytest.approx(12 * ctl.r_max)

@@ -122,7 +122,8 @@ def _fake_checkpoint(path, **changes):
               "radius": np.full(2, 0.008), "box": np.ones(2), "step": np.int64(5),
               "time": np.float64(0.1), "gravity": np.array([0.0, -9.81]),
               "material_toml": np.asarray("x"), "precision": np.asarray("f64"),
-              "mode": np.asarray("serial"), "field.state.pos": np.zeros((2, 2))}
+              "mode": np.asarray("serial"), "table_kind": np.asarray("half"),
+              "field.state.pos": np.zeros((2, 2))}
     arrays.update(io._meta(io.CHECKPOINT_FORMAT, cfg, io.CHECKPOINT_VERSION))
     for k, v in changes.items():
         if v is None:

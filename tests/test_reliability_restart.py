@@ -192,7 +192,7 @@ def test_checkpoint_holds_every_field_and_the_history_matters(rt, tmp_path):
     sim.advance(6000)
     ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
     assert {k[len(io.FIELD_PREFIX):] for k in ck if k.startswith(io.FIELD_PREFIX)} \
-        == set(io.live_fields(sim))
+        == set(sim.fields())
     assert int(ck["step"]) == 6000 and int(ck["seed"]) == cfg.run.seed
     assert io.config_of(ck) == cfg and str(ck["taichi_dem_version"])
     springs = [k for k in ck if k.startswith(io.FIELD_PREFIX) and k.endswith("xi")]

@@ -3,10 +3,10 @@
 A *state* is a dict of NumPy arrays with the keys of ``docs/FORMATS.md`` (SI units). Missing
 contact keys are read as empty lists, so a state without contacts is valid input everywhere.
 
-The tail of the force PDF is the paper's Fig. 9b result (MODEL.md section 4): forces above the
+The tail of the force PDF is the paper's Fig. 9b result (docs/MODEL.md, 7.3): forces above the
 mean decay exponentially, P(f) ~ A exp(-beta f) with f = |F| / <|F|>. Because the mean force
 grows with depth under gravity, a global normalisation mixes scales and fattens the tail
-(FINDINGS.md); :func:`normalise_by_depth` removes that trend layer by layer.
+(docs/MODEL.md, 7.2); :func:`normalise_by_depth` removes that trend layer by layer.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..walls import N_WALLS, WALL_NAMES, wall_points
 
 # Default (empty) values for the contact keys, so states without contacts need not carry them.
 _EMPTY = {
@@ -25,7 +27,6 @@ _EMPTY = {
     "wall_force": np.zeros((0, 2)),
 }
 
-WALL_LEFT, WALL_RIGHT, WALL_BOTTOM = 0, 1, 2
 
 
 def state_array(state, key: str) -> np.ndarray:
@@ -45,24 +46,19 @@ def state_array(state, key: str) -> np.ndarray:
 def wall_contact_points(state) -> np.ndarray:
     """Contact point on the wall plane of each wall contact, shape (K, 2), m.
 
-    The point is the disk centre projected on the wall: (0, y) on the left wall, (W, y) on the
-    right wall with W = ``box[0]``, (x, 0) on the floor. It differs from "centre minus radius
+    The point is the disk centre projected on the wall's plane (:func:`taichi_dem.walls.
+    wall_points`): (0, y) on the left wall, (W, y) on the right wall with W = ``box[0]``,
+    (x, 0) on the floor. It differs from "centre minus radius
     along the normal" only by the overlap (about 1e-7 m in a settled pile).
     """
     wall_i = state_array(state, "wall_contact_i").astype(np.int64)
     wall_id = state_array(state, "wall_id").astype(np.int64)
     centres = np.asarray(state["pos"], dtype=float)[wall_i].reshape(-1, 2)
-    bad = ~np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM))
+    bad = (wall_id < 0) | (wall_id >= N_WALLS)
     if bad.any():
-        raise ValueError(
-            f"wall_id must be 0 (left), 1 (right) or 2 (bottom); got {np.unique(wall_id[bad])}"
-        )
-    points = centres.copy()
-    points[wall_id == WALL_LEFT, 0] = 0.0
-    if (wall_id == WALL_RIGHT).any():
-        points[wall_id == WALL_RIGHT, 0] = float(np.asarray(state["box"])[0])
-    points[wall_id == WALL_BOTTOM, 1] = 0.0
-    return points
+        names = ", ".join(f"{k} ({v})" for k, v in WALL_NAMES.items())
+        raise ValueError(f"wall_id must be one of {names}; got {np.unique(wall_id[bad])}")
+    return wall_points(wall_id, centres, state["box"])
 
 
 def force_magnitudes(state, include_walls: bool = True) -> tuple[np.ndarray, np.ndarray]:

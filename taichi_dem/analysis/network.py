@@ -1,6 +1,6 @@
 """The force network as line segments, its strong part, and its box-counting dimension.
 
-The paper (MODEL.md section 4) concludes that force chains are fractal without saying how it
+The paper (docs/MODEL.md, section 7.4) concludes that force chains are fractal without saying how it
 measured it. Here the network is the union of contact segments (centre to centre for a pair,
 centre to wall contact point for a wall contact), the *strong* network keeps the contacts with
 |F| above the mean, and its dimension is the slope of log N(s) against log(1/s), N(s) being the

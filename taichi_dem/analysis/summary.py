@@ -5,9 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from taichi_dem.analysis.forces import (
-    WALL_BOTTOM,
-    WALL_LEFT,
-    WALL_RIGHT,
     fit_exponential_tail,
     force_magnitudes,
     normalise_by_depth,
@@ -16,6 +13,7 @@ from taichi_dem.analysis.forces import (
 )
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
 from taichi_dem.analysis.structure import coordination, packing_fraction
+from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 
 _NAN = float("nan")
 

@@ -88,13 +88,11 @@ def read_scene(folder: str | Path):
 
 
 def field_bytes(sim) -> dict[str, int]:
-    """Bytes of every Taichi field of a Simulation (state, grid, contact table, flags)."""
+    """Bytes of every Taichi field of a Simulation (Simulation.fields())."""
     from taichi.lang.util import to_numpy_type
 
-    from ..io import live_fields
-
     out = {}
-    for key, f in live_fields(sim).items():
+    for key, f in sim.fields().items():
         n = int(np.prod(f.shape)) if f.shape else 1
         n *= int(np.prod(getattr(f, "n", 1) or 1)) * int(getattr(f, "m", 1) or 1)
         out[key] = n * to_numpy_type(f.dtype)().itemsize
@@ -156,8 +154,8 @@ def worker_main() -> None:
 def run_in_subprocess(job: TaichiJob, timeout: float | None = None) -> TaichiRun:
     """Run ``job`` in a fresh Python process (its own ``ti.init`` and thread count). The
     process's own wall and CPU time are measured from outside as well."""
-    code = ("import sys; sys.path.insert(0, %r); from taichi_dem.bench import worker_main; "
-            "worker_main()" % str(ROOT))
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); "
+            "from taichi_dem.bench import worker_main; worker_main()")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     before = os.times()
     t0 = time.perf_counter()
@@ -195,8 +193,9 @@ def engine_fingerprint() -> str:
     import hashlib
 
     h = hashlib.sha1()
-    for name in ("simulation.py", "contacts.py", "grid.py", "state.py", "integrate.py",
-                 "contact_law.py"):
+    for name in ("simulation.py", "phases.py", "schedules.py", "forces.py", "contacts.py",
+                 "geometry.py", "walls/fields.py", "grid.py", "state.py", "integrate.py",
+                 "contact_law.py", "team.py"):
         p = ROOT / "taichi_dem" / name
         if p.exists():
             h.update(p.read_bytes())

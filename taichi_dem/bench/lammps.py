@@ -4,7 +4,7 @@
 objects taichi_dem runs, so the two codes cannot drift apart; :func:`run` runs LAMMPS on them
 and parses its log. Nothing here needs Taichi.
 
-How taichi_dem's model (MODEL.md section 3, README) maps onto LAMMPS's GRANULAR package:
+How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's GRANULAR package:
 
 - 2D disks with the mass and inertia of spheres: ``dimension 2``, ``atom_style sphere``
   (LAMMPS gives a sphere of diameter d the mass 4/3 pi (d/2)^3 rho in 2D too) and
@@ -175,7 +175,8 @@ def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data
         "processors      * 1 1",
         f"read_data       {data_file}",
         "",
-        "# Contact law (MODEL.md 3): linear spring-dashpot, Cundall-Strack history, f_n >= 0.",
+        "# Contact law (taichi_dem docs/MODEL.md, 3): linear spring-dashpot, Cundall-Strack "
+        "history, f_n >= 0.",
         f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} {_g(lm.gamma_n)} "
         f"{_g(lm.gamma_t)} {_g(lm.mu)} 1" + (" limit_damping" if m.clamp_normal else ""),
         "pair_coeff      * *",

@@ -1,7 +1,8 @@
 """Benchmark piles: settled heaps of the paper's disks, any size, with no repetition.
 
-FINDINGS-style fact behind this module: a pile made of tiled copies of one small pile runs
-about 1.5x faster than a real one, because the branch predictor learns the repeat. So large
+The measured fact behind this module (docs/PERFORMANCE.md, "Benchmark piles"): a pile made
+of tiled copies of one small pile runs about 1.5x faster than a real one, because the branch
+predictor learns the repeat. So large
 benchmark piles are built here by a real sequential deposition, geometric rather than
 dynamic (a dynamic deposition of 1,000,000 disks would cost hours on two cores):
 

@@ -1,13 +1,13 @@
 """Where taichi_dem's time goes: each phase of a step timed on its own, on a settled pile.
 
-Micro-kernels call the engine's own ``ti.func``s (``half_body_forces``, ``half_pair_forces``,
-``gather_forces`` from contacts.py, ``before_forces`` / ``after_forces`` from integrate.py, the
-grid's and table's build functions) in the loop structure the engine uses for the mode:
+Micro-kernels call the engine's own phases (:class:`~taichi_dem.phases.Phases`: ``drift``,
+``rebuild_loops``, ``body_forces``, ``pair_forces``, ``all_forces``, ``kick``) in the loop
+structure the engine's schedule uses for the mode:
 
 - ``serial``: one kernel, a serialized outer loop of ``reps`` repetitions around the phase's
-  loops (as ``advance_serial`` runs K steps per launch);
-- ``parallel``: one launch per repetition, each loop of the phase a parallel task (as
-  ``step_parallel``), so the task dispatch the engine pays is counted.
+  loops (as the serial schedule runs K steps per launch);
+- ``parallel``: one launch per repetition, each loop of the phase a parallel task (as the
+  parallel schedule's step), so the task dispatch the engine pays is counted.
 
 Phases: ``drift`` (first half kick, drift and the skin test), ``rebuild check`` (the table
 rebuild's loops with rebuilding off: what every step pays), ``neighbour build`` (binning,
@@ -26,59 +26,23 @@ import time
 
 import taichi as ti
 
-from ..contacts import NO_TEAM, gather_forces, half_body_forces, half_pair_forces
-from ..integrate import after_forces, before_forces
-from ..io import live_fields
+from ..forces import DIRECT
 from ..simulation import Simulation
 
 TARGET_S = 0.4  # seconds per timing of a phase
 
 
 def _kernels(sim: Simulation):
-    """Micro-kernels of each phase: name -> callable(reps) running ``reps`` repetitions; and
-    the rebuild switch (a 0-d field: 1 rebuilds, 0 runs the loops with rebuilding off). The
-    phases call the engine's own functions (the rebuild: the simulation's bin and slot
-    passes, less the buffer flip, so it can repeat)."""
-    state, table = sim.state, sim.table
-    n = sim.n
-    P = sim.Params
-    integrator, model = sim.cfg.run.integrator, sim.model
-    half_skin2 = (sim.skin / 2.0) ** 2
-    enabled = ti.field(ti.i32, shape=())
-    moved = ti.field(ti.i32, shape=())
-    bin_disks, build_slots = sim._bin_disks, sim._build_slots
+    """Micro-kernels of each phase: name -> callable(reps) running ``reps`` repetitions. The
+    phases are the engine's own (:class:`~taichi_dem.phases.Phases`); the rebuild is the
+    binning and table build without the buffer flip, so it can repeat, run with a rebuild
+    due (``neighbour build``) or not (``rebuild check (off)``)."""
+    ph, n, P = sim.phases, sim.n, sim.Params
+    idle = ti.field(ti.i32, shape=())
+    direct = DIRECT
 
-    @ti.func
-    def drift(i, p):
-        if state.active[i]:
-            before_forces(i, state, p, integrator, model.rotation)
-            d = state.pos[i] - table.ref_pos[i]
-            if not d.dot(d) <= half_skin2:
-                moved[None] = 1
-
-    @ti.func
-    def body(i, p):
-        half_body_forces(i, state, table, p, model)
-
-    @ti.func
-    def pairs(i, p):
-        half_pair_forces(i, state, table, p, model, NO_TEAM, 0, 0)
-
-    @ti.func
-    def gather(i, p):
-        gather_forces(i, state, table, p, model)
-
-    @ti.func
-    def kick(i, p):
-        if state.active[i]:
-            after_forces(i, state, p, integrator, model.rotation)
-
-    @ti.func
-    def rebuild_loops():
-        bin_disks(enabled)
-        for i in range(n):
-            if enabled[None]:
-                build_slots(i)
+    def rebuild_run(kernel, on):
+        return lambda reps: kernel(reps, on)
 
     if sim.mode == "serial":
         def serial(per_disk):
@@ -91,23 +55,31 @@ def _kernels(sim: Simulation):
                         per_disk(i, p)
             return lambda reps: k(reps, sim.params())
 
+        @ti.func
+        def pairs(i, p):
+            ph.pair_forces(i, p, direct, 0, 0)
+
         @ti.kernel
-        def k_rebuild(reps: ti.i32):
+        def k_rebuild(reps: ti.i32, on: ti.i32):
+            ph.table.need[None] = on
             ti.loop_config(serialize=True)
             for _ in range(reps):
-                rebuild_loops()
+                ph.rebuild_loops(False)
 
         @ti.kernel
         def k_launch(reps: ti.i32, p: P):
-            moved[None] = reps
+            idle[None] = reps
 
         def launch(reps):  # one launch per repetition, as advance() pays per kernel call
             p = sim.params()
             for _ in range(reps):
                 k_launch(1, p)
 
-        return {"launch (empty kernel)": launch, "drift": serial(drift), "rebuild": k_rebuild,
-                "body+walls": serial(body), "pairs": serial(pairs), "kick": serial(kick)}, enabled
+        return {"launch (empty kernel)": launch, "drift": serial(ph.drift),
+                "rebuild check (off)": rebuild_run(k_rebuild, 0),
+                "neighbour build": rebuild_run(k_rebuild, 1),
+                "body+walls": serial(ph.body_forces), "pairs": serial(pairs),
+                "kick": serial(ph.kick)}
 
     serial_rebuild = sim.rt.is_cpu  # as the engine: a CPU rebuild is one serial task
 
@@ -129,27 +101,28 @@ def _kernels(sim: Simulation):
 
     @ti.kernel
     def p_launch(p: P):
-        moved[None] = 0
+        idle[None] = 0
 
     @ti.func
     def nothing(i, p):
-        if state.active[i] == -1:  # never: a parallel loop that does no work
-            moved[None] = 1
+        if ph.state.active[i] == -1:  # never: a parallel loop that does no work
+            idle[None] = 1
 
     @ti.kernel
-    def p_rebuild():
+    def p_rebuild(on: ti.i32):
+        ph.table.need[None] = on
         if ti.static(serial_rebuild):
             ti.loop_config(serialize=True)
             for _ in range(1):
-                rebuild_loops()
+                ph.rebuild_loops(False)
         else:
-            rebuild_loops()
+            ph.rebuild_loops(False)
 
     return {"launch (empty kernel)": repeat(p_launch, P),
             "dispatch (empty parallel loop)": parallel(nothing),
-            "drift": parallel(drift), "rebuild": repeat(p_rebuild),
-            "body+walls": parallel(body), "gather (body+walls+pairs)": parallel(gather),
-            "kick": parallel(kick)}, enabled
+            "drift": parallel(ph.drift), "rebuild check (off)": repeat(p_rebuild, 0),
+            "neighbour build": repeat(p_rebuild, 1), "body+walls": parallel(ph.body_forces),
+            "gather (body+walls+pairs)": parallel(ph.all_forces), "kick": parallel(ph.kick)}
 
 
 def _time(run, reps: int) -> tuple[float, float]:
@@ -186,14 +159,14 @@ def profile_phases(cfg, rt, disks) -> dict:
         return out
     sim = Simulation(cfg, rt, disks)
     sim.advance(10)  # compile the real step; the forces of the state are current
-    fields = live_fields(sim)
+    fields = sim.fields()
     saved = {k: f.to_numpy() for k, f in fields.items()}
 
     def restore():
         for k, f in fields.items():
             f.from_numpy(saved[k])
 
-    kernels, enabled = _kernels(sim)
+    kernels = _kernels(sim)
     out = {"n": sim.n, "mode": sim.mode, "precision": rt.precision, "threads": rt.threads,
            "phases_us": {}, "phases_cpu_us": {}}
 
@@ -208,14 +181,7 @@ def profile_phases(cfg, rt, disks) -> dict:
         out["phases_cpu_us"][name] = c * 1e6
 
     for name, run in kernels.items():
-        if name == "rebuild":
-            enabled[None] = 0
-            measure("rebuild check (off)", run)
-            enabled[None] = 1
-            measure("neighbour build", run)
-            enabled[None] = 0
-        else:
-            measure(name, run)
+        measure(name, run)
     if "gather (body+walls+pairs)" in out["phases_us"]:
         for key in ("phases_us", "phases_cpu_us"):
             d = out[key]

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import io
-from ..config import SceneConfig, damping_ratio_from_restitution
+from ..config import SceneConfig, damping_ratio_from_restitution, gravity_vector
 from ..errors import ConfigError, SimulationError
 from ..scene import initial_disks
 
@@ -33,9 +33,6 @@ DRAG_FORCE_MAX_G = 100.0  # the spring force is capped at this many weights of t
 ORIFICE_WIDTH_D = 6.0  # default orifice width in largest diameters (a silo flows above ~5 d)
 DRAIN_DEPTH_R = 2.0  # a disk this many largest radii below the floor has left: parked
 ESCAPE_MARGIN_R = 2.0  # a disk this many largest radii from the domain top is removed
-ORIFICE_PENDING = (
-    "the engine has no orifice yet: Simulation.set_orifice(x0, x1) is pending (see "
-    "docs/INTERACTIVE.md, 'Engine changes'); the floor stays closed")
 
 
 def default_steps_per_frame(n: int) -> int:
@@ -204,8 +201,7 @@ class Controller:
             sim.park(np.arange(self.n_scene, sim.n))
         io.restore(sim, ck)  # positions, velocities, forces, history, step, time
         sim.state.ext_force.fill(0)
-        if hasattr(sim, "request_rebuild"):  # a neighbour table: rebuild it from these disks
-            sim.request_rebuild()
+        sim.request_rebuild()  # the neighbour table of these disks
         self._active = sim.state.active.to_numpy().astype(bool)
         self.error, self.drained, self.escaped = None, 0, 0
         self.set_friction(self.friction)
@@ -231,8 +227,7 @@ class Controller:
         """Gravity turned from -y towards +x by ``degrees`` (as tilting the box the other
         way), same magnitude as the scene's."""
         a = float(np.clip(degrees, -90.0, 90.0))
-        g = self.cfg.run.gravity
-        self.sim.set_gravity(g * math.sin(math.radians(a)), -g * math.cos(math.radians(a)))
+        self.sim.set_gravity(*gravity_vector(self.cfg.run.gravity, a))
         self.tilt = a
 
     # -- the mouse spring -----------------------------------------------------------------
@@ -240,7 +235,7 @@ class Controller:
     def pick(self, x: float, y: float) -> int | None:
         """The active disk under (x, y) m (within 1.5 of its radius), or None."""
         pos = self.sim.state.pos.to_numpy()
-        radius = self.sim.state.radius.to_numpy()
+        radius = self.sim.props.radius.to_numpy()
         dist = np.linalg.norm(pos - np.array([x, y]), axis=1) / radius
         dist[~self._active] = np.inf
         i = int(np.argmin(dist))
@@ -275,7 +270,7 @@ class Controller:
         if i is None:
             return
         st = self.sim.state
-        x, v, m = st.pos[i].to_numpy(), st.vel[i].to_numpy(), float(st.mass[i])
+        x, v, m = st.pos[i].to_numpy(), st.vel[i].to_numpy(), float(self.sim.props.mass[i])
         tau = DRAG_TAU_FRAMES * frame_time
         v_want = (np.asarray(self.target) - x) / tau
         speed = np.linalg.norm(v_want)
@@ -339,9 +334,7 @@ class Controller:
 
     def open_orifice(self, width: float | None = None, centre: float | None = None) -> None:
         """A gap in the floor: [centre - width/2, centre + width/2] m (defaults: the middle,
-        ORIFICE_WIDTH_D largest diameters). Needs the engine hook Simulation.set_orifice."""
-        if not hasattr(self.sim, "set_orifice"):
-            raise NotImplementedError(ORIFICE_PENDING)
+        ORIFICE_WIDTH_D largest diameters)."""
         width = ORIFICE_WIDTH_D * 2 * self.r_max if width is None else float(width)
         centre = 0.5 * self.box[0] if centre is None else float(centre)
         x0, x1 = max(0.0, centre - width / 2), min(self.box[0], centre + width / 2)
@@ -359,22 +352,18 @@ class Controller:
             return
         x0, x1 = self.orifice
         st = self.sim.state
-        pos, radius = st.pos.to_numpy(), st.radius.to_numpy()
+        pos, radius = st.pos.to_numpy(), self.sim.props.radius.to_numpy()
         caught = self._active & (pos[:, 0] > x0) & (pos[:, 0] < x1) & (pos[:, 1] < radius)
         if caught.any():
             self.sim.park(np.flatnonzero(caught))
             self._active &= ~caught
             self.drained += int(caught.sum())
-        if hasattr(self.sim, "set_orifice"):
-            self.sim.set_orifice(0.0, 0.0)
+        self.sim.set_orifice(0.0, 0.0)
         self.orifice = None
         self.message = "orifice closed"
 
     def toggle_orifice(self) -> None:
-        try:
-            self.close_orifice() if self.orifice is not None else self.open_orifice()
-        except NotImplementedError as exc:
-            self.message = str(exc)
+        self.close_orifice() if self.orifice is not None else self.open_orifice()
 
     def remove_lost(self) -> int:
         """Park disks that have left: below the floor by DRAIN_DEPTH_R radii (through the
@@ -420,7 +409,7 @@ class Controller:
         else:
             st = self.sim.state
             on = self._active
-            snap = {"pos": st.pos.to_numpy()[on], "radius": st.radius.to_numpy()[on],
+            snap = {"pos": st.pos.to_numpy()[on], "radius": self.sim.props.radius.to_numpy()[on],
                     "vel": st.vel.to_numpy()[on]}
         pos, radius = snap["pos"].astype(float), snap["radius"].astype(float)
         if self.colour_mode == "size":

@@ -1,4 +1,4 @@
-"""The stochastic lattice models the paper compares its DEM pile with (MODEL.md section 5).
+"""The stochastic lattice models the paper compares its DEM pile with (docs/MODELS.md).
 
 NumPy only, no Taichi: ``qmodel`` (the scalar q-model of Coppersmith et al. 1996, and the
 brick lattice both models live on), ``alpha_model`` (a vector model with force and torque

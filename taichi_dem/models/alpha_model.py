@@ -50,8 +50,8 @@ same-row contacts of rules 1 and 4 are the smallest addition that makes every si
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

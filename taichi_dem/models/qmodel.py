@@ -30,9 +30,9 @@ The singular distribution gives P(w) ~ w^(-4/3) (a directed river network, Schei
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import factorial
-from typing import Callable
 
 import numpy as np
 

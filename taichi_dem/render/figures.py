@@ -1,4 +1,4 @@
-"""The paper's figures from a state dict (MODEL.md section 4), each saved as a PNG.
+"""The paper's figures from a state dict (docs/MODEL.md, section 7), each saved as a PNG.
 
 Fig. 5 / 6: :func:`save_disks`; Fig. 7: :func:`save_force_chains`; Fig. 9a, 9b:
 :func:`save_force_pdf`; Fig. 9c: :func:`save_bottom_forces`. Each builds its own ``Figure``

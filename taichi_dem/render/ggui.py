@@ -43,7 +43,7 @@ _OFF_CANVAS = -10.0  # where unused circle slots are put (radius 0 as well)
 _LOG_LEVELS = ("trace", "debug", "info", "warn", "error", "critical")
 
 
-class VulkanUnavailable(RuntimeError):
+class VulkanUnavailableError(RuntimeError):
     """GGUI could not open: no Vulkan device here."""
 
 
@@ -66,15 +66,15 @@ def quiet_taichi():
         ti.set_logging_level(level)
 
 
-def open_window(title: str, res: tuple[int, int], show: bool) -> "ti.ui.Window":
-    """A GGUI window (``show=False``: offscreen); :class:`VulkanUnavailable` if it cannot."""
+def open_window(title: str, res: tuple[int, int], show: bool) -> ti.ui.Window:
+    """A GGUI window (``show=False``: offscreen); :class:`VulkanUnavailableError` if it cannot."""
     try:
         with quiet_taichi():
             return ti.ui.Window(title, tuple(int(r) for r in res), vsync=False,
                                 show_window=show)
     except RuntimeError as exc:
         if "vulkan" in str(exc).lower():
-            raise VulkanUnavailable(vulkan_help(str(exc))) from None
+            raise VulkanUnavailableError(vulkan_help(str(exc))) from None
         raise
 
 
@@ -128,7 +128,7 @@ class View:
     origin: tuple[float, float]
 
     @classmethod
-    def fit(cls, res, lo, hi, viewport=None, margin_px: float = 10.0) -> "View":
+    def fit(cls, res, lo, hi, viewport=None, margin_px: float = 10.0) -> View:
         """The world rectangle [lo, hi] (m) centred in ``viewport`` = (x0, y0, w, h) px
         (default: the whole window), as large as fits with ``margin_px`` around it."""
         x0, y0, w, h = viewport if viewport is not None else (0, 0, res[0], res[1])
@@ -285,7 +285,7 @@ class GGUIFrameRenderer:
         self.size = (w, h)
         try:
             self.window = open_window("taichi_dem frames", self.size, show=False)
-        except VulkanUnavailable as exc:
+        except VulkanUnavailableError as exc:
             raise ConfigError(f"--renderer ggui: {exc}; or use --renderer mpl") from None
         self.canvas = self.window.get_canvas()
         self.view = box_view(self.size, self.box)

@@ -1,7 +1,7 @@
 """An mp4 writer for RGB frames: imageio's ffmpeg plugin, libx264, yuv420p (plays everywhere).
 
 The imageio-ffmpeg wheel ships its own ffmpeg binary, so no system ffmpeg is needed
-(FINDINGS.md).
+(the project's machine has none; the movies are written with the wheel's binary).
 """
 
 from __future__ import annotations

@@ -28,9 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from taichi_dem.analysis.forces import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, state_array
+from taichi_dem.analysis.forces import state_array
+from taichi_dem.walls import N_WALLS, box_planes
 
-_WALL_NORMALS = {WALL_LEFT: (-1.0, 0.0), WALL_RIGHT: (1.0, 0.0), WALL_BOTTOM: (0.0, -1.0)}
+_WALL_NORMALS = box_planes(1.0)[1]  # outward unit normals by wall id (the width is moot)
 _BLOCK_ELEMENTS = 4_000_000  # pixels x contacts per block of disks (memory ~ 100 MB at f8)
 
 
@@ -53,9 +54,8 @@ def disk_loads(state, include_walls: bool = True):
     if include_walls:
         wi = state_array(state, "wall_contact_i").astype(np.int64)
         wid = state_array(state, "wall_id").astype(np.int64)
-        table = np.array([_WALL_NORMALS[k] for k in (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM)])
         owner.append(wi)
-        normal.append(table[np.clip(wid, 0, 2)].reshape(-1, 2))
+        normal.append(_WALL_NORMALS[np.clip(wid, 0, N_WALLS - 1)].reshape(-1, 2))
         force.append(state_array(state, "wall_force").reshape(-1, 2).astype(float))
     owner = np.concatenate(owner)
     normal = np.concatenate(normal)

@@ -41,12 +41,13 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
+from .. import state as disk_state
 from ..config import Material
-from ..contact_law import LawSwitches, contact_force, cross2, relative_velocity
+from ..contact_law import LawSwitches, contact_force
+from ..geometry import cross2, pair_contact, plane_contact, relative_velocity, separation
 from ..integrate import after_forces, before_forces
 from ..runtime import Runtime
 from ..scene import mass_and_inertia
-from ..state import ParticleState
 
 NORMAL, TANGENTIAL, WALL, COLLISION = 0, 1, 2, 3
 KIND_NAMES = ("normal", "tangential", "wall", "collision")
@@ -74,7 +75,7 @@ class Systems:
     phase: np.ndarray
 
     @staticmethod
-    def build(kind, dt, zeta, amplitude, steps, phase=0.5) -> "Systems":
+    def build(kind, dt, zeta, amplitude, steps, phase=0.5) -> Systems:
         arrays = np.broadcast_arrays(np.asarray(kind, dtype=np.int32), np.asarray(dt, float),
                                      np.asarray(zeta, float), np.asarray(amplitude, float),
                                      np.asarray(steps, dtype=np.int64), np.asarray(phase, float))
@@ -125,7 +126,8 @@ class Ensemble:
         n_sys = systems.n
         self.n_sys, self.n_max = n_sys, max(int(n_max), int(systems.steps.max()))
         real = rt.real
-        self.state = ParticleState(2 * n_sys, rt)
+        self.state, self.props, self.gear = disk_state.allocate(2 * n_sys, rt,
+                                                                integrator == "gear5")
         per = {name: ti.field(real, shape=n_sys) for name in (
             "dt", "k_n", "c_n", "c_t", "preload", "delta_eq", "amp", "w", "zeta", "e0",
             "e_max_first", "e_max_second", "e_last", "e_dev", "err_max", "v_rel_n")}
@@ -185,7 +187,8 @@ class Ensemble:
         radius = np.full(2 * n_sys, RADIUS)
         mass = np.full(2 * n_sys, md.mass)
         inertia = np.full(2 * n_sys, md.inertia)
-        self.state.load(pos, vel, np.zeros(2 * n_sys), radius, mass, inertia)
+        disk_state.load(self.state, self.props, self.gear, pos, vel, np.zeros(2 * n_sys),
+                        radius, mass, inertia)
         npr = np.float64 if self.rt.real == ti.f64 else np.float32
         # The tangential mode's own mass is k_t / w_t^2 (sliding and rolling), lighter than the
         # m_eff of the engine's dashpot b_t = 2 zeta sqrt(k_t m_eff): its damping ratio is larger.
@@ -204,7 +207,8 @@ class Ensemble:
     # -- kernels --------------------------------------------------------------------------
 
     def _build(self):
-        st, law, integrator = self.state, self.law, self.integrator
+        st, pr, gear = self.state, self.props, self.gear
+        law, integrator = self.law, self.integrator
         mat = self.material
         k_t, mu = mat.k_t, (mat.mu if mat.mu > 0 else 0.0)
         P, n_sys, n_max, record = self.P, self.n_sys, self.n_max, self.record
@@ -215,20 +219,19 @@ class Ensemble:
             real = st.vel.dtype
             i, j = 2 * s, 2 * s + 1
             x_i = st.pos[i]
-            n_p = ti.Vector([0.0, -1.0], dt=st.pos.dtype)
-            delta_p = st.radius[i] - x_i[1]
+            floor_o = ti.Vector([0.0, 0.0], dt=st.pos.dtype)
+            floor_n = ti.Vector([0.0, -1.0], dt=st.pos.dtype)
+            n_p, delta_p = plane_contact(x_i, pr.radius[i], floor_o, floor_n)
             v_j = ti.Vector.zero(real, 2)
             w_j = ti.cast(0.0, real)
             r_j = ti.cast(0.0, real)
             if self.kind[s] != WALL:
-                d = st.pos[j] - x_i
-                dist = ti.sqrt(d.dot(d))
-                n_p = d / dist
-                delta_p = st.radius[i] + st.radius[j] - dist
-                v_j, w_j, r_j = st.vel[j], st.omega[j], ti.cast(st.radius[j], real)
+                n_p, delta_p = pair_contact(separation(x_i, st.pos[j]),
+                                            pr.radius[i] + pr.radius[j])
+                v_j, w_j, r_j = st.vel[j], st.omega[j], ti.cast(pr.radius[j], real)
             n = ti.cast(n_p, real)
             v_rel = relative_velocity(st.vel[i], v_j, st.omega[i], w_j,
-                                      ti.cast(st.radius[i], real), r_j, n)
+                                      ti.cast(pr.radius[i], real), r_j, n)
             return n, ti.cast(delta_p, real), v_rel
 
         @ti.func
@@ -251,21 +254,21 @@ class Ensemble:
             self.touching[s] = touching
             pre = self.preload[s] * n  # central, as gravity is on a floor disk
             st.force[i] = f + pre
-            st.torque[i] = ti.cast(st.radius[i], real) * cross2(n, f_t)
+            st.torque[i] = ti.cast(pr.radius[i], real) * cross2(n, f_t)
             if self.kind[s] != WALL:
                 st.force[j] = -f - pre
-                st.torque[j] = ti.cast(st.radius[j], real) * cross2(n, f_t)
+                st.torque[j] = ti.cast(pr.radius[j], real) * cross2(n, f_t)
             return delta
 
         @ti.func
         def energy(s, delta):
             """Kinetic energy plus the springs' energy above equilibrium, J."""
             i, j = 2 * s, 2 * s + 1
-            e = 0.5 * st.mass[i] * st.vel[i].dot(st.vel[i]) \
-                + 0.5 * st.inertia[i] * st.omega[i] ** 2
+            e = 0.5 * pr.mass[i] * st.vel[i].dot(st.vel[i]) \
+                + 0.5 * pr.inertia[i] * st.omega[i] ** 2
             if self.kind[s] != WALL:
-                e += 0.5 * st.mass[j] * st.vel[j].dot(st.vel[j]) \
-                    + 0.5 * st.inertia[j] * st.omega[j] ** 2
+                e += 0.5 * pr.mass[j] * st.vel[j].dot(st.vel[j]) \
+                    + 0.5 * pr.inertia[j] * st.omega[j] ** 2
             k, d_eq = self.k_n[s], self.delta_eq[s]
             if delta > 0:
                 e += 0.5 * k * (delta - d_eq) ** 2 + 0.5 * k_t * self.xi[s].dot(self.xi[s])
@@ -304,13 +307,13 @@ class Ensemble:
                 delta = ti.cast(0.0, st.vel.dtype)
                 for step in range(n_max):
                     if step < self.steps[s]:
-                        before_forces(2 * s, st, p, integrator, True)
+                        before_forces(2 * s, st, pr, gear, p, integrator, True)
                         if self.kind[s] != WALL:
-                            before_forces(2 * s + 1, st, p, integrator, True)
+                            before_forces(2 * s + 1, st, pr, gear, p, integrator, True)
                         forces(s, p.dt)
-                        after_forces(2 * s, st, p, integrator, True)
+                        after_forces(2 * s, st, pr, gear, p, integrator, True)
                         if self.kind[s] != WALL:
-                            after_forces(2 * s + 1, st, p, integrator, True)
+                            after_forces(2 * s + 1, st, pr, gear, p, integrator, True)
                         # Diagnostics at the end of the step (pverlet and gear5 move the
                         # disks after the forces).
                         _, delta, _ = geometry(s)

@@ -1,0 +1,216 @@
+"""The force passes: body forces, wall contacts and pair contacts of one disk, one law for all.
+
+Every function here works on one disk i and calls :func:`~taichi_dem.contact_law.
+contact_force` with geometry from :mod:`taichi_dem.geometry` and :mod:`taichi_dem.walls`
+(docs/MODEL.md, sections 3-4). Two pair loops over the contact table (:mod:`taichi_dem.contacts`):
+
+- half (serial and team modes): each pair once, from the slot of i = min(i, j); the force
+  is added to i and its opposite handed to an *accumulator* for j. Half the arithmetic, and
+  Newton's third law holds exactly. :class:`DirectSums` adds j's share to j's totals (one
+  thread); the team mode's :class:`~taichi_dem.team.Team` sends the shares of disks another
+  thread owns through its cross buffers instead. This module knows neither schedule.
+- gather (parallel mode): each disk sums the forces on itself from all its slots and writes
+  only its own entries: no atomics, a result independent of thread order.
+"""
+
+import taichi as ti
+
+from .contact_law import LawSwitches, contact_force
+from .geometry import cross2, pair_contact, relative_velocity, separation
+from .walls import N_WALLS
+
+
+@ti.data_oriented
+class ModelSwitches:
+    """The physics a scene compiles in (config ``[model]``): ``pair_law`` and ``wall_law``
+    (:class:`LawSwitches`), ``rotation`` (spins and torques), ``global_damping``."""
+
+    def __init__(self, rotation=True, friction=True, tangential_damping=True,
+                 global_damping=True, wall_friction=True, clamp=True):
+        self.rotation = bool(rotation)
+        self.global_damping = bool(global_damping)
+        self.pair_law = LawSwitches(clamp, friction, tangential_damping)
+        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping)
+
+
+def model_switches(cfg) -> ModelSwitches:
+    """The compiled-in physics of a scene: its ``[model]`` table and ``material.clamp_normal``."""
+    m = cfg.model
+    return ModelSwitches(rotation=m.rotation, friction=m.friction,
+                         tangential_damping=m.tangential_damping,
+                         global_damping=m.global_damping, wall_friction=m.wall_friction,
+                         clamp=cfg.material.clamp_normal)
+
+
+@ti.data_oriented
+class DirectSums:
+    """The half loop's accumulator on one thread: j's share goes straight to j's totals."""
+
+    @ti.func
+    def share(self, state, t, own_end, j, f, tau_j, rotation: ti.template()):
+        """Add the reaction -f and the torque tau_j of a pair to disk j."""
+        state.force[j] = state.force[j] - f
+        if ti.static(rotation):
+            state.torque[j] = state.torque[j] + tau_j
+
+
+DIRECT = DirectSums()
+
+
+@ti.func
+def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template()):
+    """Gravity, global damping, the external force, and the walls' contacts on disk i.
+
+    Returns (force, torque, largest delta/R); updates the wall history of i."""
+    real = state.vel.dtype
+    x_i, v_i, w_i = state.pos[i], state.vel[i], state.omega[i]
+    r_i = ti.cast(props.radius[i], real)
+    m_i = props.mass[i]
+    force = m_i * ti.Vector([p.gx, p.gy]) + state.ext_force[i]
+    torque = ti.cast(0.0, real)
+    if ti.static(model.global_damping):
+        force -= p.gamma_t * m_i * v_i
+        if ti.static(model.rotation):
+            torque -= p.gamma_r * props.inertia[i] * w_i
+    worst = ti.cast(0.0, real)
+    for w in ti.static(range(N_WALLS)):
+        n_p, delta_p = walls.contact(w, x_i, props.radius[i])
+        if delta_p > 0:
+            n = ti.cast(n_p, real)
+            delta = ti.cast(delta_p, real)
+            # A wall is body j of infinite mass and no radius: m_eff = m_i.
+            v_rel = relative_velocity(v_i, walls.wall_velocity(w, real), w_i, 0.0, r_i, 0.0, n)
+            xi_old = ti.Vector.zero(real, 2)
+            if ti.static(model.wall_law.friction):
+                if table.wall_on[i, w]:
+                    xi_old = table.wall_xi[i, w]
+            s_m = props.sqrt_mass[i]
+            f, f_t, xi = contact_force(n, delta, v_rel, p.k_wall, p.c_wall * s_m, p.k_t,
+                                       p.c_t * s_m, p.mu_wall, xi_old, p.dt, model.wall_law)
+            force += f
+            if ti.static(model.rotation):
+                torque += r_i * cross2(n, f_t)
+            worst = ti.max(worst, delta / r_i)
+            if ti.static(model.wall_law.friction):
+                table.wall_xi[i, w] = xi
+            table.wall_f[i, w] = f
+            table.wall_on[i, w] = 1
+        elif table.wall_on[i, w]:  # the contact just opened (no writes for disks far away)
+            table.wall_xi[i, w] = ti.Vector.zero(real, 2)
+            table.wall_f[i, w] = ti.Vector.zero(real, 2)
+            table.wall_on[i, w] = 0
+    return force, torque, worst
+
+
+@ti.func
+def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.template()):
+    """The contact of slot k of disk i (buffer ``cur``; i's position, velocity, spin and
+    radius passed in): (j, force on i, n, F_t on i, delta), updating the slot's spring, force
+    and touching flag. All zero, and the spring reset, if the pair is not touching."""
+    real = state.vel.dtype
+    j = table.partner[cur, i, k]
+    d = separation(x_i, state.pos[j])
+    r_j = props.radius[j]
+    r_sum = r_i + r_j
+    f = ti.Vector.zero(real, 2)
+    f_t = ti.Vector.zero(real, 2)
+    n = ti.Vector.zero(real, 2)
+    delta = ti.cast(0.0, real)
+    xi = ti.Vector.zero(real, 2)
+    touching = 0
+    if d.dot(d) < r_sum * r_sum:
+        n_p, delta_p = pair_contact(d, r_sum)
+        n = ti.cast(n_p, real)
+        delta = ti.cast(delta_p, real)
+        v_rel = state.vel[j] - v_i
+        if ti.static(model.rotation):
+            v_rel = relative_velocity(v_i, state.vel[j], w_i, state.omega[j],
+                                      ti.cast(r_i, real), ti.cast(r_j, real), n)
+        s_m = table.sqrt_m_eff[cur, i, k]  # sqrt(m_i m_j / (m_i + m_j)), set at the build
+        xi_old = ti.Vector.zero(real, 2)
+        if ti.static(model.pair_law.friction):
+            xi_old = table.xi[cur, i, k]
+        f, f_t, xi = contact_force(n, delta, v_rel, p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m,
+                                   p.mu, xi_old, p.dt, model.pair_law)
+        touching = 1
+    # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
+    # a settled pile are never touching).
+    if touching or table.touching[cur, i, k]:
+        if ti.static(model.pair_law.friction):
+            table.xi[cur, i, k] = xi
+        table.f_pair[cur, i, k] = f
+        table.touching[cur, i, k] = touching
+    return j, f, n, f_t, delta
+
+
+@ti.func
+def gather_forces(i, state, props, table, walls, p, model: ti.template()):
+    """All forces on disk i from its own slots of a full table (parallel-safe: writes only
+    i's entries)."""
+    real = state.vel.dtype
+    if state.active[i]:
+        force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
+        cur = table.parity[None]
+        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], props.radius[i]
+        r_i = ti.cast(r_p, real)
+        for k in range(table.count[cur, i]):
+            _j, f, n, f_t, _delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, props,
+                                               table, p, model)
+            force += f
+            if ti.static(model.rotation):
+                torque += r_i * cross2(n, f_t)
+        state.force[i] = force
+        state.torque[i] = torque
+        table.max_overlap[i] = worst
+    else:
+        park_forces(i, state, table)
+
+
+@ti.func
+def half_body_forces(i, state, props, table, walls, p, model: ti.template()):
+    """First pass of the half loop: body and wall forces of disk i, overwriting its totals."""
+    if state.active[i]:
+        force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
+        state.force[i] = force
+        state.torque[i] = torque
+        table.max_overlap[i] = worst
+    else:
+        park_forces(i, state, table)
+
+
+@ti.func
+def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.template(), t,
+                     own_end):
+    """Second pass of the half loop: the pairs (i, j > i) of a half table, added to i; j's
+    share goes to ``acc.share`` (thread t, which owns the disks below ``own_end``)."""
+    real = state.vel.dtype
+    if state.active[i]:
+        cur = table.parity[None]
+        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], props.radius[i]
+        r_i = ti.cast(r_p, real)
+        # i's totals accumulate in registers; j's go straight to memory (j != i, j > i).
+        force = ti.Vector.zero(real, 2)
+        torque = ti.cast(0.0, real)
+        for k in range(table.count[cur, i]):  # a half table: every slot has j > i
+            j, f, n, f_t, delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, props,
+                                             table, p, model)
+            if delta > 0:
+                force += f
+                tau_j = ti.cast(0.0, real)
+                if ti.static(model.rotation):
+                    tau = cross2(n, f_t)
+                    torque += r_i * tau
+                    tau_j = ti.cast(props.radius[j], real) * tau
+                acc.share(state, t, own_end, j, f, tau_j, model.rotation)
+        state.force[i] = state.force[i] + force
+        state.torque[i] = state.torque[i] + torque
+
+
+@ti.func
+def park_forces(i, state, table):
+    """A parked disk: no force, no overlap, no wall contact."""
+    state.force[i] = ti.Vector.zero(state.force.dtype, 2)
+    state.torque[i] = 0.0
+    table.max_overlap[i] = 0.0
+    for w in ti.static(range(N_WALLS)):
+        table.wall_on[i, w] = 0

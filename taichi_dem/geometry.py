@@ -1,0 +1,60 @@
+"""Contact geometry, written once: the separation of two disks, the normal and overlap of a
+contact (disk-disk or disk-plane), and the relative velocity at the contact point.
+
+Conventions (docs/MODEL.md, section 3.1): ``n`` is the unit normal from disk i towards the other
+body; ``delta`` the overlap (positive when touching); ``v_rel`` the velocity of the other body
+relative to i at the contact point. A plane is the other body with zero radius and its own
+velocity. The engine's force passes, the stability study's ensemble and the run-time guard
+all take their geometry from here, so the periodic minimum image (a later scene) has one place
+to go: :func:`separation`.
+"""
+
+import taichi as ti
+
+
+@ti.func
+def perp(a):
+    """Rotate a 2D vector by +90 degrees: z x a."""
+    return ti.Vector([-a[1], a[0]])
+
+
+@ti.func
+def cross2(a, b):
+    """z component of a x b."""
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@ti.func
+def separation(x_i, x_j):
+    """The vector from centre i to centre j (the place for a periodic minimum image)."""
+    return x_j - x_i
+
+
+@ti.func
+def pair_overlap(x_i, x_j, r_i, r_j):
+    """Overlap R_i + R_j - |x_j - x_i| of two disks (negative when apart)."""
+    d = separation(x_i, x_j)
+    return r_i + r_j - d.norm()
+
+
+@ti.func
+def pair_contact(d, r_sum):
+    """(n, delta) of two disks whose separation ``d`` is shorter than ``r_sum``: the unit
+    normal from i to j and the overlap. The caller has tested d.d < r_sum^2 (no square root
+    for the listed pairs that are apart)."""
+    dist = ti.sqrt(d.dot(d))
+    return d * (1.0 / dist), r_sum - dist
+
+
+@ti.func
+def plane_contact(x, r, origin, normal):
+    """(n, delta) of a disk at ``x`` of radius ``r`` with the plane through ``origin`` whose
+    unit ``normal`` points away from the disk's side: n = normal, delta = r - h."""
+    return normal, r - (origin - x).dot(normal)
+
+
+@ti.func
+def relative_velocity(v_i, v_j, w_i, w_j, r_i, r_j, n):
+    """Velocity of j relative to i at the contact point:
+    (v_j - v_i) - (w_i R_i + w_j R_j) perp(n)."""
+    return (v_j - v_i) - (w_i * r_i + w_j * r_j) * perp(n)

@@ -1,0 +1,195 @@
+"""Schedules: the loop order of the step's phases (:mod:`taichi_dem.phases`), and nothing else.
+
+- ``serial``: K steps inside one kernel whose outer loop is serialized: one task, one thread,
+  no dispatch per step (on a 2-core CPU each parallel loop costs 45-85 us to dispatch, more
+  than a few thousand disks' arithmetic: docs/PERFORMANCE.md). Half table.
+- ``team``: K steps inside one kernel on T persistent CPU threads met at spin barriers
+  (:mod:`taichi_dem.team`): the serial loop split over the threads. Half table.
+- ``parallel``: one kernel launch per step, each phase a parallel loop; forces gathered. Full
+  table. For large N and GPUs.
+
+Each schedule offers ``prime(p)`` (build the table and evaluate the forces of the loaded
+state, with no time step) and ``advance(k, p) -> steps done`` (stops early once a kernel has
+raised an error flag).
+"""
+
+import taichi as ti
+
+from .contacts import FULL, HALF
+from .flags import OK
+from .forces import DIRECT
+from .team import FAIL as TEAM_FAIL
+from .team import STRIDE as TEAM_STRIDE
+
+TEAM_MAX_STEPS = 100_000_000  # 3 T barrier arrivals a step count in an i32
+
+
+class Schedule:
+    """``name``, ``table_kind`` (the contact table it needs), ``max_steps`` (per launch)."""
+
+    def __init__(self, name, table_kind, advance, prime, max_steps=2**31 - 1, team=None):
+        self.name, self.table_kind, self.max_steps, self.team = name, table_kind, max_steps, team
+        self.advance, self.prime = advance, prime
+
+    def failed(self) -> bool:
+        """True once the team's threads lost each other (a barrier gave up)."""
+        return self.team is not None and self.team.failed()
+
+
+def _prime_half(ph, P):
+    @ti.kernel
+    def prime(p: P):
+        ph.table.need[None] = 1
+        ph.rebuild()
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            for i in range(ph.n):
+                ph.body_forces(i, p)
+            for i in range(ph.n):
+                ph.pair_forces(i, p, DIRECT, 0, 0)
+    return prime
+
+
+def serial(ph, P) -> Schedule:
+    flags, n = ph.flags, ph.n
+
+    @ti.kernel
+    def advance(n_steps: ti.i32, p: P) -> ti.i32:
+        # One pass per disk does the previous step's kick, this step's drift, the rebuild
+        # test and the body and wall forces (they need only the disk itself): the same
+        # arithmetic as separate loops, one trip through memory.
+        done = 0
+        ti.loop_config(serialize=True)
+        for s in range(n_steps):
+            if flags.code[None] == OK:
+                for i in range(n):
+                    if s > 0:
+                        ph.kick(i, p)
+                    ph.drift(i, p)
+                    ph.body_forces(i, p)
+                ph.rebuild()
+                for i in range(n):
+                    ph.pair_forces(i, p, DIRECT, 0, 0)
+                done += 1
+        if done > 0:
+            ti.loop_config(serialize=True)
+            for i in range(n):
+                ph.kick(i, p)
+        return done
+
+    return Schedule("serial", HALF, advance, _prime_half(ph, P))
+
+
+def team(ph, P, team) -> Schedule:
+    flags, table, n_team = ph.flags, ph.table, team.threads
+
+    @ti.kernel
+    def advance(n_steps: ti.i32, p: P) -> ti.i32:
+        # The serial step split over the team's threads: phase A (kicks, drift, rebuild test,
+        # body and wall forces of the thread's own disks), barrier, thread 0 bins if needed,
+        # barrier, all build their disks' slots, barrier, thread 0 flips and rebalances,
+        # barrier, phase B (pairs from the own disks' half table), barrier. Only the rebuild
+        # writes flags, and every thread reads them after it: all threads take the same
+        # branches, so none waits at a barrier alone.
+        for _ in range(1):
+            team.reset()
+            team.done[None] = 0
+        for u in range(n_team * TEAM_STRIDE):
+            if u % TEAM_STRIDE == 0:
+                t = u // TEAM_STRIDE
+                lo, hi = team.lo[t], team.lo[t + 1]
+                passed = 0
+                s = 0
+                go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
+                while go and s < n_steps:
+                    for i in range(lo, hi):
+                        if s > 0:
+                            team.fold(i, ph.state)
+                            ph.kick(i, p)
+                        ph.drift(i, p)
+                        ph.body_forces(i, p)
+                    passed = team.barrier(passed)
+                    # Every thread reads the request; thread 0 clears it only two barriers
+                    # later, and only phase A sets it: all take the same branch.
+                    if table.need[None]:
+                        if t == 0:
+                            ph.bin_disks()
+                        passed = team.barrier(passed)
+                        for i in range(lo, hi):
+                            ph.build_slots(i, False)
+                        passed = team.barrier(passed)
+                        if t == 0:
+                            table.flip()
+                            team.rebalance(table)
+                    passed = team.barrier(passed)
+                    lo, hi = team.lo[t], team.lo[t + 1]
+                    go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
+                    for i in range(lo, hi):
+                        ph.pair_forces(i, p, team, t, hi)
+                    passed = team.barrier(passed)
+                    s += 1
+                if s > 0:
+                    for i in range(lo, hi):
+                        team.fold(i, ph.state)
+                        ph.kick(i, p)
+                if t == 0:
+                    team.done[None] = s
+        return team.done[None]
+
+    return Schedule("team", HALF, advance, _prime_half(ph, P), TEAM_MAX_STEPS, team)
+
+
+def parallel(ph, P, serial_rebuild: bool) -> Schedule:
+    """``serial_rebuild``: the rebuild as one serialized task (on a CPU, where every parallel
+    loop of the rebuild would cost a dispatch)."""
+    n = ph.n
+
+    @ti.kernel
+    def step(first: ti.i32, p: P):
+        # Three tasks a step: [kick of the last step, drift, rebuild test], [rebuild, only if
+        # needed], [all forces, gathered]. The chunk's last kick is ``finish``.
+        for i in range(n):
+            if not first:
+                ph.kick(i, p)
+            ph.drift(i, p)
+        if ti.static(serial_rebuild):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                ph.rebuild()
+        else:
+            ph.rebuild()
+        for i in range(n):
+            ph.all_forces(i, p)
+
+    @ti.kernel
+    def finish(p: P):
+        for i in range(n):
+            ph.kick(i, p)
+
+    @ti.kernel
+    def prime(p: P):
+        ph.table.need[None] = 1
+        ph.rebuild()
+        for i in range(n):
+            ph.all_forces(i, p)
+
+    def advance(k: int, p) -> int:
+        for s in range(k):
+            step(int(s == 0), p)
+        finish(p)
+        return k
+
+    return Schedule("parallel", FULL, advance, prime)
+
+
+def convert_table(ph):
+    """A kernel that rebuilds the table from the current positions, carrying every spring
+    over from either side of its pair: the way from a half table to a full one and back."""
+
+    @ti.kernel
+    def convert():
+        ph.table.need[None] = 1
+        ph.rebuild_loops(True)
+        ph.table.flip()
+
+    return convert
