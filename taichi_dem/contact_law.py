@@ -34,12 +34,15 @@ def tangential_force(xi_old, v_t, n, f_n, k_t, b_t, mu, dt):
     section 3.3). Returns (F_t on i, new xi).
 
     The old spring is first projected onto the current tangent (the contact has rotated),
-    then grows by v_t dt. If |k_t xi + b_t v_t| > mu f_n the contact slides: the force is
-    scaled to mu f_n and xi reset to match it, as in LAMMPS's gran/hooke/history.
+    then grows by v_t dt. If |k_t xi + b_t v_t| > mu |f_n| the contact slides: the force is
+    scaled to mu |f_n| and xi reset to match it, as in LAMMPS's gran/hooke/history. The
+    absolute value matters only for an unclamped normal force (material.clamp_normal =
+    false), which the dashpot makes pull late in a contact: friction is then capped by the
+    pull as by a push, and never turned against the slip (a negative cap would flip it).
     """
     xi = xi_old - xi_old.dot(n) * n + v_t * dt
     f_t = k_t * xi + b_t * v_t
-    f_max = mu * f_n
+    f_max = mu * ti.abs(f_n)
     mag2 = f_t.dot(f_t)
     if mag2 > f_max * f_max:  # squares: no square root while the contact sticks
         f_t *= f_max / ti.sqrt(mag2)
