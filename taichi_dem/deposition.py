@@ -237,9 +237,13 @@ def _resume_checkpoint(out: Path) -> dict:
 
 
 def _describe(sim, cfg, rt) -> str:
-    ratio = sim.dt_ratio
-    stability = (f"{1 / ratio:.1f} x below the critical step" if ratio <= 1 else
-                 f"{ratio:.2f} x ABOVE the critical step: forced by run.allow_unstable_dt")
+    ratio, margin = sim.dt_ratio, cfg.run.dt / sim.stable.dt
+    stability = (f"{ratio:.2f} x ABOVE the critical step: forced by run.allow_unstable_dt"
+                 if ratio > 1 else
+                 f"{margin:.2f} x ABOVE {cfg.run.integrator}'s stability limit: forced by "
+                 f"run.allow_unstable_dt" if margin > 1 else
+                 f"{1 / ratio:.1f} x below the critical step, {1 / margin:.1f} x below "
+                 f"{cfg.run.integrator}'s stability limit")
     return (f"{cfg.name}: {sim.n} disks, dt = {cfg.run.dt:g} s ({stability}), "
             f"{cfg.run.integrator}, {rt.precision} on {rt.arch}, {sim.mode} mode")
 
@@ -444,6 +448,7 @@ def _summary(sim, snap, result, wall) -> dict:
         "settled": result.settled,
         "interrupted": result.stopped,
         "dt_over_dt_crit": sim.dt_ratio,
+        "dt_over_dt_stable": sim.cfg.run.dt / sim.stable.dt,
     }
     out.update(stats)
     return {key: _jsonable(value) for key, value in out.items()}

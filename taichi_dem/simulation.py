@@ -57,7 +57,8 @@ class RunState:
 class Simulation:
     """One scene on one Taichi runtime. Parts: ``state``, ``props``, ``gear``, ``table``,
     ``grid``, ``walls``, ``flags``, ``phases``, ``schedule``; ``mode`` (the schedule's name),
-    ``team`` (or None), ``step`` (steps done), ``time`` (s), ``limit`` (critical step)."""
+    ``team`` (or None), ``step`` (steps done), ``time`` (s), ``limit`` (critical step),
+    ``stable`` (the integrator's stability limit)."""
 
     def __init__(self, cfg: SceneConfig, rt: Runtime, disks: "Disks | None" = None,
                  spare: int = 0):
@@ -68,7 +69,7 @@ class Simulation:
         self.n_scene = d.n
         self.disks = d = population.with_spare_slots(d, int(spare)) if spare else d
         mass, inertia = mass_and_inertia(d.radius, cfg.material)
-        self.limit = check_time_step(cfg, mass)
+        self.limit, self.stable = check_time_step(cfg, mass)
         self.expected_overlap = expected_overlap(cfg.material, mass, d.radius, d.box[0],
                                                  cfg.run.gravity)
         warn_precision(rt.precision, d.box, self.expected_overlap)

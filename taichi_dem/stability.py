@@ -1,4 +1,12 @@
-"""Critical time step and precision checks, from the scene alone (NumPy, before any kernel)."""
+"""Time-step limits and precision checks, from the scene alone (NumPy, before any kernel).
+
+Two limits (docs/MODEL.md, section 5.3): the critical step dt_crit = 2 / w_max of the stiffest
+undamped contact mode, the unit every time step is quoted in, and the *stability limit* of
+the chosen integrator with the scene's damping, below it: the dashpots make velocity Verlet
+(and Euler, position Verlet) unstable at dt w = 2 (sqrt(1 + zeta^2) - zeta) for a mode of
+damping ratio zeta, and Gear-5 far earlier (measured, docs/SPEED_ACCURACY.md). The run is
+refused above the stability limit and warned within :data:`WARN_FRACTION` of it.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +24,18 @@ class PrecisionWarning(UserWarning):
     """The chosen precision cannot resolve the scene's expected contact overlaps."""
 
 
+class StabilityWarning(UserWarning):
+    """run.dt is close to (or, forced, above) the integrator's stability limit."""
+
+
+WARN_FRACTION = 0.8  # warn from this fraction of the stability limit on
+# Gear-5's measured stability limit, dt_fail / dt_crit against the damping ratio zeta_n =
+# zeta_t (docs/SPEED_ACCURACY.md, stability table, f64; the paper's material, whose stuck
+# tangential spring fails first). Interpolated linearly; beyond zeta = 0.5 it falls as
+# 1 / zeta, as the measured points from 0.3 on do.
+GEAR5_MEASURED = ((0.0, 0.362), (0.05, 0.305), (0.175, 0.180), (0.3, 0.121), (0.5, 0.077))
+
+
 @dataclass(frozen=True)
 class StepLimit:
     """w_max, rad/s, of the stiffest contact mode, its name, and dt_crit = 2 / w_max, s."""
@@ -25,23 +45,72 @@ class StepLimit:
     dt_crit: float
 
 
-def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
-    """dt_crit = 2 / w_max over the stiffest contact: normal and tangential, pair and wall.
+@dataclass(frozen=True)
+class StableStep:
+    """The integrator's stability limit ``dt`` (s), as ``fraction`` of dt_crit, the mode that
+    sets it, and ``basis``: how it is known (for messages)."""
+
+    dt: float
+    fraction: float
+    mode: str
+    basis: str
+
+
+def _modes(material: Material, mass: np.ndarray) -> dict[str, tuple[float, float]]:
+    """{mode: (w^2, zeta of the mode)} of the contact modes of the lightest disks.
 
     The tangential mode of a contact moves the contact point by sliding *and* rolling, so its
-    mass is 1 / (1/m_i + R_i^2/I_i + 1/m_j + R_j^2/I_j): the lightest disks bound it.
-    """
+    mass is 1 / (1/m_i + R_i^2/I_i + 1/m_j + R_j^2/I_j), c = 1 + m R^2 / I times lighter than
+    the mass its dashpot is sized with (m_eff): its damping ratio is zeta_t sqrt(c)."""
     m = float(np.min(mass))
     c = 1.0 + 1.0 / inertia_factor(material)  # m R^2 / I: 2.5 sphere, 2 disc
-    modes = {
-        "disk-disk normal": material.k_n / (m / 2.0),
-        "disk-disk tangential": material.k_t / (m / (2.0 * c)),
-        "disk-wall normal": material.k_wall / m,
-        "disk-wall tangential": material.k_t / (m / c),
+    z_n, z_t = material.zeta_n, material.zeta_t * math.sqrt(c)
+    return {
+        "disk-disk normal": (material.k_n / (m / 2.0), z_n),
+        "disk-disk tangential": (material.k_t / (m / (2.0 * c)), z_t),
+        "disk-wall normal": (material.k_wall / m, z_n),
+        "disk-wall tangential": (material.k_t / (m / c), z_t),
     }
-    mode = max(modes, key=modes.get)
-    w = math.sqrt(modes[mode])
+
+
+def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
+    """dt_crit = 2 / w_max over the stiffest contact: normal and tangential, pair and wall."""
+    modes = _modes(material, mass)
+    mode = max(modes, key=lambda k: modes[k][0])
+    w = math.sqrt(modes[mode][0])
     return StepLimit(w, mode, 2.0 / w)
+
+
+def gear5_fraction(zeta: float) -> float:
+    """Gear-5's measured stability limit as a fraction of dt_crit (:data:`GEAR5_MEASURED`)."""
+    z, f = zip(*GEAR5_MEASURED, strict=True)
+    if zeta > z[-1]:
+        return f[-1] * z[-1] / zeta
+    return float(np.interp(zeta, z, f))
+
+
+def stable_step(material: Material, mass: np.ndarray, integrator: str) -> StableStep:
+    """The largest stable dt of ``integrator`` for this material.
+
+    Velocity Verlet, Euler and position Verlet (the same map for a contact): the smallest
+    over the modes of 2 (sqrt(1 + zeta^2) - zeta) / w, the damped limit of their linear
+    theory, which the stability study measures to 4 digits. Gear-5: the measured fraction
+    of dt_crit at the larger of zeta_n, zeta_t (:func:`gear5_fraction`)."""
+    limit = critical_step(material, mass)
+    if integrator == "gear5":
+        zeta = max(material.zeta_n, material.zeta_t)
+        frac = gear5_fraction(zeta)
+        return StableStep(frac * limit.dt_crit, frac, limit.mode,
+                          f"gear5 measured at zeta = {zeta:g}, docs/SPEED_ACCURACY.md")
+    best = None
+    for mode, (w2, zeta) in _modes(material, mass).items():
+        dt = 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta) / math.sqrt(w2)
+        if best is None or dt < best[0]:
+            best = (dt, mode, zeta)
+    dt, mode, zeta = best
+    return StableStep(dt, dt / limit.dt_crit, mode,
+                      f"{integrator}'s damped limit 2 (sqrt(1 + zeta^2) - zeta) / w of the "
+                      f"{mode} mode, zeta = {zeta:.3g}")
 
 
 def contact_duration(k: float, m_eff: float, zeta: float) -> float:
@@ -75,18 +144,29 @@ def warn_precision(precision: str, box: tuple[float, float], overlap: float) -> 
     return None
 
 
-def check_time_step(cfg, mass: np.ndarray) -> StepLimit:
-    """The scene's :class:`StepLimit`; ConfigError if run.dt exceeds it (unless
-    run.allow_unstable_dt). Called by the Simulation and, before Taichi starts, by the
-    deposition's preflight."""
+def check_time_step(cfg, mass: np.ndarray) -> tuple[StepLimit, StableStep]:
+    """The scene's :class:`StepLimit` and :class:`StableStep` after checking run.dt against
+    the integrator's stability limit (:func:`stable_step`): ConfigError above it (unless
+    run.allow_unstable_dt: then the deposition's description of the run says it is forced),
+    a :class:`StabilityWarning` from WARN_FRACTION of it up to it. Called by the Simulation
+    and, before Taichi starts, by the deposition's preflight."""
     from .errors import ConfigError
 
+    dt, integrator = cfg.run.dt, cfg.run.integrator
     limit = critical_step(cfg.material, mass)
-    ratio = cfg.run.dt / limit.dt_crit
-    if ratio > 1.0 and not cfg.run.allow_unstable_dt:
+    stable = stable_step(cfg.material, mass, integrator)
+    ratio = dt / limit.dt_crit
+    what = (f"the stability limit of {integrator} with this damping is {stable.fraction:.3f} "
+            f"dt_crit = {stable.dt:.3g} s ({stable.basis})")
+    if dt > stable.dt and not cfg.run.allow_unstable_dt:
+        head = (f"exceeds the critical step 2/w_max = {limit.dt_crit:.3g} s of the stiffest "
+                f"contact ({limit.mode})" if ratio > 1.0 else
+                f"exceeds the stability limit of {integrator}")
         raise ConfigError(
-            f"run.dt = {cfg.run.dt:g} s: exceeds the critical step 2/w_max = "
-            f"{limit.dt_crit:.3g} s of the stiffest contact ({limit.mode}), dt/dt_crit = "
-            f"{ratio:.2f}; lower run.dt below {limit.dt_crit:.3g} s (0.3 dt_crit is a safe "
-            f"margin) or set run.allow_unstable_dt = true")
-    return limit
+            f"run.dt = {dt:g} s: {head}, dt/dt_crit = {ratio:.2f}; {what}; lower run.dt "
+            f"below {stable.dt:.3g} s or set run.allow_unstable_dt = true")
+    if WARN_FRACTION * stable.dt < dt <= stable.dt:  # (forced above it: the run says so)
+        warnings.warn(f"run.dt = {dt:g} s is {dt / stable.dt:.2f} of the stability limit: "
+                      f"{what}; a stiffer moment of the run may blow up", StabilityWarning,
+                      stacklevel=3)
+    return limit, stable
