@@ -8,6 +8,7 @@ import numpy as np
 import taichi as ti
 
 from .geometry import pair_overlap
+from .state import to_numpy
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,18 @@ def contact_lists(table) -> dict[str, np.ndarray]:
         "wall_id": wk.astype(np.int64),
         "wall_force": wall_f[wi, wk],
     }
+
+
+def snapshot(state, props, table, extra: dict) -> dict[str, np.ndarray]:
+    """NumPy copy of the active disks and of every contact with its force, plus ``extra``
+    (docs/FORMATS.md); parked disks are left out, indices renumbered densely."""
+    snap = to_numpy(state, props)
+    snap.update(contact_lists(table))
+    active = state.active.to_numpy().astype(bool)
+    if not active.all():
+        snap = drop_parked(snap, active)
+    snap.update(extra)
+    return snap
 
 
 def drop_parked(snap: dict[str, np.ndarray], active: np.ndarray) -> dict[str, np.ndarray]:

@@ -20,8 +20,32 @@ from .flags import OK
 from .forces import DIRECT
 from .team import FAIL as TEAM_FAIL
 from .team import STRIDE as TEAM_STRIDE
+from .team import make_team
 
 TEAM_MAX_STEPS = 100_000_000  # 3 T barrier arrivals a step count in an i32
+# "auto" on the CPU: team mode from this many disks (on one thread it runs the serial mode),
+# serial below (a team's barriers and cross-thread traffic do not pay for a few hundred).
+TEAM_MIN_N = 2_000
+TABLE_KIND = {"serial": HALF, "team": HALF, "parallel": FULL}
+
+
+def choose(mode: str, rt, n: int):
+    """(schedule name, Team or None) for numerics.mode on this runtime: ``auto`` is team on a
+    CPU from TEAM_MIN_N disks, serial below, parallel off the CPU; a team whose threads do
+    not meet (or one thread) runs serial."""
+    if mode == "team" or (mode == "auto" and rt.is_cpu and n >= TEAM_MIN_N):
+        team = make_team(rt, n)
+        if team is not None:
+            return "team", team
+    if mode in ("auto", "team"):
+        return ("serial" if rt.is_cpu else "parallel"), None
+    return mode, None
+
+
+def build(name: str, ph, P, team, rt) -> "Schedule":
+    if name == "team":
+        return team_schedule(ph, P, team)
+    return parallel(ph, P, rt.is_cpu) if name == "parallel" else serial(ph, P)
 
 
 class Schedule:
@@ -80,7 +104,7 @@ def serial(ph, P) -> Schedule:
     return Schedule("serial", HALF, advance, _prime_half(ph, P))
 
 
-def team(ph, P, team) -> Schedule:
+def team_schedule(ph, P, team) -> Schedule:
     flags, table, n_team = ph.flags, ph.table, team.threads
 
     @ti.kernel

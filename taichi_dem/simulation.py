@@ -7,33 +7,27 @@ in :mod:`taichi_dem.phases`; :mod:`taichi_dem.schedules` loops over it in the ``
 (checkpoints and the profiler use that, never the attributes behind it).
 """
 
-import math
 import time
 from dataclasses import dataclass, replace
 
 import numpy as np
 import taichi as ti
 
-from . import guards, observables, population, schedules, state
+from . import guards, observables, population, registry, schedules, state
 from .config import Material, SceneConfig
-from .contacts import FULL, HALF, ContactTable, slots_needed
+from .contacts import ContactTable, slots_needed
 from .errors import ConfigError, SimulationError
 from .flags import Flags
 from .forces import model_switches
 from .grid import CellGrid
+from .params import params_type, physical_params
 from .phases import Phases
 from .progress import Progress
 from .runtime import Runtime
 from .scene import Disks, initial_disks, mass_and_inertia
 from .stability import check_time_step, expected_overlap, warn_precision
-from .team import make_team
 from .walls import WALL_BOTTOM
 from .walls.fields import Walls
-
-# "auto" on the CPU: team mode from this many disks (on one thread it runs the serial mode),
-# serial below (a team's barriers and cross-thread traffic do not pay for a few hundred).
-TEAM_MIN_N = 2_000
-_TEAM = "team."  # fields of the team mode's threads (see load_fields)
 
 
 @dataclass
@@ -78,32 +72,25 @@ class Simulation:
         self.skin = cfg.numerics.skin * d_max  # m
         # activate() accepts no smaller disk: the contact table is sized for these radii
         self.slot_radius_min = float(np.min(d.radius[:self.n_scene]))
-        self.team = self._pick_team(cfg.numerics.mode, n)
-        mode = "team" if self.team else self._auto_mode(cfg.numerics.mode, n)
+        self.mode, self.team = schedules.choose(cfg.numerics.mode, rt, n)
         self.state, self.props, self.gear = state.allocate(n, rt, cfg.run.integrator == "gear5")
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         slots = slots_needed(d.pos[:self.n_scene], d.radius[:self.n_scene],
                              self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
                              cfg.numerics.contact_slots)
-        self.table = ContactTable(n, slots, FULL if mode == "parallel" else HALF, rt.real,
+        self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
                                   rt.pos_real)
         self.walls = Walls(d.box, rt.real, rt.pos_real)
         self.flags = Flags()
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
         self.stop_requested = False
         self.model = model_switches(cfg)
-        real = rt.real
-        self.Params = ti.types.struct(
-            dt=real, k_n=real, k_t=real, k_wall=real, mu=real, mu_wall=real, c_n=real, c_t=real,
-            c_wall=real, gamma_t=real, gamma_r=real, gx=real, gy=real)
+        self.Params = params_type(rt.real)
         self.phases = Phases(self.state, self.props, self.gear, self.table, self.grid,
                              self.walls, self.flags, self.model, cfg.run.integrator, self.skin,
                              cfg.numerics.rebuild == "every_step")
-        self.schedule = (schedules.team(self.phases, self.Params, self.team) if self.team
-                         else schedules.parallel(self.phases, self.Params, rt.is_cpu)
-                         if mode == "parallel" else schedules.serial(self.phases, self.Params))
-        self.mode = self.schedule.name
+        self.schedule = schedules.build(self.mode, self.phases, self.Params, self.team, rt)
         # f64 atomics where they exist (f64 atomics corrupted other fields on lavapipe)
         wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32
         self._guard = observables.build_guard(self.state, self.props, self.table, wide)
@@ -116,29 +103,14 @@ class Simulation:
         self.schedule.prime(self.params(dt_history=0.0))
         guards.raise_flags(self)
 
-    def _pick_team(self, mode: str, n: int):
-        wanted = mode == "team" or (mode == "auto" and self.rt.is_cpu and n >= TEAM_MIN_N)
-        return make_team(self.rt, n) if wanted else None
-
-    def _auto_mode(self, mode: str, n: int) -> str:
-        if mode in ("auto", "team"):  # no team could be had: one thread
-            return "serial" if self.rt.is_cpu else "parallel"
-        return mode
-
     # -- physical values and controls ----------------------------------------------------------
 
     def params(self, dt_history: float | None = None):
         """The physical values every kernel receives as a struct argument (never frozen).
 
         ``dt_history`` overrides the spring increment dt (0 for the priming force pass)."""
-        m = self.material
-        # Dashpots b = 2 zeta sqrt(k m_eff) = c sqrt(m_eff): the c are computed once here.
-        return self.Params(
-            dt=self.cfg.run.dt if dt_history is None else dt_history,
-            k_n=m.k_n, k_t=m.k_t, k_wall=m.k_wall, mu=m.mu, mu_wall=m.mu_wall,
-            c_n=2.0 * m.zeta_n * math.sqrt(m.k_n), c_t=2.0 * m.zeta_t * math.sqrt(m.k_t),
-            c_wall=2.0 * m.zeta_n * math.sqrt(m.k_wall), gamma_t=m.gamma_t, gamma_r=m.gamma_r,
-            gx=self.gravity[0], gy=self.gravity[1])
+        dt = self.cfg.run.dt if dt_history is None else dt_history
+        return physical_params(self.Params, self.material, self.gravity, dt)
 
     def set_material(self, **changes) -> None:
         """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
@@ -245,24 +217,17 @@ class Simulation:
     def snapshot(self) -> dict[str, np.ndarray]:
         """NumPy copy of the active disks and of every contact with its force
         (docs/FORMATS.md)."""
-        snap = state.to_numpy(self.state, self.props)
-        snap.update(observables.contact_lists(self.table))
-        active = self.state.active.to_numpy().astype(bool)
-        if not active.all():  # parked disks are left out; indices renumbered densely
-            snap = observables.drop_parked(snap, active)
-        snap["box"] = np.asarray(self.disks.box, dtype=np.float64)
-        snap["gravity"] = np.asarray(self.gravity, dtype=np.float64)
-        snap["step"] = np.int64(self.step)
-        snap["time"] = np.float64(self.time)
-        return snap
+        return observables.snapshot(self.state, self.props, self.table, {
+            "box": np.asarray(self.disks.box, dtype=np.float64),
+            "gravity": np.asarray(self.gravity, dtype=np.float64),
+            "step": np.int64(self.step), "time": np.float64(self.time)})
 
     def fields(self) -> dict[str, object]:
         """Every Taichi field of the engine, ``{"<part>.<name>": field}``: the whole state a
         run needs to continue (the error flags are not included: OK between calls)."""
-        parts = {"state": self.state, "props": self.props, "gear": self.gear,
-                 "table": self.table, "grid": self.grid, "walls": self.walls, "team": self.team}
-        return {f"{part}.{name}": f for part, obj in parts.items() if obj is not None
-                for name, f in state.taichi_fields(obj).items()}
+        return registry.collect({"state": self.state, "props": self.props, "gear": self.gear,
+                                 "table": self.table, "grid": self.grid, "walls": self.walls,
+                                 "team": self.team})
 
     def load_fields(self, arrays: dict[str, np.ndarray], table_kind: str) -> None:
         """Overwrite every field from ``arrays`` (as :meth:`fields` names them), written by a
@@ -271,25 +236,7 @@ class Simulation:
         other kind (a half table of the serial or team mode, a full one of the parallel mode)
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
-        fields = self.fields()
-        team = {k for k in fields if k.startswith(_TEAM)}
-        same_team = bool(team) and all(k in arrays and arrays[k].shape == fields[k].shape
-                                       for k in team)
-        fields = {k: f for k, f in fields.items() if same_team or k not in team}
-        saved = {k for k in arrays if not k.startswith(_TEAM) or (same_team and k in team)}
-        if saved != set(fields):
-            raise ConfigError(
-                f"checkpoint fields differ from this engine's (missing "
-                f"{sorted(set(fields) - saved)}, unknown {sorted(saved - set(fields))}): it "
-                "was written by another taichi_dem or with another integrator")
-        for key, f in fields.items():
-            want = f.to_numpy()
-            if arrays[key].shape != want.shape or arrays[key].dtype != want.dtype:
-                raise ConfigError(f"checkpoint field {key} is {arrays[key].dtype} "
-                                  f"{arrays[key].shape}, this scene needs {want.dtype} "
-                                  f"{want.shape} (another configuration or precision)")
-        for key, f in fields.items():
-            f.from_numpy(arrays[key])
+        registry.load(self.fields(), arrays, optional="team.")
         self.flags.clear()
         if table_kind != self.table.kind:
             # The totals (force, torque) are those of the last step in either kind: only the

@@ -12,14 +12,8 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
+from .registry import taichi_fields
 from .runtime import Runtime
-
-
-def taichi_fields(obj) -> dict[str, object]:
-    """``{name: field}`` of the Taichi fields that are attributes of ``obj``."""
-    from taichi.lang.field import Field
-
-    return {k: v for k, v in vars(obj).items() if isinstance(v, Field)}
 
 
 @ti.data_oriented

@@ -1,0 +1,46 @@
+"""The field registry: every Taichi field of the engine's parts under one name, and loading
+them back with the checks a checkpoint needs (checkpoints and the profiler go through this,
+never through the attributes behind it)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConfigError
+
+
+def taichi_fields(obj) -> dict[str, object]:
+    """``{name: field}`` of the Taichi fields that are attributes of ``obj``."""
+    from taichi.lang.field import Field
+
+    return {k: v for k, v in vars(obj).items() if isinstance(v, Field)}
+
+
+def collect(parts: dict[str, object]) -> dict[str, object]:
+    """``{"<part>.<name>": field}`` over the parts (None parts are skipped)."""
+    return {f"{part}.{name}": f for part, obj in parts.items() if obj is not None
+            for name, f in taichi_fields(obj).items()}
+
+
+def load(fields: dict[str, object], arrays: dict[str, np.ndarray], optional: str) -> None:
+    """Copy ``arrays`` into ``fields`` by name. The fields named ``optional``... (the team's
+    work split) are loaded only if ``arrays`` holds all of them in the same shapes (a run of
+    the same team); every other field must be there, of the same shape and dtype."""
+    group = {k for k in fields if k.startswith(optional)}
+    same = bool(group) and all(k in arrays and arrays[k].shape == fields[k].shape
+                               for k in group)
+    fields = {k: f for k, f in fields.items() if same or k not in group}
+    saved = {k for k in arrays if not k.startswith(optional) or (same and k in group)}
+    if saved != set(fields):
+        raise ConfigError(
+            f"checkpoint fields differ from this engine's (missing {sorted(set(fields) - saved)}"
+            f", unknown {sorted(saved - set(fields))}): it was written by another taichi_dem "
+            "or with another integrator")
+    for key, f in fields.items():
+        want = f.to_numpy()
+        if arrays[key].shape != want.shape or arrays[key].dtype != want.dtype:
+            raise ConfigError(f"checkpoint field {key} is {arrays[key].dtype} "
+                              f"{arrays[key].shape}, this scene needs {want.dtype} {want.shape} "
+                              "(another configuration or precision)")
+    for key, f in fields.items():
+        f.from_numpy(arrays[key])
