@@ -86,6 +86,75 @@ def test_app_writes_all_outputs(tmp_path):
         assert 0.0 <= report[model]["weak_fraction"] <= 1.0
         assert report[model]["bottom_cv"] >= 0.0
     assert report["meta"]["lattice_width"] == 8 and report["meta"]["lattice_depth"] == 6
+    assert report["extra"]["dem"]["n_contacts"] == 70
+    check_report_content(report, synthetic_state(), seed=3, state_path=tmp_path / "final.npz")
+
+
+def test_report_content_on_a_larger_pile(tmp_path):
+    """A 20 x 14 pile, whose DEM forces include weak ones (5 % below 0.1 <f>; the 8 x 6 pile
+    has none), so the weak-force threshold and normalisation are really exercised."""
+    state = synthetic_state(n_cols=20, n_rows=14)
+    np.savez(tmp_path / "final.npz", **state)
+    sys.path.insert(0, str(ROOT / "apps"))
+    try:
+        import compare_models
+    finally:
+        sys.path.pop(0)
+    out = tmp_path / "cmp"
+    assert compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out)]) == 0
+    report = json.loads((out / "comparison.json").read_text())
+    assert report["meta"]["lattice_width"] == 20 and report["meta"]["lattice_depth"] == 14
+    assert 0.02 < report["dem"]["weak_fraction"] < 0.1
+    check_report_content(report, state, seed=0, state_path=tmp_path / "final.npz")
+
+
+def check_report_content(report, state, seed, state_path):
+    """What the numbers must be, beyond "finite": the DEM row recomputed here from the state
+    it was given (any mix-up of pair and wall forces, of normalisations or of the floor's
+    contacts changes it), ranges every model's statistics must lie in, and the metadata."""
+    from taichi_dem.analysis import fit_exponential_tail, normalise_by_depth
+
+    f_pair = np.linalg.norm(state["contact_force"], axis=1)
+    f_wall = np.linalg.norm(state["wall_force"], axis=1)
+    floor_fy = state["wall_force"][state["wall_id"] == 2, 1]
+    assert f_pair.size > 0 and np.all(floor_fy > 0)  # the fixture: a loaded floor
+    dem, extra = report["dem"], report["extra"]["dem"]
+    # pair contacts only (walls excluded), normalised by their global mean
+    assert extra["n_contacts"] == f_pair.size
+    assert dem["weak_fraction"] == pytest.approx(np.mean(f_pair / f_pair.mean() < 0.1),
+                                                 abs=1e-12)
+    assert dem["beta"] == pytest.approx(fit_exponential_tail(f_pair / f_pair.mean()).beta,
+                                        rel=1e-9)
+    y_pair = 0.5 * (state["pos"][state["contact_i"], 1] + state["pos"][state["contact_j"], 1])
+    assert extra["beta_depth_normalised"] == pytest.approx(
+        fit_exponential_tail(normalise_by_depth(f_pair, y_pair, 8)).beta, rel=1e-9)
+    # the strong network of pairs and walls: segments above the mean force of both
+    f_all = np.concatenate([f_pair, f_wall])
+    assert extra["n_strong"] == int(np.sum(f_all > f_all.mean()))
+    # the floor profile: vertical floor forces on the floor's disks
+    assert dem["bottom_cv"] == pytest.approx(floor_fy.std() / floor_fy.mean(), rel=1e-9)
+    for model in ("dem", "q_model", "alpha_model"):
+        r, x = report[model], report["extra"][model]
+        # a force network spread over a 2D pile: between a line and the plane
+        assert 1.2 < r["fractal_dimension"] < 2.0, model
+        # exponential tails that decay, not a fit to noise or a growing tail
+        assert 0.1 < r["beta"] < 5.0 and 0.1 < x["beta_depth_normalised"] < 5.0, model
+        assert 0.0 <= r["weak_fraction"] < 0.5, model  # the weak forces are a minority
+        assert 0.05 < r["bottom_cv"] < 1.5, model  # a floor profile that varies, not flat
+        assert 0 < x["n_strong"] < x["n_contacts"], model
+    # the q-model on this 8 x 6 lattice (seed 3): beta 0.50 (global), 0.68 (per depth); the
+    # mean-field PDF 4 v exp(-2 v) has beta = 2, approached on larger lattices (measured 1.2
+    # to 1.6 per depth on 20 x 14 and 40 x 30)
+    q = report["q_model"]
+    assert 0.2 < q["beta"] < 2.5
+    assert 0.3 < report["extra"]["q_model"]["beta_depth_normalised"] < 2.5
+    assert report["extra"]["q_model"]["n_contacts"] > 40  # every bond of the lattice loaded
+    meta = report["meta"]
+    assert meta["grain_diameter_m"] == pytest.approx(2.0 * state["radius"].mean(), rel=1e-12)
+    # no configuration in the state: the paper's friction
+    assert meta["mu"] == 0.3 and meta["mu_wall"] == 0.3
+    assert meta["seed"] == seed and meta["state"] == str(state_path)
+    assert meta["q_distribution"] == "uniform" and meta["sides"] == "walls"
 
 
 @pytest.mark.parametrize("content", [None, b"not an npz file", "wrong-format"])

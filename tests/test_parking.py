@@ -5,6 +5,7 @@ import pytest
 
 from taichi_dem.errors import ConfigError
 from taichi_dem.simulation import Simulation
+from taichi_dem.walls import WALL_BOTTOM
 
 from .helpers import disks, scene
 
@@ -20,9 +21,24 @@ def test_pour_and_park(rt):
     sim.advance(200_000)  # 1 s: both fall 0.1 m (0.14 s), bounce (e ~ 0.57) and rest
     s = sim.snapshot()
     assert s["pos"].shape == (3, 2)
-    np.testing.assert_allclose(s["pos"][2], [0.12, r], atol=1e-4)  # landed on the floor
-    assert s["pos"][1, 1] == pytest.approx(r + np.sqrt(3) * r, abs=2e-3) or \
-        s["pos"][1, 1] < 3 * r  # on top of disk 0 or rolled off it
+    # Disk 1 fell straight onto disk 0 (same x, nothing to tip it) and stays balanced on top;
+    # disk 2 landed on the floor. At rest every contact carries the weight above it, so the
+    # heights are set by the static overlaps m g / k (~2.5e-9 m): checked to 1e-11 m, well
+    # under one overlap, so a disk that bounced away, sank, rolled off or was never poured in
+    # fails.
+    m, g, mat = s["mass"][0], 9.81, cfg.material
+    np.testing.assert_allclose(s["mass"], m)
+    np.testing.assert_allclose(s["pos"][0], [0.05, r - 2 * m * g / mat.k_wall], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(s["pos"][1], [0.05, 3 * r - 2 * m * g / mat.k_wall
+                                             - m * g / mat.k_n], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(s["pos"][2], [0.12, r - m * g / mat.k_wall], rtol=0, atol=1e-11)
+    assert np.abs(s["vel"]).max() < 1e-9
+    assert list(zip(s["contact_i"], s["contact_j"], strict=True)) == [(0, 1)]
+    np.testing.assert_allclose(s["contact_force"], [[0.0, -m * g]], rtol=1e-9, atol=1e-12)
+    floor = dict(zip(s["wall_contact_i"], s["wall_force"][:, 1], strict=True))
+    assert sorted(floor) == [0, 2] and set(s["wall_id"]) == {WALL_BOTTOM}
+    assert floor[0] == pytest.approx(2 * m * g, rel=1e-9)  # carries disk 1 too
+    assert floor[2] == pytest.approx(m * g, rel=1e-9)
     sim.park([0])
     sim.advance(10)
     s = sim.snapshot()

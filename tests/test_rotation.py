@@ -28,7 +28,7 @@ def test_sliding_disk_ends_rolling_at_analytic_speed(rt, mass_model, ratio):
 
 def test_torque_signs_follow_model(rt):
     """j on i's right moving up: friction drags i up and turns both disks counter-clockwise
-    (MODEL.md: torque on i is R_i (n x F_t), on j R_j (n x F_t))."""
+    (docs/MODEL.md, section 3.4: torque on i is R_i (n x F_t), on j R_j (n x F_t))."""
     r = 0.008
     cfg = scene(material={"mu": 0.5})
     d = disks([[0.5, 0.5], [0.5 + 2 * r - 1e-5, 0.5]], [[0, 0], [0, 0.1]])
@@ -58,7 +58,14 @@ def test_newtons_third_law(rt, mode):
     the other thread's cross buffer when j is not its own). Parallel mode gathers:
     both slots of a pair hold opposite forces, to round-off (the compiler's fused
     multiply-adds round the two sides differently in the last bit). Either way the disk
-    forces sum to gravity plus the wall forces."""
+    forces sum to gravity plus the wall forces.
+
+    The run must really use the mode asked for (no silent fallback to serial), and it is long
+    enough to rebuild the table: the overlaps of the start push the disks out past skin/2
+    within a few steps. In team mode every rebuild also rebalances the threads' index ranges
+    by cost (:meth:`taichi_dem.team.Team.rebalance`); the ranges after the run must be the
+    ones recomputed here from the last build's table, not the even split the team starts
+    with."""
     rng = np.random.default_rng(3)
     g = 0.01 + 0.0168 * np.arange(20)  # pitch just under two radii: a net of small overlaps
     pos = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2) + rng.normal(0, 2e-4, (400, 2))
@@ -67,7 +74,17 @@ def test_newtons_third_law(rt, mode):
     cfg = scene(material={"mu": 0.3}, run={"gravity": 9.81}, numerics={"mode": mode})
     sim = Simulation(cfg, rt, disks(pos, vel, radius=rng.uniform(0.008, 0.009, n),
                                     omega=rng.normal(0, 10, n), box=(0.5, 0.5)))
+    assert sim.mode == mode
+    builds = int(sim.table.n_builds[None])
+    if mode == "team":
+        even = [t * n // sim.team.threads for t in range(sim.team.threads + 1)]
+        assert sim.team.threads == 2 and list(sim.team.lo.to_numpy()) == even
     sim.advance(50)
+    assert sim.table.n_builds[None] > builds
+    if mode == "team":
+        lo = list(sim.team.lo.to_numpy())
+        assert lo == team_split(sim.table, sim.team.threads)
+        assert lo != even
     s = sim.snapshot()
     assert len(s["contact_i"]) > 150
     weight = s["mass"].sum() * np.array([0.0, -9.81])
@@ -84,3 +101,21 @@ def test_newtons_third_law(rt, mode):
                  if on[i, k]}
         for (i, j), fij in pairs.items():
             np.testing.assert_allclose(fij, -pairs[(j, i)], rtol=0, atol=1e-14 * scale)
+
+
+def team_split(table, threads):
+    """The team's rebalance redone in NumPy from the current table: disk i costs its slots
+    in the buffer just built + 2 per pair touching in the previous buffer + 2; thread t
+    starts at the first disk whose preceding cost reaches t / T of the total. The previous
+    buffer is not written again before the next build, so this is the split made at the
+    last build."""
+    cur = int(table.parity[None])
+    count, touching = table.count.to_numpy(), table.touching.to_numpy()
+    old = touching[1 - cur] * (np.arange(touching.shape[2]) < count[1 - cur][:, None])
+    cost = count[cur] + 2 * old.sum(axis=1) + 2
+    before = np.concatenate([[0], np.cumsum(cost)[:-1]])
+    total = cost.sum()
+    lo = [0]
+    for t in range(1, threads):
+        lo.append(int(np.argmax(before * threads >= t * total)))
+    return lo + [len(cost)]
