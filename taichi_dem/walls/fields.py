@@ -15,7 +15,7 @@ class Walls:
     hand), and ``moving`` (whether the walls' velocities are read). Fields of shape
     (N_WALLS,): ``origin`` (2, pos_real) m, a point of each plane; ``velocity`` (2, real)
     m/s; ``gap_lo``, ``gap_hi`` (pos_real) m, the gap along the tangent (closed when
-    gap_hi <= gap_lo)."""
+    gap_hi <= gap_lo); ``any_gap`` (0-d), whether any gap is open."""
 
     def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False):
         self.n = N_WALLS
@@ -27,6 +27,7 @@ class Walls:
         self.velocity = ti.Vector.field(2, real, shape=N_WALLS)
         self.gap_lo = ti.field(pos_real, shape=N_WALLS)
         self.gap_hi = ti.field(pos_real, shape=N_WALLS)
+        self.any_gap = ti.field(ti.i32, shape=())  # 1 while some wall has an open gap
         self.origin.from_numpy(origins.astype(_np(pos_real)))
 
     def set_gap(self, wall: int, lo: float, hi: float) -> None:
@@ -35,6 +36,7 @@ class Walls:
             lo = hi = 0.0
         self.gap_lo[wall] = lo
         self.gap_hi[wall] = hi
+        self.any_gap[None] = int(any(self.gap_hi[w] > self.gap_lo[w] for w in range(self.n)))
 
     def gap(self, wall: int) -> tuple[float, float]:
         return float(self.gap_lo[wall]), float(self.gap_hi[wall])
@@ -64,17 +66,20 @@ class Walls:
         the overlap r - h, h the centre's distance to the plane; delta < 0 means apart (and
         over the gap, -1: no wall there)."""
         n, delta = plane_contact(x, r, self.origin[w], self.normal(w))
-        if self._in_gap(w, x):
-            delta = -1.0
+        if delta > 0:  # the gap is looked at only where the wall would touch
+            if self._in_gap(w, x):
+                delta = -1.0
         return n, delta
 
     @ti.func
     def escaped(self, x):
         """True once the centre ``x`` is past a wall through its gap (it left the box)."""
         out = False
-        for w in ti.static(range(N_WALLS)):
-            if (self.origin[w] - x).dot(self.normal(w)) < 0 and self._in_gap(w, x):
-                out = True
+        if self.any_gap[None]:  # one load per disk while every wall is closed
+            for w in ti.static(range(N_WALLS)):
+                if (self.origin[w] - x).dot(self.normal(w)) < 0:
+                    if self._in_gap(w, x):
+                        out = True
         return out
 
 
