@@ -58,7 +58,7 @@ class Phases:
             d = self.state.pos[i] - self.table.ref_pos[i]
             if ti.static(self.every_step) or not d.dot(d) <= self.half_skin2:
                 self.table.need[None] = 1
-            if self.walls.escaped(self.state.pos[i]):
+            if self.walls.escaped(self.state.pos[i], p.any_gap):
                 self.state.active[i] = 0  # out of the box; the rebuild drops it
                 self.table.need[None] = 1
 

@@ -29,17 +29,27 @@ TEAM_MIN_N = 2_000
 TABLE_KIND = {"serial": HALF, "team": HALF, "parallel": FULL}
 
 
-def choose(mode: str, rt, n: int):
-    """(schedule name, Team or None) for numerics.mode on this runtime: ``auto`` is team on a
-    CPU from TEAM_MIN_N disks, serial below, parallel off the CPU; a team whose threads do
-    not meet (or one thread) runs serial."""
+def choose(mode: str, rt, n: int) -> str:
+    """The schedule wanted for numerics.mode on this runtime: ``auto`` is team on a CPU from
+    TEAM_MIN_N disks, serial below, parallel off the CPU. (A team is made later, once the
+    engine's fields exist: see :func:`team_or_serial`.)"""
     if mode == "team" or (mode == "auto" and rt.is_cpu and n >= TEAM_MIN_N):
-        team = make_team(rt, n)
-        if team is not None:
-            return "team", team
-    if mode in ("auto", "team"):
-        return ("serial" if rt.is_cpu else "parallel"), None
-    return mode, None
+        if not rt.is_cpu:
+            make_team(rt, n)  # raises: team mode runs on the CPU only
+        return "team"
+    if mode == "auto":
+        return "serial" if rt.is_cpu else "parallel"
+    return mode
+
+
+def team_or_serial(name: str, rt, n: int):
+    """(name, Team or None): the team's threads for ``team`` if they meet (else serial, with
+    a warning, or on one thread). Its handshake launches a kernel, which fixes the SNode tree:
+    call it after every field of the engine exists."""
+    if name != "team":
+        return name, None
+    team = make_team(rt, n)
+    return ("team", team) if team is not None else ("serial", None)
 
 
 def build(name: str, ph, P, team, rt) -> "Schedule":

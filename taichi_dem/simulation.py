@@ -72,7 +72,7 @@ class Simulation:
         self.skin = cfg.numerics.skin * d_max  # m
         # activate() accepts no smaller disk: the contact table is sized for these radii
         self.slot_radius_min = float(np.min(d.radius[:self.n_scene]))
-        self.mode, self.team = schedules.choose(cfg.numerics.mode, rt, n)
+        self.mode = schedules.choose(cfg.numerics.mode, rt, n)  # team and serial: a half table
         self.state, self.props, self.gear = state.allocate(n, rt, cfg.run.integrator == "gear5")
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
@@ -83,6 +83,7 @@ class Simulation:
                                   rt.pos_real)
         self.walls = Walls(d.box, rt.real, rt.pos_real)
         self.flags = Flags()
+        self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
         self.stop_requested = False
         self.model = model_switches(cfg)
@@ -94,6 +95,7 @@ class Simulation:
         # f64 atomics where they exist (f64 atomics corrupted other fields on lavapipe)
         wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32
         self._guard = observables.build_guard(self.state, self.props, self.table, wide)
+        self.walls.load_box()  # the first kernel launch (in serial and parallel modes)
         state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius, mass,
                    inertia)
         if spare:
@@ -110,7 +112,8 @@ class Simulation:
 
         ``dt_history`` overrides the spring increment dt (0 for the priming force pass)."""
         dt = self.cfg.run.dt if dt_history is None else dt_history
-        return physical_params(self.Params, self.material, self.gravity, dt)
+        return physical_params(self.Params, self.material, self.gravity, dt,
+                               self.walls.any_open)
 
     def set_material(self, **changes) -> None:
         """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
@@ -237,6 +240,7 @@ class Simulation:
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
         registry.load(self.fields(), arrays, optional="team.")
+        self.walls.refresh()
         self.flags.clear()
         if table_kind != self.table.kind:
             # The totals (force, torque) are those of the last step in either kind: only the

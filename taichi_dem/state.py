@@ -33,8 +33,10 @@ class ParticleState:
         self.omega = ti.field(real, shape=shape)
         self.force = ti.Vector.field(2, real, shape=shape)
         self.torque = ti.field(real, shape=shape)
-        self.ext_force = ti.Vector.field(2, real, shape=n)
-        self.active = ti.field(ti.i32, shape=n)
+
+    def _allocate_rest(self, rt: Runtime) -> None:
+        self.ext_force = ti.Vector.field(2, rt.real, shape=self.n)
+        self.active = ti.field(ti.i32, shape=self.n)
 
 
 @ti.data_oriented
@@ -45,8 +47,10 @@ class DiskProperties:
 
     def __init__(self, n: int, rt: Runtime, grouped: bool):
         self.n = n
-        real = rt.real
         self.radius = ti.field(rt.pos_real, shape=None if grouped else n)
+
+    def _allocate_rest(self, rt: Runtime) -> None:
+        n, real = self.n, rt.real
         self.mass = ti.field(real, shape=n)
         self.inv_mass = ti.field(real, shape=n)
         self.sqrt_mass = ti.field(real, shape=n)
@@ -97,9 +101,13 @@ def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped"):
     grouped = layout == "grouped"
     state = ParticleState(n, rt, grouped)
     props = DiskProperties(n, rt, grouped)
+    # The hot groups first, then the rest: the engine's measured layout (its order in the
+    # SNode tree changes the speed by a few per cent).
     if grouped:
         ti.root.dense(ti.i, n).place(state.pos, state.vel, state.omega, props.radius)
         ti.root.dense(ti.i, n).place(state.force, state.torque)
+    props._allocate_rest(rt)
+    state._allocate_rest(rt)
     return state, props, (GearState(n, rt) if gear else NoGear())
 
 

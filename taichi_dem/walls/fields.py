@@ -15,7 +15,8 @@ class Walls:
     hand), and ``moving`` (whether the walls' velocities are read). Fields of shape
     (N_WALLS,): ``origin`` (2, pos_real) m, a point of each plane; ``velocity`` (2, real)
     m/s; ``gap_lo``, ``gap_hi`` (pos_real) m, the gap along the tangent (closed when
-    gap_hi <= gap_lo); ``any_gap`` (0-d), whether any gap is open."""
+    gap_hi <= gap_lo). ``any_open``: whether any gap is open (host side; the kernels get it
+    in their parameter struct, so a closed box costs one register test per disk)."""
 
     def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False):
         self.n = N_WALLS
@@ -27,8 +28,13 @@ class Walls:
         self.velocity = ti.Vector.field(2, real, shape=N_WALLS)
         self.gap_lo = ti.field(pos_real, shape=N_WALLS)
         self.gap_hi = ti.field(pos_real, shape=N_WALLS)
-        self.any_gap = ti.field(ti.i32, shape=())  # 1 while some wall has an open gap
-        self.origin.from_numpy(origins.astype(_np(pos_real)))
+        self.any_open = False  # some gap is open: kernels get it as params.any_gap
+        self._origins = origins
+
+    def load_box(self) -> None:
+        """Write the box's planes into the fields (a kernel launch: call it once every field
+        of the engine exists, so that they all go into one SNode tree)."""
+        self.origin.from_numpy(self._origins.astype(_np(self.pos_real)))
 
     def set_gap(self, wall: int, lo: float, hi: float) -> None:
         """Open [lo, hi] (m, along the wall's tangent) in ``wall``; hi <= lo closes it."""
@@ -36,7 +42,11 @@ class Walls:
             lo = hi = 0.0
         self.gap_lo[wall] = lo
         self.gap_hi[wall] = hi
-        self.any_gap[None] = int(any(self.gap_hi[w] > self.gap_lo[w] for w in range(self.n)))
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Recompute ``any_open`` from the gap fields (after they were loaded)."""
+        self.any_open = any(self.gap_hi[w] > self.gap_lo[w] for w in range(self.n))
 
     def gap(self, wall: int) -> tuple[float, float]:
         return float(self.gap_lo[wall]), float(self.gap_hi[wall])
@@ -72,10 +82,12 @@ class Walls:
         return n, delta
 
     @ti.func
-    def escaped(self, x):
-        """True once the centre ``x`` is past a wall through its gap (it left the box)."""
+    def escaped(self, x, any_open):
+        """True once the centre ``x`` is past a wall through its gap (it left the box);
+        ``any_open``: whether any gap is open at all (a kernel argument: measured, a 0-d field
+        read here cost 3 % of the serial step)."""
         out = False
-        if self.any_gap[None]:  # one load per disk while every wall is closed
+        if any_open:
             for w in ti.static(range(N_WALLS)):
                 if (self.origin[w] - x).dot(self.normal(w)) < 0:
                     if self._in_gap(w, x):
