@@ -33,7 +33,9 @@ def tangential_force(xi_old, v_t, n, f_n, k_t, b_t, mu, dt):
     """Cundall-Strack spring with Coulomb limit (Yi, Mu & Miao 2009, eq. 7; docs/MODEL.md,
     section 3.3). Returns (F_t on i, new xi).
 
-    The old spring is first projected onto the current tangent (the contact has rotated),
+    The old spring is first projected onto the current tangent (the contact has rotated;
+    projected, not rotated: it loses cos(d theta) a step, second order, as in LAMMPS's
+    gran/hooke/history; rotating it cost 28-43 % of the serial step: docs/MODEL.md, 3.3),
     then grows by v_t dt. If |k_t xi + b_t v_t| > mu |f_n| the contact slides: the force is
     scaled to mu |f_n| and xi reset to match it, as in LAMMPS's gran/hooke/history. The
     absolute value matters only for an unclamped normal force (material.clamp_normal =
