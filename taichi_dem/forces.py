@@ -159,9 +159,7 @@ def gather_forces(i, state, props, table, walls, p, model: ti.template()):
             force += f
             if ti.static(model.rotation):
                 torque += r_i * cross2(n, f_t)
-        state.force[i] = force
-        state.torque[i] = torque
-        table.max_overlap[i] = worst
+        own_totals(i, state, table, force, torque, worst)
     else:
         park_forces(i, state, table)
 
@@ -171,9 +169,7 @@ def half_body_forces(i, state, props, table, walls, p, model: ti.template()):
     """First pass of the half loop: body and wall forces of disk i, overwriting its totals."""
     if state.active[i]:
         force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
-        state.force[i] = force
-        state.torque[i] = torque
-        table.max_overlap[i] = worst
+        own_totals(i, state, table, force, torque, worst)
     else:
         park_forces(i, state, table)
 
@@ -204,6 +200,14 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
                 acc.share(state, t, own_end, j, f, tau_j, model.rotation)
         state.force[i] = state.force[i] + force
         state.torque[i] = state.torque[i] + torque
+
+
+@ti.func
+def own_totals(i, state, table, force, torque, worst):
+    """Overwrite disk i's force and torque totals and its largest wall overlap (delta / R)."""
+    state.force[i] = force
+    state.torque[i] = torque
+    table.max_overlap[i] = worst
 
 
 @ti.func

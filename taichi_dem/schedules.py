@@ -16,6 +16,7 @@ raised an error flag).
 import taichi as ti
 
 from .contacts import FULL, HALF
+from .errors import ConfigError
 from .flags import OK
 from .forces import DIRECT
 from .team import FAIL as TEAM_FAIL
@@ -34,8 +35,9 @@ def choose(mode: str, rt, n: int) -> str:
     TEAM_MIN_N disks, serial below, parallel off the CPU. (A team is made later, once the
     engine's fields exist: see :func:`team_or_serial`.)"""
     if mode == "team" or (mode == "auto" and rt.is_cpu and n >= TEAM_MIN_N):
-        if not rt.is_cpu:
-            make_team(rt, n)  # raises: team mode runs on the CPU only
+        if not rt.is_cpu and mode == "team":
+            raise ConfigError(f"numerics.mode = 'team' runs on the CPU only (arch {rt.arch}); "
+                              "use 'parallel' or 'auto'")
         return "team"
     if mode == "auto":
         return "serial" if rt.is_cpu else "parallel"
