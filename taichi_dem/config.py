@@ -464,7 +464,8 @@ def load_toml(path: str | Path) -> SceneConfig:
 
 
 def preset(name: str) -> SceneConfig:
-    """``paper``: docs/MODEL.md, section 1.6. ``small``: 400 disks, same physics, a few seconds."""
+    """``paper``: docs/MODEL.md, section 1.6. ``small``: 400 disks, same physics, a few seconds.
+    ``frictionless``: the paper without friction. ``column``: a tall narrow silo (Janssen)."""
     if name == "paper":
         return SceneConfig(name="paper")
     if name == "small":
@@ -481,12 +482,22 @@ def preset(name: str) -> SceneConfig:
             model=Model(rotation=False, friction=False, tangential_damping=False,
                         wall_friction=False),
         )
+    if name == "column":
+        # Janssen's silo (docs/ANALYSIS.md, section 5): the paper's disks and contact law in a
+        # box 18 pitches = 19.8 large diameters wide, 190 rows that settle to a pile about 150
+        # mean diameters high (H / W ~ 7: the side walls carry most of the weight). It stops
+        # once at rest (trimmed kinetic energy per disk below 1e-14 J) or after 1.2e6 steps.
+        return SceneConfig(
+            name="column",
+            packing=Packing(n_columns=18, n_rows=190),
+            run=Run(steps=1_200_000, frames=0, settle_ke=1e-14),
+        )
     hint = difflib.get_close_matches(str(name), PRESETS, n=1)
     raise ConfigError(f"preset = {name!r}: unknown; choose {', '.join(PRESETS)}, or give a "
                       f".toml file" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
 
 
-PRESETS = ("paper", "small", "frictionless")
+PRESETS = ("paper", "small", "frictionless", "column")
 
 
 def load_scene(spec: str) -> SceneConfig:
