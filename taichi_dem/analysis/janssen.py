@@ -125,6 +125,20 @@ def wall_pressure(state, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, mobilised
 
 
+def wall_sliding_fraction(state, mu_w: float, y_range: tuple[float, float],
+                          tol: float = 1e-3) -> float:
+    """Fraction of side-wall contacts with centres in ``y_range`` (m) at the Coulomb limit,
+    |F_t| >= (1 - tol) mu_w F_n (NaN if none; the others stick or roll along the wall)."""
+    wid = state_array(state, "wall_id").astype(np.int64)
+    wi = state_array(state, "wall_contact_i").astype(np.int64)
+    f = state_array(state, "wall_force").reshape(-1, 2)
+    y = np.asarray(state["pos"], dtype=float).reshape(-1, 2)[wi, 1]
+    pick = ((wid == WALL_LEFT) | (wid == WALL_RIGHT)) & (y >= y_range[0]) & (y < y_range[1])
+    if not pick.any():
+        return float("nan")
+    return float(np.mean(np.abs(f[pick, 1]) >= (1.0 - tol) * mu_w * np.abs(f[pick, 0])))
+
+
 @dataclass(frozen=True)
 class ColumnMeasurement:
     """Janssen's analysis of a settled column (docs/ANALYSIS.md, section 5).
@@ -135,7 +149,8 @@ class ColumnMeasurement:
     width W (m), mu_w, fit (:class:`JanssenFit`), k_direct = sum sigma_h / sum sigma_v over
     the fitted samples (K from the stress tensor of the bulk), k_wall = the same with the
     walls' normal stress, mobilised = sum F_t,y / sum F_n over the side-wall contacts there
-    (mu_w when fully mobilised upward), fit_mobilised (the fit with mu_w replaced by that
+    (mu_w when fully mobilised upward), sliding (the fraction of those contacts at the
+    Coulomb limit: :func:`wall_sliding_fraction`), fit_mobilised (the fit with mu_w replaced by that
     measured mobilised friction: Janssen's law fixes only the product mu K), share
     (:class:`WallShare`)."""
 
@@ -154,6 +169,7 @@ class ColumnMeasurement:
     k_direct: float
     k_wall: float
     mobilised: float
+    sliding: float
     fit_mobilised: JanssenFit
     share: WallShare
 
@@ -207,4 +223,6 @@ def measure_column(state, mu_w: float | None = None, width: float = 1.0,
     return ColumnMeasurement(
         y, z, sv, sh, p_wall, mask, b.rho_b, g, b.fill_height, box_w, float(mu_w), fit,
         float(sh[mask].sum() / sv[mask].sum()), float(p_wall[mask].sum() / sv[mask].sum()),
-        mobilised, fit_mob, wall_share(state))
+        mobilised, wall_sliding_fraction(state, mu_w, (floor_margin * d,
+                                                        b.fill_height - top_margin * d)),
+        fit_mob, wall_share(state))

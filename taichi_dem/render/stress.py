@@ -156,6 +156,7 @@ def write_stress_report(state, out, janssen: bool = False, width: float = 1.0,
             "mu_wall": m.mu_w, "k_fit": m.fit.k, "fit_rms_rel": m.fit.rms_rel,
             "saturation_Npm": m.fit.saturation, "saturation_length_m": m.fit.length,
             "k_direct": m.k_direct, "k_wall": m.k_wall, "wall_friction_mobilised": m.mobilised,
+            "wall_contacts_sliding": m.sliding,
             "k_fit_mobilised": m.fit_mobilised.k, "fit_mobilised_rms_rel": m.fit_mobilised.rms_rel,
             "fit_depth_range_m": [float(m.z[m.fit_mask].min()), float(m.z[m.fit_mask].max())],
         }
