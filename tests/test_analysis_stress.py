@@ -162,3 +162,17 @@ def test_janssen_fit_refuses_bad_input():
 def test_wall_share_of_the_stack(stack):
     share = janssen.wall_share(stack)
     assert share.floor == pytest.approx(share.weight) and share.sides == 0.0
+
+
+def test_column_preset_is_a_tall_narrow_silo():
+    from taichi_dem import config
+    from taichi_dem.deposition import Options, preflight
+
+    cfg = config.preset("column")
+    disks = preflight(cfg, Options())  # box, overlaps, dt against the critical step
+    width = disks.box[0]
+    assert width / cfg.packing.d_large == pytest.approx(19.8)
+    assert disks.n == 3420 and cfg.run.settle_ke > 0 and cfg.material.mu_wall > 0
+    # At the paper's packing fraction the disks fill about 150 mean diameters of height
+    d_mean = 2 * disks.radius.mean()
+    assert 140 < np.pi * np.sum(disks.radius**2) / (0.81 * width) / d_mean < 160
