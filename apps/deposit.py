@@ -35,7 +35,8 @@ RUN_OPTIONS = ("scene", "steps", "dt", "integrator", "frames", "seed", "settle_k
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--scene", default=None, help="paper, small (default), frictionless, column, or a scene .toml file")
+    p.add_argument("--scene", default=None,
+                   help="paper, small (default), frictionless, column, or a scene .toml file")
     p.add_argument("--arch", default="cpu", help="cpu, gpu, cuda, vulkan, metal, ...")
     p.add_argument("--precision", default="f64", choices=PRECISIONS)
     p.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")

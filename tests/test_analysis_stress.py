@@ -176,3 +176,22 @@ def test_column_preset_is_a_tall_narrow_silo():
     # At the paper's packing fraction the disks fill about 150 mean diameters of height
     d_mean = 2 * disks.radius.mean()
     assert 140 < np.pi * np.sum(disks.radius**2) / (0.81 * width) / d_mean < 160
+
+
+def test_column_measurement_of_the_stack(stack):
+    m = janssen.measure_column(stack, mu_w=0.0, floor_margin=2.0, top_margin=2.0)
+    assert m.k_direct == pytest.approx(0.5, rel=0.05)  # the imposed lateral squeeze
+    assert m.mobilised == 0.0 and math.isnan(m.fit.k)  # frictionless walls: no Janssen K
+    assert m.share.side_share == 0.0
+
+
+def test_stress_report_writes_its_figures(stack, tmp_path):
+    import json
+
+    from taichi_dem.render.stress import write_stress_report
+
+    report = write_stress_report(stack, tmp_path, log=lambda *a: None)
+    for name in ("stress_maps.png", "stress_depth.png"):
+        assert (tmp_path / name).stat().st_size > 5_000, name
+    assert json.loads((tmp_path / "stress.json").read_text())["k_bulk"] == report["k_bulk"]
+    assert report["fabric_direction_deg"] == pytest.approx(90.0)

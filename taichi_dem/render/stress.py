@@ -42,6 +42,7 @@ def save_stress_maps(field: stress_mod.StressField, path, title: str = "") -> Pa
                            vmin=-lim, vmax=lim, aspect="equal", interpolation="nearest")
         ax.set_title(f"{name.replace('sigma_', 'σ_')} (N/m)")
         ax.set_xlabel("x (m)")
+        ax.locator_params(axis="x", nbins=3 if aspect < 0.5 else 6)
         if k == 0:
             ax.set_ylabel("y (m)")
         fig.colorbar(im, ax=ax, shrink=0.8)
