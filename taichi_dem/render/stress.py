@@ -27,11 +27,14 @@ def save_stress_maps(field: stress_mod.StressField, path, title: str = "") -> Pa
     x0, x1 = field.x[0], field.x[-1]
     y0, y1 = field.y[0], field.y[-1]
     aspect = (x1 - x0) / max(y1 - y0, 1e-12)
-    panel_w = max(1.2, _MAP_HEIGHT_IN * aspect)
-    fig = _new_figure(3 * panel_w + 2.4, _MAP_HEIGHT_IN + 0.8)
+    wide = aspect > 1.0  # a wide pile's maps go one above the other, a column's side by side
+    if wide:
+        fig = _new_figure(_MAP_HEIGHT_IN + 2.0, 3 * _MAP_HEIGHT_IN / aspect + 1.5)
+    else:
+        fig = _new_figure(3 * max(1.2, _MAP_HEIGHT_IN * aspect) + 2.4, _MAP_HEIGHT_IN + 0.8)
     hi = float(np.nanmax(field.sigma[:, :, 1, 1]))
     for k, (name, a, b) in enumerate(_COMPONENTS):
-        ax = fig.add_subplot(1, 3, k + 1)
+        ax = fig.add_subplot(3, 1, k + 1) if wide else fig.add_subplot(1, 3, k + 1)
         values = field.sigma[:, :, a, b]
         if a == b:
             im = ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis",
@@ -43,9 +46,11 @@ def save_stress_maps(field: stress_mod.StressField, path, title: str = "") -> Pa
         ax.set_title(f"{name.replace('sigma_', 'σ_')} (N/m)")
         ax.set_xlabel("x (m)")
         ax.locator_params(axis="x", nbins=3 if aspect < 0.5 else 6)
-        if k == 0:
+        if k == 0 or wide:
             ax.set_ylabel("y (m)")
         fig.colorbar(im, ax=ax, shrink=0.8)
+    if wide:
+        fig.subplots_adjust(hspace=0.35)
     fig.suptitle(title or f"coarse-grained stress, Gaussian kernel sd {field.width * 1e3:.1f} mm"
                  ", compression positive")
     return _save(fig, path)
