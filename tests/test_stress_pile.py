@@ -79,7 +79,7 @@ def test_field_integral_and_divergence(pile):
     box_w = float(pile["box"][0])
     top = float((pile["pos"][:, 1] + pile["radius"]).max())
     m = 6 * 0.5 * d
-    f = stress.coarse_grained_stress(pile, 0.5, 0.25, extent=(-m, box_w + m, -m, top + m))
+    f = stress.coarse_grained_stress(pile, 0.5, 0.5, extent=(-m, box_w + m, -m, top + m))
     total = stress.love_weber_total(pile)
     np.testing.assert_allclose(f.sigma.sum(axis=(0, 1)) * f.cell_area, total, rtol=0,
                                atol=1e-6 * np.abs(total).max())
