@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""Janssen's column: cycle the gravity of a settled column, then fit Janssen's law.
+"""Janssen's column: lower the floor under a settled column, then fit Janssen's law.
 
     python apps/deposit.py --scene column --out out/column          # the settled column
     python apps/janssen.py --from out/column --out out/janssen      # cycle, settle, analyse
 
-Reads ``checkpoint.npz`` of the settled run in --from, unloads gravity to --low times g,
-loads it back and settles (taichi_dem.study.gravity_cycle: this mobilises the wall friction
-upward, as Janssen assumes), writes ``final.npz`` into --out and then everything
+Reads ``checkpoint.npz`` of the settled run in --from, lowers the floor by --floor-depth m
+over --ramp-steps steps and settles (taichi_dem.study.wall_friction: the grains slide down
+the walls, which mobilises the wall friction upward, as Janssen assumes; ``--method
+gravity`` cycles g -> --low g -> g instead, which measured too weak), writes ``final.npz``
+(the floor shifted back to y = 0) into --out and then everything
 ``apps/stress.py --janssen`` writes (stress maps, stress against depth, the Janssen fit,
 stress.json). Exit status: 0 done, 2 bad input, 3 the run was stopped by a guard.
 """
