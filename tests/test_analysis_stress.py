@@ -195,3 +195,17 @@ def test_stress_report_writes_its_figures(stack, tmp_path):
         assert (tmp_path / name).stat().st_size > 5_000, name
     assert json.loads((tmp_path / "stress.json").read_text())["k_bulk"] == report["k_bulk"]
     assert report["fabric_direction_deg"] == pytest.approx(90.0)
+
+
+def test_kinetic_stress_is_the_velocity_fluctuation(stack):
+    """A uniform drift carries no kinetic stress; opposite velocities at one place give
+    sum m v v phi (compression positive)."""
+    moving = dict(stack, vel=np.tile([0.3, -0.2], (len(stack["mass"]), 1)))
+    f = stress.coarse_grained_stress(moving, 1.0, 0.5)
+    assert np.abs(f.kinetic).max() < 1e-9 * np.abs(f.sigma).max()
+    pair = {"pos": np.array([[0.5, 0.5], [0.5, 0.5]]), "vel": np.array([[1.0, 0.0], [-1.0, 0.0]]),
+            "radius": np.full(2, 0.01), "mass": np.full(2, 2.0), "box": np.array([1.0, 1.0]),
+            "gravity": np.array([0.0, -G])}
+    f = stress.coarse_grained_stress(pair, 1.0, 0.5, include_walls=False)
+    np.testing.assert_allclose(f.kinetic[..., 0, 0], 2 * 2.0 * f.rho / 4.0, rtol=1e-12)
+    np.testing.assert_allclose(f.kinetic[..., 1, 1], 0.0, atol=1e-12)
