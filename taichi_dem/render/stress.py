@@ -113,7 +113,8 @@ def save_janssen(m: janssen_mod.ColumnMeasurement, path, title: str = "") -> Pat
     ax.set_ylabel("depth z = H - y (m)")
     ax.invert_yaxis()
     ax.legend(fontsize=8, loc="lower left")
-    ax.set_title(title or f"Janssen: K fit {m.fit.k:.3f} (mobilised μ: {m.fit_mobilised.k:.3f}), "
+    ax.set_title(title or f"Janssen fit: K = {m.fit.k:.3f} (μ_w), {m.fit_mobilised.k:.3f} "
+                 f"(mobilised μ); "
                  f"K = σ_xx/σ_yy {m.k_direct:.3f}; walls carry "
                  f"{100 * m.share.side_share:.1f} % of the weight", fontsize=9)
     return _save(fig, path)
