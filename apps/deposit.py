@@ -30,7 +30,8 @@ from taichi_dem.errors import ConfigError, SimulationError  # noqa: E402
 EXIT_OK, EXIT_INPUT, EXIT_GUARD, EXIT_IO = 0, 2, 3, 4
 EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}  # 128 + signal number, as a shell reports it
 # Options that define the run: a resumed run takes them from its checkpoint.
-RUN_OPTIONS = ("scene", "steps", "dt", "integrator", "frames", "seed", "settle_ke")
+RUN_OPTIONS = ("scene", "steps", "dt", "integrator", "frames", "seed", "settle_ke",
+               "dump_every")
 
 
 def parse(argv):
@@ -46,6 +47,8 @@ def parse(argv):
     p.add_argument("--seed", type=int, help="override run.seed")
     p.add_argument("--settle-ke", type=float,
                    help="stop once the trimmed kinetic energy per disk is below this, J")
+    p.add_argument("--dump-every", type=int, help="steps between trajectory dumps: LAMMPS "
+                   "and VTK files in OUT/trajectory (0: none; sets output.dump_every)")
     p.add_argument("--out", default=None, help="output folder (default: out/<scene>)")
     p.add_argument("--renderer", default="mpl", choices=("mpl", "ggui"))
     p.add_argument("--colour-by", default="size", choices=("size", "speed"))
@@ -78,6 +81,8 @@ def _run(args, log) -> dict:
                              ("settle_ke", args.settle_ke)) if v is not None}
     if run:
         cfg = cfg.replace(run=run)
+    if args.dump_every is not None:
+        cfg = cfg.replace(output={"dump_every": args.dump_every})
     out = Path(args.out) if args.out else Path("out") / cfg.name
     return deposit(cfg, out, opts, log=log)
 

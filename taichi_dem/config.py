@@ -1,11 +1,12 @@
 """Scene configuration: frozen dataclasses in SI units, validated on construction.
 
-A scene is four groups of settings, each its own table in a TOML file:
+A scene is a few groups of settings, each its own table in a TOML file:
 
 - ``[material]``: the contact law and the disks' material (docs/MODEL.md, sections 2-4);
 - ``[packing]``: the initial condition and the box (docs/MODEL.md, section 1);
 - ``[run]``: time step, integrator, step count, stop criterion, seed, frames;
-- ``[numerics]``: capacities and how the steps are driven (no physics).
+- ``[numerics]``: capacities and how the steps are driven (no physics);
+- ``[output]``: trajectory dumps and the thermo log of a deposition (docs/FORMATS.md).
 
 Every value is checked when the dataclass is built, before any kernel compiles, and a bad value
 raises :class:`~taichi_dem.errors.ConfigError` naming the key, the value and the accepted range.
@@ -292,6 +293,48 @@ class Model:
                 _fail(f"model.{f.name}", getattr(self, f.name), "must be true or false")
 
 
+OUTPUT_FORMATS = ("lammps", "vtk")
+
+
+@dataclass(frozen=True)
+class Output:
+    """What a deposition writes while it runs, besides the movie (docs/FORMATS.md).
+
+    ``dump_every`` steps between trajectory frames (0: none), each in every one of
+    ``formats``; ``thermo_every`` steps between rows of thermo.csv (0: automatic, at every
+    dump when dumps are on, else about 200 rows a run: see :meth:`thermo_cadence`)."""
+
+    dump_every: int = 0
+    thermo_every: int = 0
+    formats: tuple[str, ...] = OUTPUT_FORMATS
+
+    def __post_init__(self):
+        for key in ("dump_every", "thermo_every"):
+            _check_number(f"output.{key}", getattr(self, key), integer=True)
+            if getattr(self, key) < 0:
+                _fail(f"output.{key}", getattr(self, key), "must be >= 0 steps (0: "
+                      + ("no dumps)" if key == "dump_every" else "automatic)"))
+        if isinstance(self.formats, str) or not isinstance(self.formats, (list, tuple)):
+            _fail("output.formats", self.formats, "must be a list of format names",
+                  f'e.g. formats = ["{OUTPUT_FORMATS[0]}"]')
+        for name in self.formats:
+            _choice("output.formats", name, OUTPUT_FORMATS)
+        if len(set(self.formats)) != len(self.formats):
+            _fail("output.formats", self.formats, "names a format twice")
+        if not self.formats and self.dump_every:
+            _fail("output.formats", self.formats, "is empty while output.dump_every = "
+                  f"{self.dump_every}", f"name one of {', '.join(OUTPUT_FORMATS)}, or set "
+                  "dump_every = 0")
+        object.__setattr__(self, "formats", tuple(self.formats))  # TOML gives a list
+
+    def thermo_cadence(self, steps: int, check_every: int) -> int:
+        """Steps between thermo rows, the automatic choice resolved: at every dump, or with
+        dumps off the multiple of ``check_every`` nearest to ``steps / 200`` (rows land on
+        the run's guard chunks and cost nothing measurable)."""
+        return (self.thermo_every or self.dump_every
+                or check_every * max(1, round(steps / (200 * check_every))))
+
+
 @dataclass(frozen=True)
 class SceneConfig:
     """A whole scene. Build with a preset (:func:`preset`) or :func:`load_toml`."""
@@ -302,6 +345,7 @@ class SceneConfig:
     run: Run = field(default_factory=Run)
     numerics: Numerics = field(default_factory=Numerics)
     model: Model = field(default_factory=Model)
+    output: Output = field(default_factory=Output)
 
     def __post_init__(self):
         _check_text("name", self.name, "a string")
@@ -316,7 +360,7 @@ class SceneConfig:
 
 
 _GROUPS = {"material": Material, "packing": Packing, "run": Run, "numerics": Numerics,
-           "model": Model}
+           "model": Model, "output": Output}
 
 
 def _check_cross(cfg: SceneConfig) -> None:
@@ -431,6 +475,8 @@ def _toml_value(v: Any) -> str:
                              else f"\\u{ord(c):04x}" for c in v) + '"'
     if isinstance(v, float):
         return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return str(v)
 
 

@@ -31,7 +31,8 @@ from .runtime import ARCHS
 from .runtime import init as init_runtime
 
 OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force_pdf.png",
-           "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz")
+           "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
+           "energy.png")
 CHECKPOINT = "checkpoint.npz"
 MOVIE_TMP = ".resumed.tmp.mp4"  # the resumed movie, renamed over movie.mp4 when closed
 RENDERERS = ("mpl", "ggui")
@@ -250,6 +251,7 @@ def _describe(sim, cfg, rt) -> str:
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
     from .render import figures
+    from .trajectory.recorder import Recorder
 
     extra = io.extra_of(ck) if ck is not None else {}
     frame_every, callback_every = cadence(cfg)
@@ -270,6 +272,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             movie = _open_movie(out / "movie.mp4", opts.fps, ck is not None,
                                 int(extra.get("frames_written", 0)), log)
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius)
+        recorder = Recorder(out, cfg, int(ck["step"]) if ck is not None else None, log)
 
         def frame(s):
             if movie is not None:
@@ -281,6 +284,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                 s.stop_requested = True
             if frame_every and s.step % frame_every == 0:
                 frame(s)
+            recorder.on_step(s)  # before a checkpoint of this step: a resume keeps it
             due_steps = (opts.checkpoint_every
                          and s.step - last_ck["step"] >= opts.checkpoint_every)
             due_time = time.perf_counter() - last_ck["t"] >= opts.checkpoint_every_s
@@ -293,6 +297,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             if ck is None:
                 if movie is not None:
                     frame(sim)
+                recorder.on_step(sim)
                 checkpoint(sim)  # step 0: a run that fails at once still has a good checkpoint
             log(_describe(sim, cfg, sim.rt))
             from .simulation import RunResult
@@ -314,6 +319,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             raise SimulationError(f"{error}; {_last_good(ck_path, last_ck)}") from None
         wall = time.perf_counter() - start
         interrupted = bool(result.stopped and not result.settled and sim.step < cfg.run.steps)
+        recorder.finish(sim, finished=not interrupted)
         checkpoint(sim, finished=not interrupted, settled=result.settled)
         snap = sim.snapshot()
         io.save_state(out / "final.npz", snap, cfg)
@@ -326,7 +332,8 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         summary.update(interrupted=interrupted, interrupted_by=stop.name if interrupted else None,
                        resumed_from_step=int(ck["step"]) if ck is not None else None,
                        wall_time_total_s=wall_before + wall, checkpoint=CHECKPOINT,
-                       movie_frames=movie.n_frames if movie is not None else 0)
+                       movie_frames=movie.n_frames if movie is not None else 0,
+                       trajectory_frames=recorder.frames, thermo_rows=recorder.rows)
         io.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     log(("interrupted" if interrupted else "settled" if result.settled else "done")
         + f" at step {sim.step} after {wall:.1f} s: {out}"
@@ -337,21 +344,24 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 def cadence(cfg: SceneConfig) -> tuple[int, int]:
     """(steps between movie frames or 0, steps between callbacks) for a run.
 
-    The callback is where frames are drawn and checkpoints are due (by steps or wall time),
-    so it must come at every frame and at least every ``numerics.check_every`` steps. Frames
-    keep their spacing ``run.steps // run.frames`` when its gcd with check_every is not tiny;
-    else the spacing is rounded to a multiple of check_every (chunks of a few steps would
-    cost a guard reduction each)."""
-    check = cfg.numerics.check_every
+    The callback is where frames are drawn, trajectory frames and thermo rows recorded and
+    checkpoints are due (by steps or wall time), so it must come at every one of them and at
+    least every ``numerics.check_every`` steps. Frames keep their spacing
+    ``run.steps // run.frames`` when its gcd with check_every is not tiny; else the spacing
+    is rounded to a multiple of check_every (chunks of a few steps would cost a guard
+    reduction each). ``output.dump_every`` and ``output.thermo_every`` are kept exactly: the
+    callback comes at their gcd with the rest (docs/FORMATS.md says to pick divisors)."""
+    check, o = cfg.numerics.check_every, cfg.output
+    records = math.gcd(o.dump_every, o.thermo_cadence(cfg.run.steps, check))
     if not cfg.run.frames:
-        return 0, check
+        return 0, math.gcd(check, records)
     frame_every = max(1, cfg.run.steps // cfg.run.frames)
     if frame_every <= check:
-        return frame_every, frame_every
+        return frame_every, math.gcd(frame_every, records)
     g = math.gcd(frame_every, check)
     if 4 * g >= check:
-        return frame_every, g
-    return max(1, round(frame_every / check)) * check, check
+        return frame_every, math.gcd(g, records)
+    return max(1, round(frame_every / check)) * check, math.gcd(check, records)
 
 
 def _last_good(ck_path: Path, last_ck: dict) -> str:

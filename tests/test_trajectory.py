@@ -1,0 +1,338 @@
+"""Trajectory output (docs/FORMATS.md): LAMMPS dumps read back by OVITO and by LAMMPS's
+read_dump, VTK PolyData and its collection read back by the vtk package, the thermo log, the
+[output] table, and one short real deposition with dumps on (written, resumed, read back)."""
+
+import importlib.util
+import os
+import shutil
+import signal
+import subprocess
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from taichi_dem import config, io
+from taichi_dem.errors import ConfigError
+from taichi_dem.trajectory import lammps_dump, thermo, vtk_xml
+from taichi_dem.trajectory.frame import disk_contact_force, frame_of
+from taichi_dem.trajectory.recorder import Recorder
+
+
+def _missing(module: str) -> str | None:
+    return None if importlib.util.find_spec(module) else f"the {module} package is not installed"
+
+
+def synthetic(n=30, step=1000, seed=0) -> dict:
+    """A snapshot-shaped dict: disks in a 0.3 m box, four pairs, two wall contacts."""
+    rng = np.random.default_rng(seed)
+    pos = np.column_stack([rng.uniform(0.02, 0.28, n), rng.uniform(0.01, 0.2, n)])
+    radius = rng.choice([0.008, 0.009], n)
+    pos[3] = (radius[3] - 1e-5, 0.1)  # overlapping the left wall by 1e-5 m
+    return dict(pos=pos, vel=rng.normal(size=(n, 2)), omega=rng.normal(size=n), radius=radius,
+                mass=4 / 3 * np.pi * 1180 * radius**3, contact_i=np.array([0, 1, 2, 5]),
+                contact_j=np.array([1, 4, 7, 9]), contact_force=rng.normal(size=(4, 2)),
+                wall_contact_i=np.array([3, 6]), wall_id=np.array([0, 2]),
+                wall_force=rng.normal(size=(2, 2)), box=np.array([0.3, 0.25]),
+                gravity=np.array([0.0, -9.81]), step=np.int64(step), time=np.float64(step * 5e-6))
+
+
+# -- what a frame holds -------------------------------------------------------------------
+
+def test_frame_force_sums_and_signs():
+    s = synthetic()
+    f = disk_contact_force(s)
+    # pairs cancel (Newton's third law): the total is the wall forces'
+    np.testing.assert_allclose(f.sum(axis=0), s["wall_force"].sum(axis=0), atol=1e-12)
+    np.testing.assert_allclose(f[4], -s["contact_force"][1], atol=1e-15)
+    # a pair pushed apart (force on i points away from j) is in compression, fn > 0
+    s["pos"][0], s["pos"][1] = (0.1, 0.1), (0.11, 0.1)
+    s["contact_force"][0] = (-2.0, 0.5)
+    fr = frame_of(s)
+    assert fr.fn[0] == pytest.approx(2.0) and fr.ft[0] == pytest.approx(0.5)  # t = (0, 1)
+    np.testing.assert_allclose(fr.branch[0], (0.01, 0.0), atol=1e-15)
+
+
+# -- LAMMPS dumps ---------------------------------------------------------------------------
+
+def same(got, want):
+    """Equal to the last bit or so: OVITO's text parser is not correctly rounded (values
+    written with 17 digits come back up to 1 ulp off; LAMMPS and vtk read them exactly), and
+    OVITO holds Radius in float32 (also 1 ulp off)."""
+    ulp = np.finfo(np.asarray(got).dtype).eps if np.asarray(got).dtype.kind == "f" else 0
+    np.testing.assert_allclose(got, want, rtol=2 * ulp, atol=0)
+
+
+def test_lammps_dumps_round_trip_through_ovito(tmp_path):
+    if _missing("ovito"):
+        pytest.skip(_missing("ovito"))
+    from ovito.io import import_file
+    from ovito.modifiers import LoadTrajectoryModifier
+
+    s = synthetic()
+    fr = frame_of(s)
+    lammps_dump.write_frame(tmp_path, fr)
+    pipe = import_file(str(tmp_path / "dump.particles.*.txt"))
+    load = LoadTrajectoryModifier()
+    load.source.load(str(tmp_path / "dump.contacts.*.txt"),
+                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
+                              "fx", "fy", "bx", "by"])
+    pipe.modifiers.append(load)
+    data = pipe.compute()
+    p = data.particles
+    same(p["Particle Identifier"][...], np.arange(1, 31))
+    same(p["Position"][:, :2], s["pos"])
+    same(p["Radius"][...], s["radius"])
+    same(p["Force"][:, :2], disk_contact_force(s))
+    same(p["Velocity"][:, :2], s["vel"])
+    same(p["Angular Velocity"][:, 2], s["omega"])
+    np.testing.assert_array_equal(data.cell[:2, 3], (0.0, 0.0))  # cell origin at the corner
+    np.testing.assert_allclose(np.diag(data.cell[:2, :2]), s["box"])
+    b = p.bonds
+    np.testing.assert_array_equal(b.topology[...], np.column_stack([s["contact_i"],
+                                                                    s["contact_j"]]))
+    same(np.column_stack([b["fx"][...], b["fy"][...]]),
+                                  s["contact_force"])
+    same(b["fn"][...], fr.fn)
+
+
+def test_lammps_particle_dump_is_read_by_lammps_read_dump(tmp_path):
+    lmp = shutil.which("lmp")
+    if lmp is None:
+        pytest.skip("LAMMPS (lmp) is not installed")
+    s = synthetic()
+    lammps_dump.write_frame(tmp_path, frame_of(s))
+    (tmp_path / "in.read").write_text(
+        "units si\ndimension 2\natom_style sphere\nboundary f f p\n"
+        "region box block 0 0.3 0 0.25 -0.009 0.009\ncreate_box 2 box\n"
+        "read_dump dump.particles.0000001000.txt 1000 x y vx vy box yes add yes\n"
+        "write_dump all custom back.txt id type x y vx vy modify format float %.17g\n")
+    done = subprocess.run([lmp, "-in", "in.read", "-log", "none"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "30 atoms added" in done.stdout
+    back = np.loadtxt(tmp_path / "back.txt", skiprows=9)
+    back = back[np.argsort(back[:, 0])]
+    np.testing.assert_array_equal(back[:, 0], np.arange(1, 31))
+    np.testing.assert_array_equal(back[:, 2:4], s["pos"])
+    np.testing.assert_array_equal(back[:, 4:6], s["vel"])
+    np.testing.assert_array_equal(back[:, 1], np.where(s["radius"] == 0.009, 1, 2))
+
+
+# -- VTK ------------------------------------------------------------------------------------
+
+def _read_vtp(path):
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    assert not reader.GetErrorCode(), path
+    poly = reader.GetOutput()
+
+    def get(data, name):
+        return vtk_to_numpy(data.GetArray(name))
+
+    return poly, get
+
+
+def test_vtk_frame_and_collection_round_trip_through_vtk(tmp_path):
+    if _missing("vtk"):
+        pytest.skip(_missing("vtk"))
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    entries = []
+    for step in (0, 1000):
+        s = synthetic(step=step, seed=step)
+        path = vtk_xml.write_frame(tmp_path, frame_of(s))
+        entries.append((float(s["time"]), path.name))
+    vtk_xml.write_collection(tmp_path / "t.pvd", entries)
+    poly, get = _read_vtp(tmp_path / "frame.0000001000.vtp")
+    n, m = 30, 4
+    assert (poly.GetNumberOfPoints(), poly.GetNumberOfVerts(), poly.GetNumberOfLines()) == (n, n,
+                                                                                            m)
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()),
+                                  np.column_stack([s["pos"], np.zeros(n)]))
+    pd, cd = poly.GetPointData(), poly.GetCellData()
+    np.testing.assert_array_equal(get(pd, "radius"), s["radius"])
+    np.testing.assert_array_equal(get(pd, "omega"), s["omega"])
+    np.testing.assert_array_equal(get(pd, "velocity")[:, :2], s["vel"])
+    np.testing.assert_array_equal(get(pd, "force")[:, :2], disk_contact_force(s))
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetLines().GetConnectivityArray()),
+                                  np.column_stack([s["contact_i"], s["contact_j"]]).ravel())
+    np.testing.assert_array_equal(get(cd, "cell_kind"), [0] * n + [1] * m)
+    np.testing.assert_array_equal(get(cd, "contact_force")[n:, :2], s["contact_force"])
+    np.testing.assert_array_equal(get(cd, "f_mag")[n:],
+                                  np.linalg.norm(s["contact_force"], axis=1))
+    assert get(poly.GetFieldData(), "TIME")[0] == s["time"]
+    # the collection, parsed independently (the vtk wheel has no vtkPVDReader)
+    root = ET.parse(tmp_path / "t.pvd").getroot()
+    assert root.get("type") == "Collection"
+    sets = root.find("Collection").findall("DataSet")
+    assert [(float(d.get("timestep")), d.get("file")) for d in sets] == entries
+    for d in sets:
+        assert _read_vtp(tmp_path / d.get("file"))[0].GetNumberOfPoints() == n
+
+
+# -- thermo ---------------------------------------------------------------------------------
+
+def test_thermo_row_of_a_synthetic_snapshot():
+    s = synthetic()
+    inertia = 0.4 * s["mass"] * s["radius"] ** 2
+    row = thermo.thermo_row(s, inertia, trim=0.1)
+    ke = 0.5 * s["mass"] * (s["vel"] ** 2).sum(axis=1)
+    assert row["ke_trans"] == pytest.approx(ke.sum(), rel=1e-14)
+    kt = np.sort(ke + 0.5 * inertia * s["omega"] ** 2)[:27]  # the 3 fastest of 30 left out
+    assert row["ke_trimmed_per_disk"] == pytest.approx(kt.mean(), rel=1e-14)
+    assert (row["left_fx"], row["left_fy"]) == tuple(s["wall_force"][0])
+    assert (row["floor_fx"], row["floor_fy"]) == tuple(s["wall_force"][1])
+    assert row["right_fx"] == row["right_fy"] == 0.0
+    r, i, j = s["radius"], s["contact_i"], s["contact_j"]
+    for a, b in zip(i, j):  # every pair 1 mm apart: the left-wall overlap of disk 3 is largest
+        s["pos"][b] = s["pos"][a] + (r[a] + r[b] + 1e-3, 0.0)
+    assert thermo.max_overlap_ratio(s) == pytest.approx(1e-5 / r[3], rel=1e-9)
+    s["pos"][j[0]] = s["pos"][i[0]] + (r[i[0]] + r[j[0]] - 3e-5, 0.0)  # overlapping 3e-5 m
+    want = 3e-5 / min(r[i[0]], r[j[0]])
+    assert thermo.max_overlap_ratio(s) == pytest.approx(want, rel=1e-9)
+
+
+def test_recorder_on_resume_drops_what_came_after_the_checkpoint(tmp_path):
+    cfg = config.preset("small").replace(output={"dump_every": 1000})
+    folder = tmp_path / "trajectory"
+    folder.mkdir()
+    entries = []
+    for step in range(0, 5001, 1000):
+        s = synthetic(step=step)
+        lammps_dump.write_frame(folder, frame_of(s))
+        entries.append((float(s["time"]), vtk_xml.write_frame(folder, frame_of(s)).name))
+    vtk_xml.write_collection(folder / "trajectory.pvd", entries)
+    rows = "".join(thermo.format_row(thermo.thermo_row(synthetic(step=k), np.ones(30), 0.01))
+                   for k in range(0, 5001, 1000))
+    (tmp_path / "thermo.csv").write_text(thermo.HEADER + "\n" + rows + "5000,0.02,4")  # cut
+    rec = Recorder(tmp_path, cfg, resume_step=3000, log=lambda *_: None)
+    assert sorted(p.name for p in folder.glob("dump.particles.*")) == [
+        f"dump.particles.{k:010d}.txt" for k in (0, 1000, 2000, 3000)]
+    assert len(list(folder.glob("*.vtp"))) == len(list(folder.glob("dump.contacts.*"))) == 4
+    assert [e[1] for e in vtk_xml.read_collection(folder / "trajectory.pvd")] == [
+        e[1] for e in entries[:4]]
+    np.testing.assert_array_equal(thermo.read_thermo(tmp_path / "thermo.csv")["step"],
+                                  [0, 1000, 2000, 3000])
+    assert (rec.frames, rec.rows, rec.last_dump, rec.last_row) == (4, 4, 3000, 3000)
+    Recorder(tmp_path, cfg, resume_step=None)  # a fresh run clears them all
+    assert not list(folder.iterdir())
+    assert (tmp_path / "thermo.csv").read_text() == thermo.HEADER + "\n"
+
+
+# -- the [output] table ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("bad, message", [
+    ({"dump_every": -5}, "output.dump_every = -5: must be >= 0 steps (0: no dumps)"),
+    ({"thermo_every": 2.5}, "output.thermo_every = 2.5: must be an integer, not float"),
+    ({"formats": "vtk"}, "output.formats = 'vtk': must be a list of format names"),
+    ({"formats": ["lamps"]}, "output.formats = 'lamps': must be one of lammps, vtk (did you "
+                             "mean 'lammps'?)"),
+    ({"formats": [], "dump_every": 10}, "output.formats = []: is empty while "
+                                        "output.dump_every = 10"),
+    ({"dumpevery": 1}, "[output] unknown key 'dumpevery' (did you mean 'dump_every'?)"),
+])
+def test_output_table_errors_name_key_value_and_range(bad, message):
+    with pytest.raises(ConfigError) as err:
+        config.preset("small").replace(output=bad)
+    assert message in str(err.value)
+
+
+def test_output_table_round_trips_and_old_scenes_load():
+    cfg = config.preset("small").replace(output={"dump_every": 500, "thermo_every": 250,
+                                                 "formats": ["vtk"]})
+    assert config.loads_toml(config.to_toml(cfg)) == cfg and cfg.output.formats == ("vtk",)
+    old = config.loads_toml('preset = "small"\n[run]\nsteps = 100\n')  # no [output]
+    assert old.output == config.Output() and old.output.dump_every == 0
+    # automatic thermo cadence: at every dump, else ~200 rows in multiples of check_every
+    assert cfg.replace(output={"thermo_every": 0}).output.thermo_cadence(10**5, 1000) == 500
+    assert old.output.thermo_cadence(300_000, 1000) == 2000
+
+
+def test_callback_cadence_lands_on_every_dump_and_row():
+    from taichi_dem.deposition import cadence
+
+    cfg = config.preset("small").replace(run={"steps": 12_000, "frames": 4},
+                                         output={"dump_every": 1500, "thermo_every": 750})
+    frame_every, every = cadence(cfg)
+    assert frame_every == 3000 and every == 250  # gcd(3000, 1000, 1500, 750)
+
+
+# -- one short real deposition ----------------------------------------------------------------
+
+STEPS, DUMP = 24_000, 8000
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The small scene, 24,000 steps, dumps every 8000: straight through, and stopped by a
+    SIGTERM at its step-8000 checkpoint then resumed (serial CPU mode: bit-identical)."""
+    from taichi_dem.deposition import Options, deposit
+
+    cfg = config.preset("small").replace(run={"steps": STEPS, "frames": 0},
+                                         output={"dump_every": DUMP})
+    root = tmp_path_factory.mktemp("traj")
+    opts = Options(progress=False, threads=2, checkpoint_every=DUMP)
+    quiet = []
+    straight = deposit(cfg, root / "straight", opts, log=quiet.append)
+
+    def log(msg):
+        if msg.startswith(f"checkpoint at step {DUMP}"):
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    stopped = deposit(cfg, root / "resumed", opts, log=log)
+    resumed = deposit(None, root / "resumed", opts, resume=True, log=quiet.append)
+    ti.reset()
+    return root, straight, stopped, resumed
+
+
+def test_real_run_thermo_and_dumps_match_the_final_state(runs):
+    root, summary, _, _ = runs
+    out = root / "straight"
+    state = io.load_state(out / "final.npz")
+    t = thermo.read_thermo(out / "thermo.csv")
+    np.testing.assert_array_equal(t["step"], np.arange(0, STEPS + 1, DUMP))
+    last = {k: v[-1] for k, v in t.items()}
+    # the kinetic energy of the Taichi guard reduction (summary.json) and of final.npz
+    assert last["ke_trans"] + last["ke_rot"] == pytest.approx(summary["kinetic_energy"],
+                                                              rel=1e-12)
+    ke_t = 0.5 * np.sum(state["mass"] * np.sum(state["vel"] ** 2, axis=1))
+    assert last["ke_trans"] == pytest.approx(ke_t, rel=1e-13)
+    assert last["ke_trimmed_per_disk"] == pytest.approx(summary["trimmed_ke_per_disk"],
+                                                        rel=1e-12)
+    assert last["n_contacts"] == len(state["contact_i"]) == summary["n_contacts"]
+    assert last["floor_fy"] == pytest.approx(summary["bottom_wall_force_y"], rel=1e-12)
+    assert last["max_overlap_ratio"] == pytest.approx(summary["max_overlap_ratio"], rel=1e-9)
+    assert summary["trajectory_frames"] == 4 and summary["thermo_rows"] == 4
+    assert (out / "energy.png").stat().st_size > 0
+    if _missing("ovito"):
+        print(f"OVITO part skipped: {_missing('ovito')}")
+        return
+    from ovito.io import import_file
+
+    pipe = import_file(str(out / "trajectory" / "dump.particles.*.txt"))
+    assert pipe.source.num_frames == 4
+    data = pipe.compute(3)
+    assert data.attributes["Timestep"] == STEPS
+    same(data.particles["Position"][:, :2], state["pos"])
+    same(data.particles["Radius"][...], state["radius"])
+    same(data.particles["Force"][:, :2], disk_contact_force(state))
+
+
+def test_real_run_resumed_writes_the_same_files_as_straight(runs):
+    root, _, stopped, resumed = runs
+    assert stopped["interrupted"] and stopped["steps"] == DUMP
+    assert resumed["steps"] == STEPS and resumed["resumed_from_step"] == DUMP
+    a, b = root / "straight", root / "resumed"
+    names = sorted(p.name for p in (a / "trajectory").iterdir())
+    assert len(names) == 3 * 4 + 1  # two dumps and a .vtp per frame, the .pvd
+    assert names == sorted(p.name for p in (b / "trajectory").iterdir())
+    for name in names:
+        assert (a / "trajectory" / name).read_bytes() == (b / "trajectory" / name).read_bytes()
+    assert (a / "thermo.csv").read_text() == (b / "thermo.csv").read_text()
+    assert resumed["trajectory_frames"] == 4 and resumed["thermo_rows"] == 4
