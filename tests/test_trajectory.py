@@ -190,7 +190,8 @@ def test_thermo_row_of_a_synthetic_snapshot():
     assert (row["floor_fx"], row["floor_fy"]) == tuple(s["wall_force"][1])
     assert row["right_fx"] == row["right_fy"] == 0.0
     r, i, j = s["radius"], s["contact_i"], s["contact_j"]
-    for a, b in zip(i, j):  # every pair 1 mm apart: the left-wall overlap of disk 3 is largest
+    # every pair 1 mm apart: the left-wall overlap of disk 3 is the largest
+    for a, b in zip(i, j, strict=True):
         s["pos"][b] = s["pos"][a] + (r[a] + r[b] + 1e-3, 0.0)
     assert thermo.max_overlap_ratio(s) == pytest.approx(1e-5 / r[3], rel=1e-9)
     s["pos"][j[0]] = s["pos"][i[0]] + (r[i[0]] + r[j[0]] - 3e-5, 0.0)  # overlapping 3e-5 m
@@ -270,30 +271,36 @@ STEPS, DUMP = 24_000, 8000
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """The small scene, 24,000 steps, dumps every 8000: straight through, and stopped by a
-    SIGTERM at its step-8000 checkpoint then resumed (serial CPU mode: bit-identical)."""
+    """The small scene, 24,000 steps, dumps every 8000, stopped by a SIGTERM at its step-8000
+    checkpoint, left with a frame and a row of step 12,000 (as a run killed after writing
+    them leaves them), then resumed to the end. Two Taichi runs: kernel compiles dominate."""
     from taichi_dem.deposition import Options, deposit
 
     cfg = config.preset("small").replace(run={"steps": STEPS, "frames": 0},
                                          output={"dump_every": DUMP})
-    root = tmp_path_factory.mktemp("traj")
+    out = tmp_path_factory.mktemp("traj") / "run"
     opts = Options(progress=False, threads=2, checkpoint_every=DUMP)
-    quiet = []
-    straight = deposit(cfg, root / "straight", opts, log=quiet.append)
 
     def log(msg):
         if msg.startswith(f"checkpoint at step {DUMP}"):
             os.kill(os.getpid(), signal.SIGTERM)
 
-    stopped = deposit(cfg, root / "resumed", opts, log=log)
-    resumed = deposit(None, root / "resumed", opts, resume=True, log=quiet.append)
+    stopped = deposit(cfg, out, opts, log=log)
+    folder = out / "trajectory"
+    stale = sorted(folder.iterdir())
+    for path in stale:  # copies that claim step 12,000
+        if f".{DUMP:010d}." in path.name:
+            shutil.copy(path, path.with_name(path.name.replace(f"{DUMP:010d}", f"{12_000:010d}")))
+    with (out / "thermo.csv").open("a") as fh:
+        fh.write(thermo.format_row(thermo.thermo_row(synthetic(step=12_000), np.ones(30), 0.0)))
+    lines = []
+    resumed = deposit(None, out, opts, resume=True, log=lines.append)
     ti.reset()
-    return root, straight, stopped, resumed
+    return out, stopped, resumed, lines
 
 
 def test_real_run_thermo_and_dumps_match_the_final_state(runs):
-    root, summary, _, _ = runs
-    out = root / "straight"
+    out, _, summary, _ = runs
     state = io.load_state(out / "final.npz")
     t = thermo.read_thermo(out / "thermo.csv")
     np.testing.assert_array_equal(t["step"], np.arange(0, STEPS + 1, DUMP))
@@ -305,34 +312,55 @@ def test_real_run_thermo_and_dumps_match_the_final_state(runs):
     assert last["ke_trans"] == pytest.approx(ke_t, rel=1e-13)
     assert last["ke_trimmed_per_disk"] == pytest.approx(summary["trimmed_ke_per_disk"],
                                                         rel=1e-12)
-    assert last["n_contacts"] == len(state["contact_i"]) == summary["n_contacts"]
+    assert last["n_contacts"] == len(state["contact_i"]) == summary["n_contacts"] > 20
     assert last["floor_fy"] == pytest.approx(summary["bottom_wall_force_y"], rel=1e-12)
     assert last["max_overlap_ratio"] == pytest.approx(summary["max_overlap_ratio"], rel=1e-9)
-    assert summary["trajectory_frames"] == 4 and summary["thermo_rows"] == 4
     assert (out / "energy.png").stat().st_size > 0
     if _missing("ovito"):
         print(f"OVITO part skipped: {_missing('ovito')}")
         return
     from ovito.io import import_file
+    from ovito.modifiers import LoadTrajectoryModifier
 
     pipe = import_file(str(out / "trajectory" / "dump.particles.*.txt"))
+    load = LoadTrajectoryModifier()
+    load.source.load(str(out / "trajectory" / "dump.contacts.*.txt"),
+                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
+                              "fx", "fy", "bx", "by"])
+    pipe.modifiers.append(load)
     assert pipe.source.num_frames == 4
     data = pipe.compute(3)
     assert data.attributes["Timestep"] == STEPS
     same(data.particles["Position"][:, :2], state["pos"])
     same(data.particles["Radius"][...], state["radius"])
     same(data.particles["Force"][:, :2], disk_contact_force(state))
+    bonds = data.particles.bonds
+    np.testing.assert_array_equal(bonds.topology[...],
+                                  np.column_stack([state["contact_i"], state["contact_j"]]))
+    same(np.column_stack([bonds["fx"][...], bonds["fy"][...]]), state["contact_force"])
 
 
-def test_real_run_resumed_writes_the_same_files_as_straight(runs):
-    root, _, stopped, resumed = runs
+def test_real_run_resumed_drops_what_came_after_its_checkpoint_and_appends(runs):
+    out, stopped, resumed, lines = runs
     assert stopped["interrupted"] and stopped["steps"] == DUMP
+    assert stopped["trajectory_frames"] == stopped["thermo_rows"] == 2  # steps 0 and 8000
     assert resumed["steps"] == STEPS and resumed["resumed_from_step"] == DUMP
-    a, b = root / "straight", root / "resumed"
-    names = sorted(p.name for p in (a / "trajectory").iterdir())
-    assert len(names) == 3 * 4 + 1  # two dumps and a .vtp per frame, the .pvd
-    assert names == sorted(p.name for p in (b / "trajectory").iterdir())
-    for name in names:
-        assert (a / "trajectory" / name).read_bytes() == (b / "trajectory" / name).read_bytes()
-    assert (a / "thermo.csv").read_text() == (b / "thermo.csv").read_text()
-    assert resumed["trajectory_frames"] == 4 and resumed["thermo_rows"] == 4
+    assert resumed["trajectory_frames"] == resumed["thermo_rows"] == 4
+    assert "resume: dropped 3 trajectory files past step 8000" in lines
+    steps = [0, 8000, 16_000, 24_000]
+    folder = out / "trajectory"
+    for pattern in ("dump.particles.{:010d}.txt", "dump.contacts.{:010d}.txt",
+                    "frame.{:010d}.vtp"):
+        assert sorted(folder.glob(pattern.format(0).replace("0" * 10, "*"))) == [
+            folder / pattern.format(k) for k in steps]
+    sets = ET.parse(folder / "trajectory.pvd").getroot().iter("DataSet")
+    assert [(float(d.get("timestep")), d.get("file")) for d in sets] == [
+        (pytest.approx(k * 5e-6, rel=1e-12), f"frame.{k:010d}.vtp") for k in steps]
+    if _missing("vtk"):
+        print(f"VTK part skipped: {_missing('vtk')}")
+        return
+    state = io.load_state(out / "final.npz")
+    poly, get = _read_vtp(folder / f"frame.{STEPS:010d}.vtp")
+    np.testing.assert_array_equal(get(poly.GetPointData(), "radius"), state["radius"])
+    np.testing.assert_array_equal(get(poly.GetCellData(), "contact_force")[400:, :2],
+                                  state["contact_force"])
