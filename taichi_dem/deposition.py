@@ -34,7 +34,6 @@ OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force
            "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
            "energy.png")
 CHECKPOINT = "checkpoint.npz"
-MOVIE_TMP = ".resumed.tmp.mp4"  # the resumed movie, renamed over movie.mp4 when closed
 RENDERERS = ("mpl", "ggui")
 COLOUR_BY = ("size", "speed")
 
@@ -173,6 +172,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     Raises ConfigError (bad input, nothing run), SimulationError (a run-time guard stopped the
     run; the message names the last good checkpoint) or OSError (a file could not be written).
     """
+    from .render.run_movie import MOVIE_TMP
     from .simulation import Simulation
 
     opts = dataclasses.replace(opts or Options())
@@ -251,6 +251,7 @@ def _describe(sim, cfg, rt) -> str:
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
     from .render import figures
+    from .render.run_movie import open_movie
     from .trajectory.recorder import Recorder
 
     extra = io.extra_of(ck) if ck is not None else {}
@@ -269,7 +270,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
     with _StopOnSignal(sim, log) as stop:
         if frame_every:
-            movie = _open_movie(out / "movie.mp4", opts.fps, ck is not None,
+            movie = open_movie(out / "movie.mp4", opts.fps, ck is not None,
                                 int(extra.get("frames_written", 0)), log)
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius)
         recorder = Recorder(out, cfg, int(ck["step"]) if ck is not None else None, log)
@@ -368,58 +369,6 @@ def _last_good(ck_path: Path, last_ck: dict) -> str:
     if ck_path.exists():
         return f"the last good checkpoint is {ck_path} (step {last_ck['step']})"
     return "no checkpoint was written before the failure"
-
-
-def _open_movie(path: Path, fps: int, resume: bool, frames_written: int, log):
-    """A writer for the run's movie; on resume, one that first holds the earlier frames."""
-    from .render.movie import MovieWriter
-
-    if not resume or frames_written == 0:
-        return MovieWriter(path, fps=fps)
-    try:
-        return _reopen_movie(path, fps, frames_written)
-    except Exception as exc:  # noqa: BLE001 - a damaged mp4 costs its frames, not the run
-        log(f"warning: the earlier movie {path} cannot be read ({type(exc).__name__}); the "
-            f"resumed movie holds only the frames from here on")
-        return MovieWriter(path, fps=fps)
-
-
-def _reopen_movie(path: Path, fps: int, frames_written: int):
-    """A new writer holding the first ``frames_written`` frames of an earlier, interrupted
-    run's movie (those up to its checkpoint; frames past it are rendered again)."""
-    import imageio.v2 as imageio
-
-    from .render.movie import MovieWriter
-
-    reader = imageio.get_reader(path, format="FFMPEG")
-    movie = MovieWriter(path.with_name(path.stem + MOVIE_TMP), fps=fps)
-    try:
-        for k, f in enumerate(reader):
-            if k >= frames_written:
-                break
-            movie.append(np.asarray(f)[..., :3])
-    finally:
-        reader.close()
-    return _RenamingMovie(movie, path)
-
-
-class _RenamingMovie:
-    """Writes beside the old movie and replaces it on close."""
-
-    def __init__(self, movie, path):
-        self.movie, self.path = movie, path
-
-    @property
-    def n_frames(self) -> int:
-        return self.movie.n_frames
-
-    def append(self, frame):
-        self.movie.append(frame)
-
-    def close(self):
-        self.movie.close()
-        if self.movie.path.exists():
-            self.movie.path.replace(self.path)
 
 
 def _jsonable(x):
