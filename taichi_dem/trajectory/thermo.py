@@ -120,9 +120,9 @@ def plot_energy(csv: str | Path, png: str | Path, title: str = "") -> Path:
     twin.set_ylabel("disk-disk contacts")
     lines = ax.get_legend_handles_labels()
     more = twin.get_legend_handles_labels()
-    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="upper right", fontsize=8)
+    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="lower left", fontsize=8)
     ax.set_title(title or "settling")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.11, right=0.89, bottom=0.12, top=0.91)  # tight_layout: 4 s
     fig.savefig(png)
     plt.close(fig)
     return Path(png)
