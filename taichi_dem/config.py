@@ -327,12 +327,13 @@ class Output:
                   "dump_every = 0")
         object.__setattr__(self, "formats", tuple(self.formats))  # TOML gives a list
 
-    def thermo_cadence(self, steps: int, check_every: int) -> int:
+    def thermo_cadence(self, steps: int, callback_every: int) -> int:
         """Steps between thermo rows, the automatic choice resolved: at every dump, or with
-        dumps off the multiple of ``check_every`` nearest to ``steps / 200`` (rows land on
-        the run's guard chunks and cost nothing measurable)."""
+        dumps off the multiple of the run's callback cadence (``numerics.check_every``, or
+        the movie's frame spacing where that is shorter) nearest to ``steps / 200``: rows
+        land on callbacks the run makes anyway."""
         return (self.thermo_every or self.dump_every
-                or check_every * max(1, round(steps / (200 * check_every))))
+                or callback_every * max(1, round(steps / (200 * callback_every))))
 
 
 @dataclass(frozen=True)

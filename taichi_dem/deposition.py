@@ -273,7 +273,8 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             movie = open_movie(out / "movie.mp4", opts.fps, ck is not None,
                                 int(extra.get("frames_written", 0)), log)
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius)
-        recorder = Recorder(out, cfg, int(ck["step"]) if ck is not None else None, log)
+        recorder = Recorder(out, cfg, callback_every, int(ck["step"]) if ck is not None
+                            else None, log)
 
         def frame(s):
             if movie is not None:
@@ -352,17 +353,22 @@ def cadence(cfg: SceneConfig) -> tuple[int, int]:
     is rounded to a multiple of check_every (chunks of a few steps would cost a guard
     reduction each). ``output.dump_every`` and ``output.thermo_every`` are kept exactly: the
     callback comes at their gcd with the rest (docs/FORMATS.md says to pick divisors)."""
-    check, o = cfg.numerics.check_every, cfg.output
-    records = math.gcd(o.dump_every, o.thermo_cadence(cfg.run.steps, check))
+    frame_every, every = _movie_cadence(cfg)
+    o = cfg.output
+    return frame_every, math.gcd(every, o.dump_every, o.thermo_cadence(cfg.run.steps, every))
+
+
+def _movie_cadence(cfg: SceneConfig) -> tuple[int, int]:
+    check = cfg.numerics.check_every
     if not cfg.run.frames:
-        return 0, math.gcd(check, records)
+        return 0, check
     frame_every = max(1, cfg.run.steps // cfg.run.frames)
     if frame_every <= check:
-        return frame_every, math.gcd(frame_every, records)
+        return frame_every, frame_every
     g = math.gcd(frame_every, check)
     if 4 * g >= check:
-        return frame_every, math.gcd(g, records)
-    return max(1, round(frame_every / check)) * check, math.gcd(check, records)
+        return frame_every, g
+    return max(1, round(frame_every / check)) * check, check
 
 
 def _last_good(ck_path: Path, last_ck: dict) -> str:

@@ -212,7 +212,7 @@ def test_recorder_on_resume_drops_what_came_after_the_checkpoint(tmp_path):
     rows = "".join(thermo.format_row(thermo.thermo_row(synthetic(step=k), np.ones(30), 0.01))
                    for k in range(0, 5001, 1000))
     (tmp_path / "thermo.csv").write_text(thermo.HEADER + "\n" + rows + "5000,0.02,4")  # cut
-    rec = Recorder(tmp_path, cfg, resume_step=3000, log=lambda *_: None)
+    rec = Recorder(tmp_path, cfg, 1000, resume_step=3000, log=lambda *_: None)
     assert sorted(p.name for p in folder.glob("dump.particles.*")) == [
         f"dump.particles.{k:010d}.txt" for k in (0, 1000, 2000, 3000)]
     assert len(list(folder.glob("*.vtp"))) == len(list(folder.glob("dump.contacts.*"))) == 4
@@ -221,7 +221,7 @@ def test_recorder_on_resume_drops_what_came_after_the_checkpoint(tmp_path):
     np.testing.assert_array_equal(thermo.read_thermo(tmp_path / "thermo.csv")["step"],
                                   [0, 1000, 2000, 3000])
     assert (rec.frames, rec.rows, rec.last_dump, rec.last_row) == (4, 4, 3000, 3000)
-    Recorder(tmp_path, cfg, resume_step=None)  # a fresh run clears them all
+    Recorder(tmp_path, cfg, 1000, resume_step=None)  # a fresh run clears them all
     assert not list(folder.iterdir())
     assert (tmp_path / "thermo.csv").read_text() == thermo.HEADER + "\n"
 
@@ -250,7 +250,7 @@ def test_output_table_round_trips_and_old_scenes_load():
     assert config.loads_toml(config.to_toml(cfg)) == cfg and cfg.output.formats == ("vtk",)
     old = config.loads_toml('preset = "small"\n[run]\nsteps = 100\n')  # no [output]
     assert old.output == config.Output() and old.output.dump_every == 0
-    # automatic thermo cadence: at every dump, else ~200 rows in multiples of check_every
+    # automatic thermo cadence: at every dump, else ~200 rows in multiples of the callback's
     assert cfg.replace(output={"thermo_every": 0}).output.thermo_cadence(10**5, 1000) == 500
     assert old.output.thermo_cadence(300_000, 1000) == 2000
 
@@ -262,6 +262,10 @@ def test_callback_cadence_lands_on_every_dump_and_row():
                                          output={"dump_every": 1500, "thermo_every": 750})
     frame_every, every = cadence(cfg)
     assert frame_every == 3000 and every == 250  # gcd(3000, 1000, 1500, 750)
+    # no dumps: the automatic thermo rows ride on the callbacks the movie needs anyway
+    for frames, want in ((4, (3000, 1000)), (40, (300, 300)), (0, (0, 1000))):
+        plain = cfg.replace(run={"frames": frames}, output={"dump_every": 0, "thermo_every": 0})
+        assert cadence(plain) == want, frames
 
 
 # -- one short real deposition ----------------------------------------------------------------

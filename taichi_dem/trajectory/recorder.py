@@ -29,11 +29,14 @@ _STEP_FILE = re.compile(r"^(dump\.particles|dump\.contacts|frame)\.(\d+)\.(txt|v
 
 
 class Recorder:
-    def __init__(self, out: Path, cfg: SceneConfig, resume_step: int | None, log=print):
-        o, n = cfg.output, cfg.numerics
+    def __init__(self, out: Path, cfg: SceneConfig, callback_every: int,
+                 resume_step: int | None, log=print):
+        """``callback_every``: the run's callback cadence (:func:`deposition.cadence`), which
+        the automatic thermo cadence is a multiple of."""
+        o = cfg.output
         self.cfg, self.log = cfg, log
         self.dump_every = o.dump_every
-        self.thermo_every = o.thermo_cadence(cfg.run.steps, n.check_every)
+        self.thermo_every = o.thermo_cadence(cfg.run.steps, callback_every)
         self.formats = o.formats if o.dump_every else ()
         self.folder = Path(out) / FOLDER
         self.thermo_path = Path(out) / THERMO
