@@ -103,21 +103,23 @@ def test_lammps_particle_dump_is_read_by_lammps_read_dump(tmp_path):
         pytest.skip("LAMMPS (lmp) is not installed")
     s = synthetic()
     lammps_dump.write_frame(tmp_path, frame_of(s))
+    # 30 atoms to replace (read_dump sets the forces of atoms it replaces, not of added ones)
     (tmp_path / "in.read").write_text(
         "units si\ndimension 2\natom_style sphere\nboundary f f p\n"
         "region box block 0 0.3 0 0.25 -0.009 0.009\ncreate_box 2 box\n"
-        "read_dump dump.particles.0000001000.txt 1000 x y vx vy box yes add yes\n"
-        "write_dump all custom back.txt id type x y vx vy modify format float %.17g\n")
+        + "create_atoms 1 single 0.15 0.1 0\n" * 30
+        + "read_dump dump.particles.0000001000.txt 1000 x y vx vy fx fy box yes\n"
+        "write_dump all custom back.txt id x y vx vy fx fy modify format float %.17g\n")
     done = subprocess.run([lmp, "-in", "in.read", "-log", "none"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stdout[-2000:]
-    assert "30 atoms added" in done.stdout
+    assert "30 atoms replaced" in done.stdout
     back = np.loadtxt(tmp_path / "back.txt", skiprows=9)
     back = back[np.argsort(back[:, 0])]
     np.testing.assert_array_equal(back[:, 0], np.arange(1, 31))
-    np.testing.assert_array_equal(back[:, 2:4], s["pos"])
-    np.testing.assert_array_equal(back[:, 4:6], s["vel"])
-    np.testing.assert_array_equal(back[:, 1], np.where(s["radius"] == 0.009, 1, 2))
+    np.testing.assert_array_equal(back[:, 1:3], s["pos"])
+    np.testing.assert_array_equal(back[:, 3:5], s["vel"])
+    np.testing.assert_array_equal(back[:, 5:7], disk_contact_force(s))
 
 
 # -- VTK ------------------------------------------------------------------------------------
