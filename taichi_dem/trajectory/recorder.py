@@ -82,7 +82,7 @@ class Recorder:
         """At the end of a run: the last step of a finished run, and energy.png."""
         if finished:
             self.on_step(sim, final=True)
-        if len(thermo.kept_lines(self.thermo_path, 2**62)):
+        if self.rows:
             thermo.plot_energy(self.thermo_path, self.thermo_path.parent / ENERGY_PLOT,
                                f"{self.cfg.name}: settling")
 
