@@ -31,9 +31,9 @@ from .runtime import ARCHS
 from .runtime import init as init_runtime
 
 OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force_pdf.png",
-           "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz")
+           "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
+           "energy.png")
 CHECKPOINT = "checkpoint.npz"
-MOVIE_TMP = ".resumed.tmp.mp4"  # the resumed movie, renamed over movie.mp4 when closed
 RENDERERS = ("mpl", "ggui")
 COLOUR_BY = ("size", "speed")
 
@@ -172,6 +172,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     Raises ConfigError (bad input, nothing run), SimulationError (a run-time guard stopped the
     run; the message names the last good checkpoint) or OSError (a file could not be written).
     """
+    from .render.run_movie import MOVIE_TMP
     from .simulation import Simulation
 
     opts = dataclasses.replace(opts or Options())
@@ -250,6 +251,8 @@ def _describe(sim, cfg, rt) -> str:
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
     from .render import figures
+    from .render.run_movie import open_movie
+    from .trajectory.recorder import Recorder
 
     extra = io.extra_of(ck) if ck is not None else {}
     frame_every, callback_every = cadence(cfg)
@@ -267,9 +270,11 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
     with _StopOnSignal(sim, log) as stop:
         if frame_every:
-            movie = _open_movie(out / "movie.mp4", opts.fps, ck is not None,
+            movie = open_movie(out / "movie.mp4", opts.fps, ck is not None,
                                 int(extra.get("frames_written", 0)), log)
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius)
+        recorder = Recorder(out, cfg, callback_every, int(ck["step"]) if ck is not None
+                            else None, log)
 
         def frame(s):
             if movie is not None:
@@ -281,6 +286,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                 s.stop_requested = True
             if frame_every and s.step % frame_every == 0:
                 frame(s)
+            recorder.on_step(s)  # before a checkpoint of this step: a resume keeps it
             due_steps = (opts.checkpoint_every
                          and s.step - last_ck["step"] >= opts.checkpoint_every)
             due_time = time.perf_counter() - last_ck["t"] >= opts.checkpoint_every_s
@@ -293,6 +299,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             if ck is None:
                 if movie is not None:
                     frame(sim)
+                recorder.on_step(sim)
                 checkpoint(sim)  # step 0: a run that fails at once still has a good checkpoint
             log(_describe(sim, cfg, sim.rt))
             from .simulation import RunResult
@@ -314,6 +321,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             raise SimulationError(f"{error}; {_last_good(ck_path, last_ck)}") from None
         wall = time.perf_counter() - start
         interrupted = bool(result.stopped and not result.settled and sim.step < cfg.run.steps)
+        recorder.finish(sim, finished=not interrupted)
         checkpoint(sim, finished=not interrupted, settled=result.settled)
         snap = sim.snapshot()
         io.save_state(out / "final.npz", snap, cfg)
@@ -326,7 +334,8 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         summary.update(interrupted=interrupted, interrupted_by=stop.name if interrupted else None,
                        resumed_from_step=int(ck["step"]) if ck is not None else None,
                        wall_time_total_s=wall_before + wall, checkpoint=CHECKPOINT,
-                       movie_frames=movie.n_frames if movie is not None else 0)
+                       movie_frames=movie.n_frames if movie is not None else 0,
+                       trajectory_frames=recorder.frames, thermo_rows=recorder.rows)
         io.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     log(("interrupted" if interrupted else "settled" if result.settled else "done")
         + f" at step {sim.step} after {wall:.1f} s: {out}"
@@ -337,11 +346,19 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 def cadence(cfg: SceneConfig) -> tuple[int, int]:
     """(steps between movie frames or 0, steps between callbacks) for a run.
 
-    The callback is where frames are drawn and checkpoints are due (by steps or wall time),
-    so it must come at every frame and at least every ``numerics.check_every`` steps. Frames
-    keep their spacing ``run.steps // run.frames`` when its gcd with check_every is not tiny;
-    else the spacing is rounded to a multiple of check_every (chunks of a few steps would
-    cost a guard reduction each)."""
+    The callback is where frames are drawn, trajectory frames and thermo rows recorded and
+    checkpoints are due (by steps or wall time), so it must come at every one of them and at
+    least every ``numerics.check_every`` steps. Frames keep their spacing
+    ``run.steps // run.frames`` when its gcd with check_every is not tiny; else the spacing
+    is rounded to a multiple of check_every (chunks of a few steps would cost a guard
+    reduction each). ``output.dump_every`` and ``output.thermo_every`` are kept exactly: the
+    callback comes at their gcd with the rest (docs/FORMATS.md says to pick divisors)."""
+    frame_every, every = _movie_cadence(cfg)
+    o = cfg.output
+    return frame_every, math.gcd(every, o.dump_every, o.thermo_cadence(cfg.run.steps, every))
+
+
+def _movie_cadence(cfg: SceneConfig) -> tuple[int, int]:
     check = cfg.numerics.check_every
     if not cfg.run.frames:
         return 0, check
@@ -358,58 +375,6 @@ def _last_good(ck_path: Path, last_ck: dict) -> str:
     if ck_path.exists():
         return f"the last good checkpoint is {ck_path} (step {last_ck['step']})"
     return "no checkpoint was written before the failure"
-
-
-def _open_movie(path: Path, fps: int, resume: bool, frames_written: int, log):
-    """A writer for the run's movie; on resume, one that first holds the earlier frames."""
-    from .render.movie import MovieWriter
-
-    if not resume or frames_written == 0:
-        return MovieWriter(path, fps=fps)
-    try:
-        return _reopen_movie(path, fps, frames_written)
-    except Exception as exc:  # noqa: BLE001 - a damaged mp4 costs its frames, not the run
-        log(f"warning: the earlier movie {path} cannot be read ({type(exc).__name__}); the "
-            f"resumed movie holds only the frames from here on")
-        return MovieWriter(path, fps=fps)
-
-
-def _reopen_movie(path: Path, fps: int, frames_written: int):
-    """A new writer holding the first ``frames_written`` frames of an earlier, interrupted
-    run's movie (those up to its checkpoint; frames past it are rendered again)."""
-    import imageio.v2 as imageio
-
-    from .render.movie import MovieWriter
-
-    reader = imageio.get_reader(path, format="FFMPEG")
-    movie = MovieWriter(path.with_name(path.stem + MOVIE_TMP), fps=fps)
-    try:
-        for k, f in enumerate(reader):
-            if k >= frames_written:
-                break
-            movie.append(np.asarray(f)[..., :3])
-    finally:
-        reader.close()
-    return _RenamingMovie(movie, path)
-
-
-class _RenamingMovie:
-    """Writes beside the old movie and replaces it on close."""
-
-    def __init__(self, movie, path):
-        self.movie, self.path = movie, path
-
-    @property
-    def n_frames(self) -> int:
-        return self.movie.n_frames
-
-    def append(self, frame):
-        self.movie.append(frame)
-
-    def close(self):
-        self.movie.close()
-        if self.movie.path.exists():
-            self.movie.path.replace(self.path)
 
 
 def _jsonable(x):
