@@ -142,17 +142,32 @@ def _g(x: float) -> str:
     return repr(float(x))
 
 
-def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data.bench",
-              dump_file: str | None = "final.dump", wall_style: str = "granular",
-              newton: str = "on", thermo_every: int | None = None,
-              lm: LammpsModel | None = None) -> str:
-    """The LAMMPS input deck for ``steps`` steps of the scene (see the module docstring)."""
+SIDE_WALLS_FIX, FLOOR_FIX = "side_walls", "floor"  # fix ids: their per-atom arrays are named so
+
+
+def setup_lines(cfg: SceneConfig, disks: Disks, data_file: str, newton: str = "on") -> list[str]:
+    """Units, the 2D sphere atoms, boundaries, the x-only domain split and ``read_data``."""
+    return [
+        "units           si",
+        "dimension       2",
+        "atom_style      sphere",
+        "boundary        f fm p",
+        f"newton          {newton}",
+        "comm_modify     vel yes",
+        "processors      * 1 1",
+        f"read_data       {data_file}",
+    ]
+
+
+def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str = "granular",
+              wall_contacts: bool = False) -> list[str]:
+    """The contact law, integrator, gravity, walls, global damping and ``enforce2d`` (the
+    mapping in the module docstring). ``wall_contacts``: the walls keep a per-atom array of
+    their force on each disk (``contacts`` keyword: column 1 the contact flag, 2-4 the force)."""
     if wall_style not in WALL_STYLES:
         raise ValueError(f"wall_style = {wall_style!r}: one of {', '.join(WALL_STYLES)}")
-    lm = lm or model(cfg, disks)
     m = cfg.material
     width = float(disks.box[0])
-    thermo_every = thermo_every or max(1, steps // 10)
     gx, gy = cfg.run.gravity_vector
     g = math.hypot(gx, gy)
     if wall_style == "granular":
@@ -163,18 +178,8 @@ def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data
         # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
         law = (f"hooke/history {_g(lm.k_wall)} {_g(lm.k_t)} {_g(lm.gamma_wall)} "
                f"{_g(lm.gamma_wall_t)} {_g(lm.mu_wall)} 1")
+    contacts = " contacts" if wall_contacts else ""
     lines = [
-        f"# taichi_dem benchmark: scene {cfg.name!r}, {disks.n} disks, {steps} steps.",
-        "# Written by taichi_dem.bench.lammps from the SceneConfig and Disks taichi_dem runs.",
-        "units           si",
-        "dimension       2",
-        "atom_style      sphere",
-        "boundary        f fm p",
-        f"newton          {newton}",
-        "comm_modify     vel yes",
-        "processors      * 1 1",
-        f"read_data       {data_file}",
-        "",
         "# Contact law (taichi_dem docs/MODEL.md, 3): linear spring-dashpot, Cundall-Strack "
         "history, f_n >= 0.",
         f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} {_g(lm.gamma_n)} "
@@ -190,16 +195,33 @@ def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data
         lines.append(f"fix             gravity all gravity {_g(g)} vector {_g(gx / g)} "
                      f"{_g(gy / g)} 0.0")
     lines += [
-        f"fix             side_walls all wall/gran {law} xplane 0.0 {_g(width)}",
-        f"fix             floor all wall/gran {law} yplane 0.0 NULL",
+        f"fix             {SIDE_WALLS_FIX} all wall/gran {law} xplane 0.0 {_g(width)}{contacts}",
+        f"fix             {FLOOR_FIX} all wall/gran {law} yplane 0.0 NULL{contacts}",
     ]
     if m.gamma_t > 0:  # -gamma_t m_i v_i: gamma per type = gamma_t * m_type
         ref = lm.type_mass[0]
         scales = " ".join(f"scale {t + 1} {_g(lm.type_mass[t] / ref)}"
                           for t in range(len(lm.type_mass)))
         lines.append(f"fix             drag all viscous {_g(m.gamma_t * ref)} {scales}")
-    lines += [
-        "fix             plane all enforce2d",
+    lines.append("fix             plane all enforce2d")
+    return lines
+
+
+def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data.bench",
+              dump_file: str | None = "final.dump", wall_style: str = "granular",
+              newton: str = "on", thermo_every: int | None = None,
+              lm: LammpsModel | None = None) -> str:
+    """The LAMMPS input deck for ``steps`` steps of the scene (see the module docstring)."""
+    if wall_style not in WALL_STYLES:
+        raise ValueError(f"wall_style = {wall_style!r}: one of {', '.join(WALL_STYLES)}")
+    lm = lm or model(cfg, disks)
+    thermo_every = thermo_every or max(1, steps // 10)
+    lines = [
+        f"# taichi_dem benchmark: scene {cfg.name!r}, {disks.n} disks, {steps} steps.",
+        "# Written by taichi_dem.bench.lammps from the SceneConfig and Disks taichi_dem runs.",
+        *setup_lines(cfg, disks, data_file, newton),
+        "",
+        *law_lines(cfg, disks, lm, wall_style),
         "",
         "compute         contacts all contact/atom",
         "compute         n_contacts all reduce sum c_contacts",
