@@ -1,0 +1,193 @@
+"""A production LAMMPS run of a scene, for runs that outgrow one machine: ``export(cfg, folder)``
+writes the deck, the data file, the scene's TOML, a manifest and a README into ``folder``.
+
+The law, the walls, the integrator and the damping are those of the benchmark deck
+(:func:`taichi_dem.bench.lammps.law_lines`, mapped as its module docstring says: one damping
+gamma per run, exact for the most common pair only; no rotational drag); this deck adds what a
+production run needs: thermo output with the floor and side-wall loads, periodic dumps of the
+particles, of every pair force (``compute pair/local`` with the ids of ``compute
+property/local``) and of every wall force (the per-atom arrays of ``fix wall/gran ...
+contacts``), periodic restart files and ``write_restart`` at the end. The columns are named in
+:mod:`taichi_dem.interop.lammps_layout`; :mod:`taichi_dem.interop.lammps_import` reads them
+back into ``final.npz`` (docs/FORMATS.md). Nothing here needs Taichi or LAMMPS.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..bench import lammps as bench
+from ..config import SceneConfig, to_toml
+from ..errors import ConfigError
+from ..scene import Disks, initial_disks, mass_and_inertia
+from . import lammps_layout as layout
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    steps: int | None = None  # default: the scene's run.steps
+    dump_every: int | None = None  # default: steps // 10
+    thermo_every: int | None = None  # default: steps // 100
+    restart_every: int | None = None  # default: steps // 4; 0: only the final restart
+    ranks: int = 4  # for the README's mpirun line only
+
+
+def _resolve(cfg: SceneConfig, opt: ExportOptions) -> tuple[int, int, int, int]:
+    steps = cfg.run.steps if opt.steps is None else opt.steps
+    if steps < 1:
+        raise ConfigError(f"steps = {steps}: must be >= 1")
+    dump_every = opt.dump_every or max(1, steps // 10)
+    if dump_every < 1 or steps % dump_every:
+        raise ConfigError(f"dump_every = {dump_every}: must divide steps = {steps}, so that "
+                          f"the last step is dumped (LAMMPS dumps on multiples of it)")
+    thermo = opt.thermo_every or max(1, steps // 100)
+    restart = max(1, steps // 4) if opt.restart_every is None else opt.restart_every
+    if thermo < 1 or restart < 0 or opt.ranks < 1:
+        raise ConfigError(f"thermo_every = {thermo}, restart_every = {restart}, ranks = "
+                          f"{opt.ranks}: must be >= 1, >= 0 and >= 1")
+    return steps, dump_every, thermo, restart
+
+
+def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions(),
+              lm: bench.LammpsModel | None = None) -> str:
+    """The production deck ``in.deposit`` (see the module docstring)."""
+    steps, every, thermo, restart = _resolve(cfg, opt)
+    lm = lm or bench.model(cfg, disks)
+    notes = [f"#   - {n}" for n in lm.notes]
+    lines = [
+        f"# taichi_dem export: scene {cfg.name!r}, {disks.n} disks, {steps} steps of "
+        f"{cfg.run.dt!r} s.",
+        "# Written by taichi_dem.interop.lammps_export; import the dumps back with",
+        "#   taichi-dem import THIS_FOLDER --out OUT",
+        "# Where the two codes' laws differ (taichi_dem docs/MODEL.md, 3 and 8):",
+        "#   - the same: linear spring-dashpot, f_n clamped at 0 (limit_damping), Cundall-",
+        "#     Strack spring limited to mu f_n, velocity Verlet (nve/sphere), the wall a body",
+        "#     of infinite mass (m_eff = m_i), translational global damping (fix viscous, exact",
+        "#     per atom type).",
+        "#   - one damping gamma (1/s) for every pair: taichi_dem's 2 zeta sqrt(k m_eff) holds",
+        f"#     exactly for the most common pair (type {lm.ref_type}); the others:",
+        *notes,
+        *bench.setup_lines(cfg, disks, layout.DATA),
+        "",
+        *bench.law_lines(cfg, disks, lm, wall_contacts=True),
+        "",
+        "# Thermo: kinetic energy, contacts (each pair counted twice), the walls' vertical",
+        f"# loads; at rest floor + sides = the weight, {_weight(cfg, disks):.6g} N here.",
+        "compute         contacts all contact/atom",
+        "compute         n_contacts all reduce sum c_contacts",
+        f"compute         floor_fy all reduce sum f_{bench.FLOOR_FIX}[3]",
+        f"compute         sides_fy all reduce sum f_{bench.SIDE_WALLS_FIX}[3]",
+        "thermo_style    custom step atoms ke c_n_contacts c_floor_fy c_sides_fy cpu",
+        "thermo_modify   norm no flush yes",
+        f"thermo          {thermo}",
+        "",
+        f"# Dumps every {every} steps (columns: taichi_dem/interop/lammps_layout.py).",
+        f"compute         {layout.CONTACT_IDS} all property/local patom1 patom2",
+        f"compute         {layout.CONTACT_FORCE} all pair/local {layout.CONTACT_KEYWORDS}",
+        f"dump            particles all custom {every} {layout.PARTICLES} "
+        + " ".join(layout.PARTICLE_COLUMNS),
+        "dump_modify     particles sort id format float %.17g",
+        f"dump            contacts all local {every} {layout.CONTACTS} index "
+        + " ".join(layout.CONTACT_COLUMNS),
+        "dump_modify     contacts format float %.17g",
+        f"dump            walls all custom {every} {layout.WALLS} " + " ".join(layout.WALL_COLUMNS),
+        "dump_modify     walls sort id format float %.17g",
+    ]
+    if restart:
+        lines.append(f"restart         {restart} {layout.RESTART_PATTERN}")
+    lines += [
+        "",
+        f"run             {steps}",
+        f"write_restart   {layout.FINAL_RESTART}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _weight(cfg: SceneConfig, disks: Disks) -> float:
+    g = sum(c * c for c in cfg.run.gravity_vector) ** 0.5
+    return float(mass_and_inertia(disks.radius, cfg.material)[0].sum() * g)
+
+
+def _files_table(every: int, thermo: int, restart: int) -> str:
+    rows = [
+        (layout.DECK, "the input deck; its comments say where LAMMPS's law differs from "
+                      "taichi_dem's"),
+        (layout.DATA, "the initial disks (`Atoms # sphere`, `Velocities`)"),
+        (layout.SCENE, "the taichi_dem scene, to rebuild the configuration on import"),
+        (layout.MANIFEST, "box, steps, dump interval, file names (read by the import)"),
+        (layout.LOG, f"written by LAMMPS: thermo every {thermo} steps (step, atoms, kinetic "
+                     f"energy, contacts counted twice, floor and side-wall vertical loads, cpu)"),
+        (layout.PARTICLES, f"every {every} steps: `{' '.join(layout.PARTICLE_COLUMNS)}`"),
+        (layout.CONTACTS, f"every {every} steps, one row per neighbour pair (touching or "
+                          f"not): ids, centre distance, normal and tangential force on the "
+                          f"first from the second"),
+        (layout.WALLS, f"every {every} steps, per disk: floor and side-wall contact flag and "
+                       f"force"),
+        (f"{layout.RESTART_PATTERN}, {layout.FINAL_RESTART}",
+         "LAMMPS restart files" + (f" every {restart} steps" if restart else "")
+         + " and at the end"),
+    ]
+    return "\n".join(["| file | what |", "|---|---|"] + [f"| `{a}` | {b} |" for a, b in rows])
+
+
+def readme_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions) -> str:
+    steps, every, thermo, restart = _resolve(cfg, opt)
+    return f"""# LAMMPS run of the taichi_dem scene `{cfg.name}`
+
+{disks.n} disks, {steps} steps of {cfg.run.dt!r} s, written by `taichi-dem export`.
+
+## Run it
+
+```bash
+mpirun -np {opt.ranks} lmp -in {layout.DECK}
+```
+
+(as root, Open MPI needs `--allow-run-as-root`). The box is split along x only
+(`processors * 1 1`: a split along y would leave the upper ranks empty once the pile
+settles), so each rank owns a vertical strip; keep strips several disk diameters wide. The
+executable may be called `lmp_mpi` on a cluster. The deck needs the GRANULAR package and was
+checked with LAMMPS 29 Sep 2021.
+
+## Files
+
+{_files_table(every, thermo, restart)}
+
+## Import it back
+
+```bash
+taichi-dem import . --out OUT            # the last dumped step; --step N for another
+```
+
+writes `OUT/final.npz` (taichi_dem's state format, docs/FORMATS.md), `OUT/summary.json` and
+the figures `force_chains.png`, `force_pdf.png`, `bottom_forces.png`, as a taichi_dem run does;
+`final.npz` can seed the next stage (`packing.particle_file`).
+"""
+
+
+def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOptions(),
+           disks: Disks | None = None) -> Path:
+    """Write the export folder (deck, data, scene, manifest, README); returns the deck's path.
+    ``disks``: the initial disks (default: the scene's, as a taichi_dem run would start)."""
+    disks = disks if disks is not None else initial_disks(cfg)
+    steps, every, thermo, restart = _resolve(cfg, opt)
+    lm = bench.model(cfg, disks)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    bench.write_data(folder / layout.DATA, cfg, disks, lm)
+    deck = folder / layout.DECK
+    deck.write_text(deck_text(cfg, disks, opt, lm))
+    (folder / layout.SCENE).write_text(to_toml(cfg.replace(run={"steps": steps})))
+    manifest = {
+        "format": layout.MANIFEST_FORMAT, "format_version": layout.MANIFEST_VERSION,
+        "scene": cfg.name, "n_particles": disks.n, "box": [float(b) for b in disks.box],
+        "steps": steps, "dt": cfg.run.dt, "dump_every": every, "thermo_every": thermo,
+        "restart_every": restart, "gravity": [float(g) for g in cfg.run.gravity_vector],
+        "files": {"particles": layout.PARTICLES, "contacts": layout.CONTACTS, "walls": layout.WALLS,
+                  "scene": layout.SCENE, "log": layout.LOG},
+        "notes": lm.notes,
+    }
+    (folder / layout.MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    (folder / layout.README).write_text(readme_text(cfg, disks, opt))
+    return deck

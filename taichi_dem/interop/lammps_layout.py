@@ -1,0 +1,62 @@
+"""The files of an exported LAMMPS run and the columns of its dumps: the one place the export
+writes them from and the import reads them by (docs/FORMATS.md, "LAMMPS export folder").
+
+LAMMPS 29Sep2021 names a dump's columns after the compute or fix that fills them
+(``c_<id>[k]``, ``f_<id>[k]``; ``dump_modify colname`` came later), so the ids below are the
+column names' roots.
+"""
+
+from __future__ import annotations
+
+from ..bench.lammps import FLOOR_FIX, SIDE_WALLS_FIX
+
+DECK = "in.deposit"
+DATA = "data.deposit"
+SCENE = "scene.toml"
+MANIFEST = "export.json"
+README = "README.md"
+LOG = "log.lammps"
+PARTICLES = "particles.dump"
+CONTACTS = "contacts.dump"
+WALLS = "walls.dump"
+FINAL_RESTART = "final.restart"
+RESTART_PATTERN = "restart.*.deposit"  # periodic restart files; * is the step
+
+MANIFEST_FORMAT = "taichi_dem.lammps_export"
+MANIFEST_VERSION = 1
+
+CONTACT_IDS = "contact_ids"  # compute property/local patom1 patom2
+CONTACT_FORCE = "contact_force"  # compute pair/local dist fx fy p1 p2
+
+# Particle dump: column -> meaning (the import needs all but type, z, fx, fy).
+PARTICLE_COLUMNS = {
+    "id": "atom id", "type": "atom type (one per radius)", "x": "x (m)", "y": "y (m)",
+    "z": "z (0 in 2D)", "radius": "radius (m)", "mass": "mass (kg)", "vx": "vx (m/s)",
+    "vy": "vy (m/s)", "omegaz": "spin (rad/s)", "fx": "total force x (N)",
+    "fy": "total force y (N)",
+}
+PARTICLE_NEEDED = ("id", "x", "y", "radius", "mass", "vx", "vy", "omegaz")
+
+# Contact dump (dump local): column -> meaning, every one needed.
+CONTACT_COLUMNS = {
+    f"c_{CONTACT_IDS}[1]": "id of atom i (patom1)",
+    f"c_{CONTACT_IDS}[2]": "id of atom j (patom2)",
+    f"c_{CONTACT_FORCE}[1]": "centre distance |x_i - x_j| (m)",
+    f"c_{CONTACT_FORCE}[2]": "normal force on i from j, x (N)",
+    f"c_{CONTACT_FORCE}[3]": "normal force on i from j, y (N)",
+    f"c_{CONTACT_FORCE}[4]": "tangential force on i from j, x (N; p1 of pair/local)",
+    f"c_{CONTACT_FORCE}[5]": "tangential force on i from j, y (N; p2 of pair/local)",
+}
+CONTACT_KEYWORDS = "dist fx fy p1 p2"
+
+# Wall dump: the per-atom arrays of the two fix wall/gran ... contacts (column 1 the contact
+# flag, 2-4 the wall's force on the disk).
+WALL_COLUMNS = {
+    "id": "atom id",
+    f"f_{FLOOR_FIX}[1]": "1 if the disk touches the floor",
+    f"f_{FLOOR_FIX}[2]": "floor force on the disk, x (N)",
+    f"f_{FLOOR_FIX}[3]": "floor force on the disk, y (N)",
+    f"f_{SIDE_WALLS_FIX}[1]": "1 if the disk touches a side wall (left if x < W/2)",
+    f"f_{SIDE_WALLS_FIX}[2]": "side wall force on the disk, x (N)",
+    f"f_{SIDE_WALLS_FIX}[3]": "side wall force on the disk, y (N)",
+}
