@@ -85,8 +85,12 @@ def read_particle_file(path: str | Path) -> dict[str, np.ndarray]:
     """Read x, y, vx, vy, omega, radius from CSV (header row) or npz, with no code execution.
 
     npz files are recognised by their zip signature (whatever the suffix) and read with
-    ``allow_pickle=False``; anything else is read as UTF-8 CSV. Every failure raises
-    ConfigError naming the file and, for CSV, the line.
+    ``allow_pickle=False``; anything else is read as UTF-8 CSV. An npz with a ``format`` key
+    is a stage's output: a ``final.npz`` (``taichi_dem.state``, a taichi_dem run's or a LAMMPS
+    import's) or a ``checkpoint.npz`` (``taichi_dem.checkpoint``), read through
+    :mod:`taichi_dem.io` with its checks; its box comes back as ``box``, so the next stage
+    can keep the width. Every failure raises ConfigError naming the file and, for CSV, the
+    line.
     """
     path = Path(path)
     where = f"packing.particle_file = {str(path)!r}"
@@ -114,11 +118,14 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
         with data:
             cols = {k: np.asarray(data[k]) for k in data.files if k in PARTICLE_COLUMNS}
             present = set(data.files)
+            fmt = np.asarray(data["format"]) if "format" in present else None
     except ConfigError:
         raise
     except Exception as exc:  # noqa: BLE001 - zip, zlib, header and pickle errors alike
         raise ConfigError(f"particle file {name!r}: not a readable npz archive "
                           f"({type(exc).__name__}: {exc})") from None
+    if fmt is not None:
+        return _read_stage(path, fmt)
     missing = [c for c in PARTICLE_COLUMNS if c not in present]
     if missing:
         raise ConfigError(f"particle file {name!r}: missing column(s) {missing}; "
@@ -135,6 +142,40 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     if len(set(lengths.values())) != 1:
         raise ConfigError(f"particle file {name!r}: columns differ in length ({lengths})")
     _check_values(out, name, lines=None)
+    return out
+
+
+def _read_stage(path: Path, fmt: np.ndarray) -> dict[str, np.ndarray]:
+    """The disks of a ``final.npz`` or ``checkpoint.npz`` (docs/FORMATS.md), as columns."""
+    from . import io
+
+    name = str(path)
+    kind = fmt.item() if fmt.ndim == 0 and fmt.dtype.kind == "U" else None
+    if kind == io.STATE_FORMAT:
+        arrays = io.load_state(path)
+    elif kind == io.CHECKPOINT_FORMAT:
+        arrays = io.load_checkpoint(path)
+    else:
+        raise ConfigError(f"particle file {name!r}: format {kind or fmt!r} is neither "
+                          f"{io.STATE_FORMAT!r} (a final.npz) nor {io.CHECKPOINT_FORMAT!r} (a "
+                          f"checkpoint.npz); a plain npz of columns "
+                          f"{', '.join(PARTICLE_COLUMNS)} must have no 'format' key")
+    for key, shape in (("pos", 2), ("vel", 2), ("omega", 1), ("radius", 1), ("box", 1)):
+        a = arrays.get(key)
+        if a is None or a.ndim != shape or a.dtype.kind not in "fiu":
+            raise ConfigError(f"particle file {name!r} ({kind}): {key!r} is "
+                              f"{'missing' if a is None else f'{a.dtype} {a.shape}'}; the "
+                              f"file is damaged")
+    pos, vel = arrays["pos"].astype(np.float64), arrays["vel"].astype(np.float64)
+    out = {"x": pos[:, 0].copy(), "y": pos[:, 1].copy(), "vx": vel[:, 0].copy(),
+           "vy": vel[:, 1].copy(), "omega": arrays["omega"].astype(np.float64),
+           "radius": arrays["radius"].astype(np.float64)}
+    lengths = {c: len(a) for c, a in out.items()}
+    if len(set(lengths.values())) != 1:
+        raise ConfigError(f"particle file {name!r} ({kind}): arrays differ in length "
+                          f"({lengths})")
+    _check_values(out, name, lines=None)
+    out["box"] = arrays["box"].astype(np.float64)
     return out
 
 
@@ -225,11 +266,14 @@ def from_file(cfg: SceneConfig) -> Disks:
     pos = np.stack([cols["x"], cols["y"]], axis=1)
     vel = np.stack([cols["vx"], cols["vy"]], axis=1)
     r = cols["radius"]
-    width = p.box_width
+    # A stage's output carries its box: the next stage keeps its width unless told otherwise.
+    width = p.box_width or (float(cols["box"][0]) if "box" in cols else 0.0)
     if width <= 0:
         raise ConfigError("packing.box_width = 0: a scene with a particle_file must give the "
-                          "box width in metres (the walls stand at x = 0 and x = box_width)")
-    height = p.box_height or 2.0 * float(np.max(pos[:, 1] + r)) + 4.0 * float(np.max(r))
+                          "box width in metres (the walls stand at x = 0 and x = box_width); "
+                          "only a final.npz or checkpoint.npz brings its own")
+    height = p.box_height or (float(cols["box"][1]) if "box" in cols else
+                              2.0 * float(np.max(pos[:, 1] + r)) + 4.0 * float(np.max(r)))
     return Disks(pos, vel, cols["omega"].copy(), r.copy(), (float(width), float(height)))
 
 

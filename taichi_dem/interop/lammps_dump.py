@@ -21,6 +21,10 @@ class DumpError(ConfigError):
     """A dump that cannot be read as the export wrote it."""
 
 
+class MissingFileError(DumpError):
+    """A file of the export folder or of the run is not there or cannot be opened."""
+
+
 @dataclass(frozen=True)
 class Frame:
     step: int
@@ -102,8 +106,8 @@ def steps(path: str | Path) -> list[int]:
 def _existing(path: str | Path) -> Path:
     path = Path(path)
     if not path.is_file():
-        raise DumpError(f"{str(path)!r}: no such file (did the LAMMPS run finish, and is this "
-                        f"the export folder?)")
+        raise MissingFileError(f"{str(path)!r}: no such file (did the LAMMPS run finish, "
+                               f"and is this the export folder?)")
     return path
 
 

@@ -191,3 +191,33 @@ def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOpti
     (folder / layout.MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
     (folder / layout.README).write_text(readme_text(cfg, disks, opt))
     return deck
+
+
+def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None) -> float:
+    """Run the exported deck with LAMMPS on this machine (``mpirun -np ranks`` above one
+    rank); returns the wall time in seconds. RuntimeError with the log's ERROR line if it
+    fails, ConfigError if there is no ``lmp``."""
+    import os
+    import subprocess
+    import time
+
+    reason = bench.skip_reason()
+    if reason:
+        raise ConfigError(reason)
+    folder = Path(folder)
+    deck = folder / layout.DECK
+    if not deck.is_file():
+        raise ConfigError(f"{str(deck)!r}: no such file: export the scene first")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    t0 = time.perf_counter()
+    done = subprocess.run(bench.command(deck, ranks, layout.LOG), cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    wall = time.perf_counter() - t0
+    log = folder / layout.LOG
+    text = log.read_text(errors="replace") if log.exists() else ""
+    if done.returncode != 0 or "Loop time" not in text:
+        err = [ln for ln in text.splitlines() if ln.startswith("ERROR")]
+        tail = (done.stdout + done.stderr).strip().splitlines()[-5:]
+        raise RuntimeError(f"LAMMPS failed (exit {done.returncode}) in {folder}: "
+                           + (err[0] if err else " | ".join(tail)))
+    return wall

@@ -26,13 +26,13 @@ from ..config import SceneConfig, loads_toml
 from ..errors import ConfigError
 from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 from . import lammps_layout as layout
-from .lammps_dump import DumpError, read_frame
+from .lammps_dump import DumpError, MissingFileError, read_frame
 
 
 def read_manifest(folder: Path) -> dict:
     path = folder / layout.MANIFEST
     if not path.is_file():
-        raise ConfigError(f"{str(path)!r}: no such file: {str(folder)!r} is not a folder "
+        raise MissingFileError(f"{str(path)!r}: no such file: {str(folder)!r} is not a folder "
                           f"written by `taichi-dem export`")
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
@@ -56,7 +56,8 @@ def read_config(folder: Path, manifest: dict) -> SceneConfig:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"{str(path)!r}: cannot read the scene ({exc.strerror})") from None
+        raise MissingFileError(f"{str(path)!r}: cannot read the scene ({exc.strerror})"
+                               ) from None
     return loads_toml(text, name=str(manifest.get("scene", "lammps")))
 
 
@@ -144,7 +145,7 @@ def read_run(folder: str | Path, step: int | None = None) -> tuple[dict, SceneCo
     """(state dict of docs/FORMATS.md, the scene's config) of the frame at ``step``."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise ConfigError(f"{str(folder)!r}: no such folder")
+        raise MissingFileError(f"{str(folder)!r}: no such folder")
     manifest = read_manifest(folder)
     cfg = read_config(folder, manifest)
     step, ids, state = _particles(folder, step, manifest)

@@ -1,0 +1,72 @@
+"""``taichi-dem export SCENE DIR``: a production LAMMPS run of a scene, written into DIR.
+
+DIR gets ``in.deposit`` (the deck: the same law and walls as taichi_dem, its differences in
+comments), ``data.deposit``, ``scene.toml``, ``export.json`` and a README with the
+``mpirun`` line; LAMMPS then writes the dumps of particles, pair forces and wall forces,
+restart files and its log there. ``taichi-dem import DIR --out OUT`` reads the run back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "write a scene as a LAMMPS run (deck, data, dumps of pair and wall forces) for a cluster"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", metavar="SCENE",
+                        help="paper, small, frictionless or a scene .toml file")
+    parser.add_argument("folder", metavar="DIR", help="the export folder (created)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="steps to run (default: the scene's run.steps)")
+    parser.add_argument("--dump-every", type=int, default=None,
+                        help="steps between dumps; must divide --steps (default: steps / 10)")
+    parser.add_argument("--thermo-every", type=int, default=None,
+                        help="steps between thermo lines (default: steps / 100)")
+    parser.add_argument("--restart-every", type=int, default=None,
+                        help="steps between restart files, 0 for none but the final one "
+                             "(default: steps / 4)")
+    parser.add_argument("--ranks", type=int, default=4,
+                        help="MPI ranks for the README's mpirun line and for --run "
+                             "(default 4)")
+    parser.add_argument("--run", action="store_true",
+                        help="also run it here now with LAMMPS (lmp, mpirun) on --ranks ranks")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier export in DIR")
+
+
+def _error(message: str, code: int) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return code
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..config import load_scene
+    from ..errors import ConfigError
+    from ..interop import lammps_export, lammps_layout
+
+    folder = Path(args.folder)
+    try:
+        cfg = load_scene(args.scene)
+        if (folder / lammps_layout.DECK).exists() and not args.overwrite:
+            raise ConfigError(f"{str(folder)!r} already holds an export "
+                              f"({lammps_layout.DECK}); choose another DIR or pass --overwrite")
+        opt = lammps_export.ExportOptions(
+            steps=args.steps, dump_every=args.dump_every, thermo_every=args.thermo_every,
+            restart_every=args.restart_every, ranks=args.ranks)
+        deck = lammps_export.export(cfg, folder, opt)
+        print(f"wrote {deck} and its data, scene and README; on a cluster: cd {folder} && "
+              f"mpirun -np {args.ranks} lmp -in {lammps_layout.DECK}")
+        if args.run:
+            wall = lammps_export.run_here(folder, args.ranks)
+            print(f"LAMMPS ran in {wall:.1f} s; import with: taichi-dem import {folder} "
+                  f"--out OUT")
+    except ConfigError as exc:
+        return _error(str(exc), 2)
+    except RuntimeError as exc:  # LAMMPS itself failed
+        return _error(str(exc), 3)
+    except OSError as exc:
+        return _error(f"{exc.filename or folder}: {exc.strerror or exc}", 4)
+    return 0
