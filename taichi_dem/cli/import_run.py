@@ -48,8 +48,11 @@ def main(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"error: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
         return 4
+    def g(key: str) -> str:  # NaN was written as null
+        return "n/a" if s.get(key) is None else f"{s[key]:.4g}"
+
     print(f"step {s['steps']}: {s['n_particles']} disks, {s['n_contacts']} contacts, packing "
-          f"fraction {s['packing_fraction']:.4f}, floor {s['bottom_wall_force_y']:.4g} N and "
-          f"side walls {s['side_wall_force_y']:.4g} N of the weight {s['total_weight']:.4g} N; "
-          f"wrote {out / 'final.npz'}")
+          f"fraction {g('packing_fraction')}, floor {g('bottom_wall_force_y')} N and side "
+          f"walls {g('side_wall_force_y')} N of the weight {g('total_weight')} N; wrote "
+          f"{out / 'final.npz'}")
     return 0

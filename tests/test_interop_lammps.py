@@ -1,0 +1,295 @@
+"""LAMMPS export and import (taichi_dem.interop), the CLI modules, and stages chained through
+``final.npz`` / ``checkpoint.npz`` as ``packing.particle_file``.
+
+The cross-check exports the ``small`` scene, runs it with LAMMPS on 2 MPI ranks, imports it
+back and compares it with taichi_dem's own run of the same scene (one run of each code per
+module, shared by the assertions). It runs wherever ``lmp`` is installed (CI installs it) and
+is skipped, saying why, elsewhere. The other tests read and write small synthetic files.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_dem import config, io
+from taichi_dem.bench import lammps as bench
+from taichi_dem.cli import export as export_cli
+from taichi_dem.cli import import_run as import_cli
+from taichi_dem.errors import ConfigError
+from taichi_dem.interop import lammps_export, lammps_import
+from taichi_dem.interop import lammps_layout as layout
+from taichi_dem.scene import initial_disks, read_particle_file
+
+ROOT = Path(__file__).resolve().parents[1]
+LMP_MISSING = bench.skip_reason()
+needs_lmp = pytest.mark.skipif(LMP_MISSING is not None, reason=str(LMP_MISSING))
+STEPS = 120_000  # the small preset's own run: settled (kinetic energy ~5e-9 J in LAMMPS)
+
+
+def cli(module, argv) -> int:
+    """The subcommand module as taichi_dem.cli.main drives it: configure, parse, main."""
+    parser = argparse.ArgumentParser()
+    module.configure(parser)
+    return module.main(parser.parse_args(argv))
+
+
+# -- the cross-check: one LAMMPS run and one taichi_dem run of the small scene ---------------
+
+@pytest.fixture(scope="module")
+def lammps_run(tmp_path_factory):
+    if LMP_MISSING:
+        pytest.skip(LMP_MISSING)
+    base = tmp_path_factory.mktemp("lammps")
+    folder, out = base / "export", base / "imported"
+    assert cli(export_cli, ["small", str(folder), "--steps", str(STEPS), "--dump-every",
+                            str(STEPS // 2), "--ranks", "2", "--run"]) == 0
+    assert cli(import_cli, [str(folder), "--out", str(out)]) == 0
+    return folder, out, io.load_state(out / "final.npz")
+
+
+@pytest.fixture(scope="module")
+def ours():
+    """taichi_dem's run of the same scene (the shape of the small preset: no new kernels)."""
+    import taichi as ti
+
+    from taichi_dem import runtime
+    from taichi_dem.analysis import summarise
+    from taichi_dem.simulation import Simulation
+
+    rt = runtime.init("cpu", "f64", threads=2)
+    try:
+        sim = Simulation(config.preset("small"), rt)
+        sim.advance(STEPS)
+        snap = sim.snapshot()
+    finally:
+        ti.reset()
+    return snap, summarise(snap)
+
+
+def floor_share(s) -> float:
+    return s["bottom_wall_force_y"] / s["total_weight"]
+
+
+@needs_lmp
+def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
+    folder, out, state = lammps_run
+    theirs = json.loads((out / "summary.json").read_text())
+    mine = ours[1]
+    assert theirs["n_particles"] == 400 and theirs["steps"] == STEPS
+    assert theirs["total_weight"] == pytest.approx(mine["total_weight"], rel=1e-12)
+    # Two chaotic piles from the same start with slightly different damping (LAMMPS's one
+    # gamma): compare statistics, with the spreads of docs/RELIABILITY.md, section 5.
+    assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
+    assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
+    # The floor / side-wall split is set by the last small slips at the side walls (either
+    # sign): taichi_dem's own reruns spread by 5 % (docs/RELIABILITY.md, 5); measured
+    # here 3.2 % apart (LAMMPS 1.017, taichi_dem 0.985).
+    assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.05)
+    # Contacts the import kept are those LAMMPS counted (compute contact/atom, in its log).
+    last = [ln.split() for ln in (folder / layout.LOG).read_text().splitlines()
+            if ln.split()[:1] == [str(STEPS)]]
+    assert float(last[-1][3]) == 2 * len(state["contact_i"])
+
+
+@needs_lmp
+def test_imported_forces_balance_the_weight(lammps_run):
+    _, out, s = lammps_run
+    weight = s["mass"].sum() * np.linalg.norm(s["gravity"])
+    wy = s["wall_force"][:, 1]
+    assert wy.sum() / weight == pytest.approx(1.0, abs=1e-3)  # floor + side walls
+    # Disk by disk (at rest: contacts + walls + gravity = 0): the import's signs and ids are
+    # right, as a swapped pair or a lost wall contact leaves a residual of a whole force.
+    total = np.zeros_like(s["pos"])
+    np.add.at(total, s["contact_i"], s["contact_force"])
+    np.add.at(total, s["contact_j"], -s["contact_force"])
+    np.add.at(total, s["wall_contact_i"], s["wall_force"])
+    total += s["mass"][:, None] * s["gravity"]
+    assert np.abs(total).max() < 1e-2 * s["mass"].min() * 9.81
+    assert np.all(s["contact_i"] < s["contact_j"])
+    assert set(np.unique(s["wall_id"])) == {0, 1, 2}
+
+
+@needs_lmp
+def test_imported_run_works_with_figures_summary_and_compare(lammps_run, tmp_path):
+    _, out, s = lammps_run
+    for name in ("force_chains.png", "force_pdf.png", "bottom_forces.png"):
+        assert (out / name).stat().st_size > 10_000, name
+    assert io.config_of(s).name == "small"
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("force_tail_beta", "fractal_dimension", "bottom_cv", "mean_coordination"):
+        assert summary[key] is not None and np.isfinite(summary[key]), key
+    sys.path.insert(0, str(ROOT / "apps"))
+    try:
+        import compare_models
+    finally:
+        sys.path.pop(0)
+    assert compare_models.main(["--state", str(out / "final.npz"), "--out",
+                                str(tmp_path / "cmp"), "--pixels-per-grain", "4"]) == 0
+    report = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
+    assert report["extra"]["dem"]["n_contacts"] == len(s["contact_i"])
+
+
+# -- the deck (no LAMMPS needed) --------------------------------------------------------------
+
+def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path):
+    cfg = config.preset("small")
+    deck = lammps_export.export(cfg, tmp_path, lammps_export.ExportOptions(
+        steps=1000, dump_every=500, ranks=8))
+    text = deck.read_text()
+    disks = initial_disks(cfg)
+    law = bench.law_lines(cfg, disks, bench.model(cfg, disks), wall_contacts=True)
+    assert all(line in text.splitlines() for line in law if line)
+    assert text.count(" contacts\n") == 2  # both wall fixes keep per-atom forces
+    for name in (layout.PARTICLES, layout.CONTACTS, layout.WALLS):
+        assert f" 500 {name} " in text
+    assert "pair/local " + layout.CONTACT_KEYWORDS in text
+    assert text.rstrip().endswith(f"write_restart   {layout.FINAL_RESTART}")
+    assert "mpirun -np 8 lmp -in in.deposit" in (tmp_path / layout.README).read_text()
+    manifest = json.loads((tmp_path / layout.MANIFEST).read_text())
+    assert manifest["box"] == list(disks.box) and manifest["steps"] == 1000
+    assert config.load_toml(tmp_path / layout.SCENE).run.steps == 1000
+    with pytest.raises(ConfigError, match="must divide steps"):
+        lammps_export.export(cfg, tmp_path, lammps_export.ExportOptions(steps=1000,
+                                                                        dump_every=300))
+
+
+# -- import of synthetic dumps ----------------------------------------------------------------
+
+def write_dump(path: Path, step: int, columns: dict, local: bool = False) -> None:
+    what = "ENTRIES" if local else "ATOMS"
+    rows = np.column_stack(list(columns.values())) if columns else np.zeros((0, 0))
+    head = (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF {what}\n{len(rows)}\n"
+            f"ITEM: BOX BOUNDS ff fm pp\n0 0.1\n0 0.2\n-0.01 0.01\n"
+            f"ITEM: {what} {' '.join(columns)}\n")
+    with path.open("a") as fh:
+        fh.write(head)
+        np.savetxt(fh, rows, fmt="%.17g")
+
+
+def synthetic_run(folder: Path, drop: str | None = None) -> None:
+    """Three disks (ids 7, 3, 5 in file order) in a 0.1 m box: 3 on the floor against the
+    left wall, 5 beside it, 7 on top of both; two frames (steps 0 and 10)."""
+    cfg = config.preset("small").replace(packing={"box_width": 0.1})
+    folder.mkdir()
+    (folder / layout.SCENE).write_text(config.to_toml(cfg))
+    (folder / layout.MANIFEST).write_text(json.dumps({
+        "format": layout.MANIFEST_FORMAT, "format_version": layout.MANIFEST_VERSION,
+        "scene": "synthetic", "n_particles": 3, "box": [0.1, 0.2], "dt": 1e-5}))
+    r = 0.008
+    particles = {"id": [7, 3, 5], "type": [1, 1, 1], "x": [0.016, 0.008, 0.024],
+                 "y": [0.0218, 0.008, 0.008], "z": [0, 0, 0], "radius": [r] * 3,
+                 "mass": [0.0025] * 3, "vx": [0, 0, 0], "vy": [0, 0, 0],
+                 "omegaz": [0, 0, 0], "fx": [0, 0, 0], "fy": [0, 0, 0]}
+    names = list(layout.CONTACT_COLUMNS)
+    # Pairs (7, 3) and (3, 5) touch; (5, 7) is listed twice (two ranks); (3, 7) does not
+    # touch in its row's distance and is dropped.
+    contacts = {names[0]: [7, 3, 5, 7], names[1]: [3, 5, 7, 5],
+                names[2]: [0.0159, 0.0159, 0.0159, 0.0159],
+                names[3]: [1.0, -2.0, 3.0, -3.0], names[4]: [4.0, 0.0, 5.0, -5.0],
+                names[5]: [0.5, 0.0, 0.25, -0.25], names[6]: [0.0, 0.1, 0.0, 0.0]}
+    wnames = list(layout.WALL_COLUMNS)
+    walls = {"id": [7, 3, 5], wnames[1]: [0, 1, 1], wnames[2]: [0, 0.1, 0.2],
+             wnames[3]: [0, 2.0, 3.0], wnames[4]: [0, 1, 0], wnames[5]: [0, 0.5, 0],
+             wnames[6]: [0, -0.1, 0]}
+    if drop in contacts:
+        del contacts[drop]
+    for step in (0, 10):
+        write_dump(folder / layout.PARTICLES, step, particles)
+        write_dump(folder / layout.CONTACTS, step, contacts, local=True)
+        write_dump(folder / layout.WALLS, step, walls)
+
+
+def test_import_orders_pairs_and_names_walls(tmp_path):
+    synthetic_run(tmp_path / "run")
+    s, cfg = lammps_import.read_run(tmp_path / "run")
+    assert int(s["step"]) == 10 and s["time"] == pytest.approx(1e-4)
+    # Disk indices follow the ids: 3 -> 0, 5 -> 1, 7 -> 2.
+    np.testing.assert_array_equal(s["radius"], [0.008] * 3)
+    np.testing.assert_allclose(s["pos"][:, 0], [0.008, 0.024, 0.016])
+    np.testing.assert_array_equal(s["contact_i"], [0, 0, 1])
+    np.testing.assert_array_equal(s["contact_j"], [2, 1, 2])
+    # (7, 3): the force on 7 from 3 was (1.5, 4), so on 3 from 7 it is (-1.5, -4).
+    np.testing.assert_allclose(s["contact_force"], [[-1.5, -4.0], [-2.0, 0.1],
+                                                    [3.25, 5.0]])
+    np.testing.assert_array_equal(s["wall_contact_i"], [0, 0, 1])
+    np.testing.assert_array_equal(s["wall_id"], [0, 2, 2])  # left wall, floor, floor
+    np.testing.assert_allclose(s["wall_force"], [[0.5, -0.1], [0.1, 2.0], [0.2, 3.0]])
+    assert cfg.packing.box_width == 0.1
+    with pytest.raises(ConfigError, match="no frame at step 5"):
+        lammps_import.read_run(tmp_path / "run", step=5)
+
+
+def test_import_refuses_a_dump_with_a_missing_column(tmp_path, capsys):
+    missing = list(layout.CONTACT_COLUMNS)[5]  # the tangential force, p1
+    synthetic_run(tmp_path / "run", drop=missing)
+    with pytest.raises(ConfigError) as err:
+        lammps_import.read_run(tmp_path / "run")
+    assert layout.CONTACTS in str(err.value) and repr(missing) in str(err.value)
+    assert cli(import_cli, [str(tmp_path / "run"), "--out", str(tmp_path / "o")]) == 2
+    assert missing in capsys.readouterr().err
+    assert not (tmp_path / "o" / "final.npz").exists()
+    synthetic_run(tmp_path / "run2")
+    (tmp_path / "run2" / layout.WALLS).unlink()  # a file missing: exit 4, named
+    assert cli(import_cli, [str(tmp_path / "run2"), "--out", str(tmp_path / "o")]) == 4
+    assert layout.WALLS in capsys.readouterr().err
+
+
+def test_imported_state_is_a_final_npz(tmp_path):
+    synthetic_run(tmp_path / "run")
+    assert cli(import_cli, [str(tmp_path / "run"), "--out", str(tmp_path / "o"),
+                            "--no-figures"]) == 0
+    s = io.load_state(tmp_path / "o" / "final.npz")
+    assert io.config_of(s).packing.box_width == 0.1
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["n_contacts"] == 3 and summary["source"] == "lammps"
+
+
+# -- stages: final.npz and checkpoint.npz as the next stage's particle file -------------------
+
+def small_state(n=5):
+    x = 0.01 + 0.02 * np.arange(n)
+    return {"pos": np.column_stack([x, np.full(n, 0.008)]), "vel": np.full((n, 2), 0.1),
+            "omega": np.arange(n, dtype=float), "radius": np.full(n, 0.008),
+            "mass": np.full(n, 0.0025), "box": np.array([0.12, 0.3]),
+            "gravity": np.array([0.0, -9.81]), "step": np.int64(10), "time": np.float64(1e-4)}
+
+
+def test_a_final_npz_seeds_the_next_stage(tmp_path):
+    path = io.save_state(tmp_path / "final.npz", small_state(), config.preset("small"))
+    cols = read_particle_file(path)
+    np.testing.assert_array_equal(cols["omega"], np.arange(5.0))
+    # The next stage: the same disks with gravity tilted, the box width from the file.
+    cfg = config.preset("small").replace(packing={"particle_file": str(path)},
+                                         run={"gravity_angle": 10.0})
+    d = initial_disks(cfg)
+    assert d.box == (0.12, 0.3)
+    np.testing.assert_array_equal(d.pos, small_state()["pos"])
+    np.testing.assert_array_equal(d.vel, small_state()["vel"])
+
+
+def test_a_checkpoint_seeds_the_next_stage(tmp_path):
+    s = small_state()
+    arrays = {k: s[k] for k in ("pos", "vel", "omega", "radius", "box", "step", "time",
+                                "gravity")}
+    cfg = config.preset("small")
+    arrays.update({
+        "material_toml": np.asarray(config.to_toml(cfg)), "precision": np.asarray("f64"),
+        "mode": np.asarray("serial"), "table_kind": np.asarray("half"),
+        "field.state.pos": s["pos"], "format": np.asarray(io.CHECKPOINT_FORMAT),
+        "format_version": np.int64(io.CHECKPOINT_VERSION),
+        "taichi_dem_version": np.asarray("test"), "config_toml": np.asarray(config.to_toml(cfg))})
+    path = io.atomic_savez(tmp_path / "checkpoint.npz", arrays)
+    d = initial_disks(cfg.replace(packing={"particle_file": str(path), "box_width": 0.2}))
+    assert d.box[0] == 0.2  # the scene's width wins over the file's
+    np.testing.assert_array_equal(d.omega, s["omega"])
+
+
+def test_an_npz_of_another_format_is_refused(tmp_path):
+    cols = {k: np.ones(2) for k in ("x", "y", "vx", "vy", "omega", "radius")}
+    np.savez(tmp_path / "other.npz", **cols, format=np.asarray("lammps.dump"))
+    with pytest.raises(ConfigError, match="neither 'taichi_dem.state'.*no 'format' key"):
+        read_particle_file(tmp_path / "other.npz")
