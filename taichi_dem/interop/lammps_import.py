@@ -114,7 +114,7 @@ def _contacts(folder: Path, step: int, ids: np.ndarray, radius: np.ndarray):
     swap = i > j
     i, j = np.where(swap, j, i), np.where(swap, i, j)
     force = np.where(swap[:, None], -force, force)
-    # newton off, or a pair seen by two ranks, lists a pair twice: keep it once.
+    # A pair listed twice (with newton off, a pair across two ranks may be) is kept once.
     _, first = np.unique(i * len(ids) + j, return_index=True)
     first.sort()
     return i[first].astype(np.int64), j[first].astype(np.int64), force[first]
