@@ -85,9 +85,10 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
     # gamma): compare statistics, with the spreads of docs/RELIABILITY.md, section 5.
     assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
     assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
-    # The floor / side-wall split is set by the last small slips at the side walls (either
-    # sign): taichi_dem's own reruns spread by 5 % (docs/RELIABILITY.md, 5); measured
-    # here 3.2 % apart (LAMMPS 1.017, taichi_dem 0.985).
+    # The floor / side-wall split is set by the last small slips at the side walls:
+    # taichi_dem's own reruns move it by up to 5 % of the weight (docs/RELIABILITY.md, 5).
+    # Measured 3.2 % apart here (LAMMPS 1.017, taichi_dem 0.985) and 2.2 % with seed 1
+    # (README, "Moving a run to LAMMPS"): not within 2 %, so 5 % it is.
     assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.05)
     # Contacts the import kept are those LAMMPS counted (compute contact/atom, in its log).
     last = [ln.split() for ln in (folder / layout.LOG).read_text().splitlines()
