@@ -294,3 +294,15 @@ def test_an_npz_of_another_format_is_refused(tmp_path):
     np.savez(tmp_path / "other.npz", **cols, format=np.asarray("lammps.dump"))
     with pytest.raises(ConfigError, match="neither 'taichi_dem.state'.*no 'format' key"):
         read_particle_file(tmp_path / "other.npz")
+
+
+def test_switched_off_physics_is_switched_off_in_the_deck():
+    cfg = config.preset("frictionless").replace(packing={"n_columns": 6, "n_rows": 6},
+                                                model={"global_damping": False})
+    disks = initial_disks(cfg)
+    text = "\n".join(bench.law_lines(cfg, disks, bench.model(cfg, disks)))
+    pair = next(ln for ln in text.splitlines() if ln.startswith("pair_style")).split()
+    assert pair[5:7] == ["0.0", "0.0"]  # gamma_t, mu
+    assert "fix             integrate all nve\n" in text + "\n"
+    assert "viscous" not in text
+    assert text.count("linear_history 6600000.0 0.0 0.0") == 2  # walls: no damping, mu 0

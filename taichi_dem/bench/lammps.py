@@ -27,6 +27,9 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
   atom type per radius and ``scale`` per type, so it is exact for every disk. The rotational
   drag -gamma_r I w (2e-5 1/s) has no fix in this LAMMPS version; it is left out (its effect
   over 1.5 s is a factor 1 - 3e-5 on spins).
+- Physics switched off in ``[model]`` is switched off in the deck: no friction gives
+  mu = mu_wall = 0, no wall friction mu_wall = 0, no tangential damping gamma_t = 0 (pairs and
+  walls), no global damping no ``fix viscous``, no rotation ``fix nve`` (spins stay zero).
 - Neighbour list: skin = numerics.skin * largest diameter with ``neigh_modify delay 0 every 1
   check yes``: rebuilt when a disk moved half the skin, as taichi_dem's table. One atom type
   per radius also makes LAMMPS's cutoffs R_i + R_j + skin per pair, as taichi_dem's.
@@ -128,13 +131,18 @@ def model(cfg: SceneConfig, disks: Disks) -> LammpsModel:
         if abs(z - 1.0) > 1e-12:
             notes.append(f"disk R = {uniq[a] * 1e3:.4g} mm on a wall: LAMMPS damping ratio "
                          f"{m.zeta_n * z:.4g} (taichi_dem {m.zeta_n:g})")
-    if m.gamma_r > 0:
+    sw = cfg.model  # physics switched off is set to zero here, exactly as taichi_dem drops it
+    mu = m.mu if sw.friction else 0.0
+    mu_wall = m.mu_wall if sw.friction and sw.wall_friction else 0.0
+    if not (sw.friction and sw.tangential_damping):
+        gamma_t = gamma_wt = 0.0
+    if m.gamma_r > 0 and sw.global_damping and sw.rotation:
         notes.append(f"rotational global damping gamma_r = {m.gamma_r:g} 1/s left out (no "
                      f"rotational fix viscous in this LAMMPS)")
     return LammpsModel(
         type_of=inverse.astype(np.int64) + 1, type_radius=uniq, type_mass=type_mass,
-        ref_type=ref + 1, k_n=m.k_n, k_t=m.k_t, gamma_n=gamma_n, gamma_t=gamma_t, mu=m.mu,
-        k_wall=m.k_wall, gamma_wall=gamma_w, gamma_wall_t=gamma_wt, mu_wall=m.mu_wall,
+        ref_type=ref + 1, k_n=m.k_n, k_t=m.k_t, gamma_n=gamma_n, gamma_t=gamma_t, mu=mu,
+        k_wall=m.k_wall, gamma_wall=gamma_w, gamma_wall_t=gamma_wt, mu_wall=mu_wall,
         skin=cfg.numerics.skin * d_max, notes=notes)
 
 
@@ -171,8 +179,14 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
     gx, gy = cfg.run.gravity_vector
     g = math.hypot(gx, gy)
     if wall_style == "granular":
+        # This wall's tangential damping is a multiple of its normal one.
+        if lm.gamma_wall == 0 and lm.gamma_wall_t > 0:
+            raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's granular wall "
+                             "sets its tangential damping as a multiple of the normal one; "
+                             "use wall_style='hooke/history'")
+        ratio = lm.gamma_wall_t / lm.gamma_wall if lm.gamma_wall > 0 else 0.0
         law = (f"granular hooke {_g(lm.k_wall)} {_g(lm.gamma_wall)} damping mass_velocity "
-               f"tangential linear_history {_g(lm.k_t)} {_g(lm.gamma_wall_t / lm.gamma_wall)} "
+               f"tangential linear_history {_g(lm.k_t)} {_g(ratio)} "
                f"{_g(lm.mu_wall)}" + (" limit_damping" if m.clamp_normal else ""))
     else:
         # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
@@ -189,7 +203,10 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
         "neigh_modify    delay 0 every 1 check yes",
         f"timestep        {_g(cfg.run.dt)}",
         "",
-        "fix             integrate all nve/sphere" + (" disc" if m.mass_model == "disc" else ""),
+        # model.rotation = false: plain nve integrates no spins (omega stays 0, as ours).
+        "fix             integrate all " + ("nve" if not cfg.model.rotation else
+                                            "nve/sphere disc" if m.mass_model == "disc" else
+                                            "nve/sphere"),
     ]
     if g > 0:
         lines.append(f"fix             gravity all gravity {_g(g)} vector {_g(gx / g)} "
@@ -198,7 +215,7 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
         f"fix             {SIDE_WALLS_FIX} all wall/gran {law} xplane 0.0 {_g(width)}{contacts}",
         f"fix             {FLOOR_FIX} all wall/gran {law} yplane 0.0 NULL{contacts}",
     ]
-    if m.gamma_t > 0:  # -gamma_t m_i v_i: gamma per type = gamma_t * m_type
+    if m.gamma_t > 0 and cfg.model.global_damping:  # -gamma_t m_i v_i: gamma_t * m_type
         ref = lm.type_mass[0]
         scales = " ".join(f"scale {t + 1} {_g(lm.type_mass[t] / ref)}"
                           for t in range(len(lm.type_mass)))
