@@ -142,9 +142,10 @@ def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path):
         steps=1000, dump_every=500, ranks=8))
     text = deck.read_text()
     disks = initial_disks(cfg)
-    law = bench.law_lines(cfg, disks, bench.model(cfg, disks), wall_contacts=True)
+    lm = bench.model(cfg, disks, exact_damping=True)
+    law = bench.law_lines(cfg, disks, lm, wall_contacts=True)
     assert all(line in text.splitlines() for line in law if line)
-    assert text.count(" contacts\n") == 2  # both wall fixes keep per-atom forces
+    assert text.count(" contacts\n") == 4  # floor and sides per atom type keep their forces
     for name in (layout.PARTICLES, layout.CONTACTS, layout.WALLS):
         assert f" 500 {name} " in text
     assert "pair/local " + layout.CONTACT_KEYWORDS in text
@@ -152,10 +153,40 @@ def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path):
     assert "mpirun -np 8 lmp -in in.deposit" in (tmp_path / layout.README).read_text()
     manifest = json.loads((tmp_path / layout.MANIFEST).read_text())
     assert manifest["box"] == list(disks.box) and manifest["steps"] == 1000
+    assert manifest["wall_fixes"] == {"floor": ["floor_1", "floor_2"],
+                                      "side_walls": ["side_walls_1", "side_walls_2"]}
     assert config.load_toml(tmp_path / layout.SCENE).run.steps == 1000
     with pytest.raises(ConfigError, match="must divide steps"):
         lammps_export.export(cfg, tmp_path, lammps_export.ExportOptions(steps=1000,
                                                                         dump_every=300))
+
+
+def test_export_deck_damps_every_pair_and_wall_with_taichi_dems_ratio():
+    """gamma = 2 zeta sqrt(k / m_eff) per type pair and per type on a wall (docs/MODEL.md,
+    3.5-3.6), recomputed here from the masses, against the benchmark's one gamma."""
+    cfg = config.preset("small")  # 8 mm (type 1, the most common) and 9 mm disks
+    disks = initial_disks(cfg)
+    m = cfg.material
+    text = lammps_export.deck_text(cfg, disks, lammps_export.ExportOptions(steps=100))
+    mass = [1180.0 * 4 / 3 * np.pi * r ** 3 for r in (0.008, 0.009)]
+    for a, b in ((1, 1), (1, 2), (2, 2)):
+        m_eff = mass[a - 1] * mass[b - 1] / (mass[a - 1] + mass[b - 1])
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"pair_coeff      {a} {b} "))
+        f = line.split()
+        assert f[3:4] + f[6:8] == ["hooke", "tangential", "linear_history"]
+        assert float(f[5]) == pytest.approx(2 * m.zeta_n * np.sqrt(m.k_n / m_eff), rel=1e-12)
+        # the tangential dashpot, x_t times the normal one: 2 zeta_t sqrt(k_t m_eff)
+        assert float(f[9]) * float(f[5]) == pytest.approx(
+            2 * m.zeta_t * np.sqrt(m.k_t / m_eff), rel=1e-12)
+    for t in (1, 2):
+        for fix in (f"floor_{t} type_{t}", f"side_walls_{t} type_{t}"):
+            f = next(ln for ln in text.splitlines() if f" {fix} wall/gran " in ln).split()
+            assert float(f[7]) == pytest.approx(2 * m.zeta_n * np.sqrt(m.k_wall / mass[t - 1]),
+                                                rel=1e-12)
+    assert "damping ratio" not in text  # no pair or wall is left with another ratio
+    bench_deck = bench.deck_text(cfg, disks, 100)  # the benchmark keeps its one gamma
+    assert "pair_style      gran/hooke/history" in bench_deck
+    assert "pair_coeff      * *" in bench_deck
 
 
 # -- import of synthetic dumps ----------------------------------------------------------------
@@ -171,15 +202,19 @@ def write_dump(path: Path, step: int, columns: dict, local: bool = False) -> Non
         np.savetxt(fh, rows, fmt="%.17g")
 
 
-def synthetic_run(folder: Path, drop: str | None = None) -> None:
+def synthetic_run(folder: Path, drop: str | None = None, per_type: bool = False) -> None:
     """Three disks (ids 7, 3, 5 in file order) in a 0.1 m box: 3 on the floor against the
-    left wall, 5 beside it, 7 on top of both; two frames (steps 0 and 10)."""
+    left wall, 5 beside it, 7 on top of both; two frames (steps 0 and 10). ``per_type``: the
+    walls as the export writes them, one floor and one side fix per atom type (5 is type 2)."""
     cfg = config.preset("small").replace(packing={"box_width": 0.1})
     folder.mkdir()
     (folder / layout.SCENE).write_text(config.to_toml(cfg))
-    (folder / layout.MANIFEST).write_text(json.dumps({
-        "format": layout.MANIFEST_FORMAT, "format_version": layout.MANIFEST_VERSION,
-        "scene": "synthetic", "n_particles": 3, "box": [0.1, 0.2], "dt": 1e-5}))
+    manifest = {"format": layout.MANIFEST_FORMAT, "format_version": layout.MANIFEST_VERSION,
+                "scene": "synthetic", "n_particles": 3, "box": [0.1, 0.2], "dt": 1e-5}
+    fixes = {"floor": ["floor_1", "floor_2"], "side_walls": ["side_walls_1", "side_walls_2"]}
+    if per_type:
+        manifest["wall_fixes"] = fixes
+    (folder / layout.MANIFEST).write_text(json.dumps(manifest))
     r = 0.008
     particles = {"id": [7, 3, 5], "type": [1, 1, 1], "x": [0.016, 0.008, 0.024],
                  "y": [0.0218, 0.008, 0.008], "z": [0, 0, 0], "radius": [r] * 3,
@@ -196,6 +231,15 @@ def synthetic_run(folder: Path, drop: str | None = None) -> None:
     walls = {"id": [7, 3, 5], wnames[1]: [0, 1, 1], wnames[2]: [0, 0.1, 0.2],
              wnames[3]: [0, 2.0, 3.0], wnames[4]: [0, 1, 0], wnames[5]: [0, 0.5, 0],
              wnames[6]: [0, -0.1, 0]}
+    if per_type:  # disk 5 (row 3) moves to the type-2 fixes, the others stay on type 1
+        cols = list(layout.wall_columns(fixes))
+        old = [walls[c] for c in wnames[1:]]
+        walls = {"id": walls["id"]}
+        for name in cols[1:]:
+            fix, col = name.split("[")[0][2:], int(name[-2]) - 1
+            src = old[(3 if "side" in fix else 0) + col]
+            type2 = fix.endswith("_2")
+            walls[name] = [v if (row == 2) == type2 else 0 for row, v in enumerate(src)]
     if drop in contacts:
         del contacts[drop]
     for step in (0, 10):
@@ -222,6 +266,11 @@ def test_import_orders_pairs_and_names_walls(tmp_path):
     assert cfg.packing.box_width == 0.1
     with pytest.raises(ConfigError, match="no frame at step 5"):
         lammps_import.read_run(tmp_path / "run", step=5)
+    # The export's walls, one pair of fixes per atom type: the same contacts back.
+    synthetic_run(tmp_path / "typed", per_type=True)
+    t, _ = lammps_import.read_run(tmp_path / "typed")
+    for key in ("wall_contact_i", "wall_id", "wall_force"):
+        np.testing.assert_array_equal(t[key], s[key])
 
 
 def test_import_refuses_a_dump_with_a_missing_column(tmp_path, capsys):

@@ -18,11 +18,19 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
   16 mm disks of the paper); the other pairs get the effective damping ratio
   zeta sqrt(m_eff / m_eff,ref), listed by :func:`model_notes` (0.19 and 0.21 instead of 0.175
   for the paper's small-large and large-large pairs). It changes no cost.
+  ``model(..., exact_damping=True)`` (the production export) makes the law exact per type
+  pair instead: ``pair_style granular`` with one ``pair_coeff I J hooke k_n gamma_IJ damping
+  mass_velocity tangential linear_history k_t x_t mu limit_damping`` per type pair, where
+  gamma_IJ = 2 zeta_n sqrt(k_n / m_eff,IJ) and x_t = gamma_t / gamma_n (the granular style's
+  tangential dashpot is x_t times the normal one: the same for every pair). The same linear
+  law as ``gran/hooke/history`` (checked on head-on and oblique two-disk collisions).
 - Walls (x = 0, x = W, y = 0): ``fix wall/gran``. LAMMPS 29Sep2021's ``hooke/history`` wall has
   no ``limit_damping`` (its normal force can pull at the end of a bounce), so the default is
   ``wall/gran granular hooke ... damping mass_velocity tangential linear_history ...
   limit_damping``, the same linear law with the clamp (``wall_style="hooke/history"`` writes
-  the other). Wall m_eff = m_i, gamma for the most common disk, as for pairs.
+  the other). Wall m_eff = m_i, gamma for the most common disk, as for pairs; with
+  ``exact_damping`` one pair of wall fixes per atom type (group ``type_T``, fixes
+  ``floor_T`` and ``side_walls_T``), each with the gamma of its disks.
 - Global damping -gamma_t m_i v_i: ``fix viscous`` (a force -gamma v, gamma in kg/s) with one
   atom type per radius and ``scale`` per type, so it is exact for every disk. The rotational
   drag -gamma_r I w (2e-5 1/s) has no fix in this LAMMPS version; it is left out (its effect
@@ -90,10 +98,28 @@ class LammpsModel:
     mu_wall: float
     skin: float  # m
     notes: list[str] = field(default_factory=list)
+    exact_damping: bool = False  # per type pair and per type on walls (pair_style granular)
+    m_eff_type: np.ndarray | None = None  # (T, T) effective mass of each type pair, kg
+
+    def pair_scale(self, a: int, b: int) -> float:
+        """Factor on gamma_n, gamma_t for the 0-based type pair (a, b): 1 without
+        ``exact_damping``, sqrt(m_eff,ref / m_eff,ab) with it (zeta exact for every pair)."""
+        if not self.exact_damping:
+            return 1.0
+        r = self.ref_type - 1
+        return math.sqrt(self.m_eff_type[r, r] / self.m_eff_type[a, b])
+
+    def wall_scale(self, a: int) -> float:
+        """Factor on the wall gammas for the 0-based type a (as :meth:`pair_scale`)."""
+        if not self.exact_damping:
+            return 1.0
+        return math.sqrt(self.type_mass[self.ref_type - 1] / self.type_mass[a])
 
 
-def model(cfg: SceneConfig, disks: Disks) -> LammpsModel:
-    """LAMMPS's coefficients for this scene (see the module docstring for the mapping)."""
+def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> LammpsModel:
+    """LAMMPS's coefficients for this scene (see the module docstring for the mapping).
+    ``exact_damping``: taichi_dem's damping ratio for every type pair and wall (the export's
+    deck); otherwise one gamma per pair style and wall fix (the benchmark's deck)."""
     m = cfg.material
     if cfg.run.integrator != "verlet":
         raise ValueError(f"run.integrator = {cfg.run.integrator!r}: LAMMPS's fix nve/sphere is "
@@ -118,10 +144,11 @@ def model(cfg: SceneConfig, disks: Disks) -> LammpsModel:
     gamma_w = 2.0 * m.zeta_n * math.sqrt(m.k_wall / m_ref)
     gamma_wt = 2.0 * m.zeta_t * math.sqrt(m.k_t / m_ref)
     d_max = 2.0 * float(radius.max())
-    for a in range(len(uniq)):
+    m_eff_type = type_mass[:, None] * type_mass[None, :] / (type_mass[:, None]
+                                                            + type_mass[None, :])
+    for a in range(len(uniq) if not exact_damping else 0):
         for b in range(a, len(uniq)):
-            m_eff = type_mass[a] * type_mass[b] / (type_mass[a] + type_mass[b])
-            z = math.sqrt(m_eff / m_eff_ref)
+            z = math.sqrt(m_eff_type[a, b] / m_eff_ref)
             if abs(z - 1.0) > 1e-12:
                 notes.append(f"pairs R = {uniq[a] * 1e3:.4g} mm / {uniq[b] * 1e3:.4g} mm: "
                              f"LAMMPS damping ratio {m.zeta_n * z:.4g} normal, "
@@ -143,7 +170,8 @@ def model(cfg: SceneConfig, disks: Disks) -> LammpsModel:
         type_of=inverse.astype(np.int64) + 1, type_radius=uniq, type_mass=type_mass,
         ref_type=ref + 1, k_n=m.k_n, k_t=m.k_t, gamma_n=gamma_n, gamma_t=gamma_t, mu=mu,
         k_wall=m.k_wall, gamma_wall=gamma_w, gamma_wall_t=gamma_wt, mu_wall=mu_wall,
-        skin=cfg.numerics.skin * d_max, notes=notes)
+        skin=cfg.numerics.skin * d_max, notes=notes, exact_damping=exact_damping,
+        m_eff_type=m_eff_type)
 
 
 def _g(x: float) -> str:
@@ -151,6 +179,15 @@ def _g(x: float) -> str:
 
 
 SIDE_WALLS_FIX, FLOOR_FIX = "side_walls", "floor"  # fix ids: their per-atom arrays are named so
+
+
+def wall_fix_ids(lm: LammpsModel) -> tuple[list[str], list[str]]:
+    """(floor fix ids, side-wall fix ids): one each, or one per atom type (``floor_T``) with
+    ``exact_damping``. A disk is in one group, so it meets one floor fix and one side fix."""
+    if not lm.exact_damping:
+        return [FLOOR_FIX], [SIDE_WALLS_FIX]
+    types = range(1, len(lm.type_radius) + 1)
+    return [f"{FLOOR_FIX}_{t}" for t in types], [f"{SIDE_WALLS_FIX}_{t}" for t in types]
 
 
 def setup_lines(cfg: SceneConfig, disks: Disks, data_file: str, newton: str = "on") -> list[str]:
@@ -167,6 +204,24 @@ def setup_lines(cfg: SceneConfig, disks: Disks, data_file: str, newton: str = "o
     ]
 
 
+def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool) -> str:
+    """The ``fix wall/gran`` law with the wall gammas times ``scale``."""
+    gamma_w, gamma_wt = lm.gamma_wall * scale, lm.gamma_wall_t * scale
+    if wall_style == "granular":
+        # This wall's tangential damping is a multiple of its normal one.
+        if gamma_w == 0 and gamma_wt > 0:
+            raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's granular wall "
+                             "sets its tangential damping as a multiple of the normal one; "
+                             "use wall_style='hooke/history'")
+        ratio = gamma_wt / gamma_w if gamma_w > 0 else 0.0
+        return (f"granular hooke {_g(lm.k_wall)} {_g(gamma_w)} damping mass_velocity "
+                f"tangential linear_history {_g(lm.k_t)} {_g(ratio)} "
+                f"{_g(lm.mu_wall)}" + (" limit_damping" if clamp else ""))
+    # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
+    return (f"hooke/history {_g(lm.k_wall)} {_g(lm.k_t)} {_g(gamma_w)} "
+            f"{_g(gamma_wt)} {_g(lm.mu_wall)} 1")
+
+
 def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str = "granular",
               wall_contacts: bool = False) -> list[str]:
     """The contact law, integrator, gravity, walls, global damping and ``enforce2d`` (the
@@ -178,27 +233,28 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
     width = float(disks.box[0])
     gx, gy = cfg.run.gravity_vector
     g = math.hypot(gx, gy)
-    if wall_style == "granular":
-        # This wall's tangential damping is a multiple of its normal one.
-        if lm.gamma_wall == 0 and lm.gamma_wall_t > 0:
-            raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's granular wall "
-                             "sets its tangential damping as a multiple of the normal one; "
-                             "use wall_style='hooke/history'")
-        ratio = lm.gamma_wall_t / lm.gamma_wall if lm.gamma_wall > 0 else 0.0
-        law = (f"granular hooke {_g(lm.k_wall)} {_g(lm.gamma_wall)} damping mass_velocity "
-               f"tangential linear_history {_g(lm.k_t)} {_g(ratio)} "
-               f"{_g(lm.mu_wall)}" + (" limit_damping" if m.clamp_normal else ""))
+    limit = " limit_damping" if m.clamp_normal else ""
+    if lm.exact_damping:
+        # Granular's tangential dashpot is a multiple of its normal one, the same for all pairs.
+        if lm.gamma_n == 0 and lm.gamma_t > 0:
+            raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's pair_style "
+                             "granular sets its tangential damping as a multiple of the "
+                             "normal one; export with exact_damping=False")
+        x_t = lm.gamma_t / lm.gamma_n if lm.gamma_n > 0 else 0.0
+        pair = ["pair_style      granular"]
+        for a in range(len(lm.type_radius)):
+            for b in range(a, len(lm.type_radius)):
+                pair.append(f"pair_coeff      {a + 1} {b + 1} hooke {_g(lm.k_n)} "
+                            f"{_g(lm.gamma_n * lm.pair_scale(a, b))} tangential linear_history "
+                            f"{_g(lm.k_t)} {_g(x_t)} {_g(lm.mu)} damping mass_velocity{limit}")
     else:
-        # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
-        law = (f"hooke/history {_g(lm.k_wall)} {_g(lm.k_t)} {_g(lm.gamma_wall)} "
-               f"{_g(lm.gamma_wall_t)} {_g(lm.mu_wall)} 1")
-    contacts = " contacts" if wall_contacts else ""
+        pair = [f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} "
+                f"{_g(lm.gamma_n)} {_g(lm.gamma_t)} {_g(lm.mu)} 1{limit}",
+                "pair_coeff      * *"]
     lines = [
         "# Contact law (taichi_dem docs/MODEL.md, 3): linear spring-dashpot, Cundall-Strack "
         "history, f_n >= 0.",
-        f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} {_g(lm.gamma_n)} "
-        f"{_g(lm.gamma_t)} {_g(lm.mu)} 1" + (" limit_damping" if m.clamp_normal else ""),
-        "pair_coeff      * *",
+        *pair,
         f"neighbor        {_g(lm.skin)} bin",
         "neigh_modify    delay 0 every 1 check yes",
         f"timestep        {_g(cfg.run.dt)}",
@@ -211,10 +267,18 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
     if g > 0:
         lines.append(f"fix             gravity all gravity {_g(g)} vector {_g(gx / g)} "
                      f"{_g(gy / g)} 0.0")
-    lines += [
-        f"fix             {SIDE_WALLS_FIX} all wall/gran {law} xplane 0.0 {_g(width)}{contacts}",
-        f"fix             {FLOOR_FIX} all wall/gran {law} yplane 0.0 NULL{contacts}",
-    ]
+    contacts = " contacts" if wall_contacts else ""
+    floors, sides = wall_fix_ids(lm)
+    for t, (floor, side) in enumerate(zip(floors, sides, strict=True)):
+        group = "all"
+        if lm.exact_damping:
+            group = f"type_{t + 1}"
+            lines.append(f"group           {group} type {t + 1}")
+        law = _wall_law(lm, lm.wall_scale(t), wall_style, m.clamp_normal)
+        lines += [
+            f"fix             {side} {group} wall/gran {law} xplane 0.0 {_g(width)}{contacts}",
+            f"fix             {floor} {group} wall/gran {law} yplane 0.0 NULL{contacts}",
+        ]
     if m.gamma_t > 0 and cfg.model.global_damping:  # -gamma_t m_i v_i: gamma_t * m_type
         ref = lm.type_mass[0]
         scales = " ".join(f"scale {t + 1} {_g(lm.type_mass[t] / ref)}"

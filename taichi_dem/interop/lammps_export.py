@@ -1,13 +1,16 @@
 """A production LAMMPS run of a scene, for runs that outgrow one machine: ``export(cfg, folder)``
 writes the deck, the data file, the scene's TOML, a manifest and a README into ``folder``.
 
-The law, the walls, the integrator and the damping are those of the benchmark deck
-(:func:`taichi_dem.bench.lammps.law_lines`, mapped as its module docstring says: one damping
-gamma per run, exact for the most common pair only; no rotational drag); this deck adds what a
-production run needs: thermo output with the floor and side-wall loads, periodic dumps of the
-particles, of every pair force (``compute pair/local`` with the ids of ``compute
-property/local``) and of every wall force (the per-atom arrays of ``fix wall/gran ...
-contacts``), periodic restart files and ``write_restart`` at the end. The columns are named in
+The law, the walls, the integrator and the global damping are mapped as for the benchmark
+deck (:func:`taichi_dem.bench.lammps.law_lines`, its module docstring), but with
+``exact_damping``: ``pair_style granular`` with one ``pair_coeff`` per type pair and one floor
+and one side-wall fix per atom type, so that every pair and every disk on a wall gets
+taichi_dem's damping ratio (the benchmark keeps one gamma, exact for the most common pair
+only, as it costs less); no rotational drag. This deck adds what a production run needs:
+thermo output with the floor and side-wall loads, periodic dumps of the particles, of every
+pair force (``compute pair/local`` with the ids of ``compute property/local``) and of every
+wall force (the per-atom arrays of ``fix wall/gran ... contacts``), periodic restart files and
+``write_restart`` at the end. The columns are named in
 :mod:`taichi_dem.interop.lammps_layout`; :mod:`taichi_dem.interop.lammps_import` reads them
 back into ``final.npz`` (docs/FORMATS.md). Nothing here needs Taichi or LAMMPS.
 """
@@ -54,8 +57,9 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
               lm: bench.LammpsModel | None = None) -> str:
     """The production deck ``in.deposit`` (see the module docstring)."""
     steps, every, thermo, restart = _resolve(cfg, opt)
-    lm = lm or bench.model(cfg, disks)
-    notes = [f"#   - {n}" for n in lm.notes]
+    lm = lm or bench.model(cfg, disks, exact_damping=True)
+    notes = [f"#   - {n}" for n in lm.notes] or ["#   - none beyond these"]
+    floors, sides = bench.wall_fix_ids(lm)
     lines = [
         f"# taichi_dem export: scene {cfg.name!r}, {disks.n} disks, {steps} steps of "
         f"{cfg.run.dt!r} s.",
@@ -66,8 +70,9 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
         "#     Strack spring limited to mu f_n, velocity Verlet, the wall a body of infinite",
         "#     mass (m_eff = m_i), translational global damping (fix viscous, exact per atom",
         "#     type), physics switched off in [model] switched off here too.",
-        "#   - one damping gamma (1/s) for every pair: taichi_dem's 2 zeta sqrt(k m_eff) holds",
-        f"#     exactly for the most common pair (type {lm.ref_type}); the others:",
+        "#   - the dashpots 2 zeta sqrt(k m_eff): one pair_coeff per type pair and one wall",
+        "#     fix per type, each with its own gamma = 2 zeta sqrt(k / m_eff) (1/s).",
+        "#   - otherwise:",
         *notes,
         *bench.setup_lines(cfg, disks, layout.DATA),
         "",
@@ -77,9 +82,8 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
         f"# loads; at rest floor + sides = the weight, {_weight(cfg, disks):.6g} N here.",
         "compute         contacts all contact/atom",
         "compute         n_contacts all reduce sum c_contacts",
-        f"compute         floor_fy all reduce sum f_{bench.FLOOR_FIX}[3]",
-        f"compute         sides_fy all reduce sum f_{bench.SIDE_WALLS_FIX}[3]",
-        "thermo_style    custom step atoms ke c_n_contacts c_floor_fy c_sides_fy cpu",
+        *_load_lines("floor_fy", floors), *_load_lines("sides_fy", sides),
+        "thermo_style    custom step atoms ke c_n_contacts v_floor_fy v_sides_fy cpu",
         "thermo_modify   norm no flush yes",
         f"thermo          {thermo}",
         "",
@@ -92,7 +96,8 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
         f"dump            contacts all local {every} {layout.CONTACTS} index "
         + " ".join(layout.CONTACT_COLUMNS),
         "dump_modify     contacts format float %.17g",
-        f"dump            walls all custom {every} {layout.WALLS} " + " ".join(layout.WALL_COLUMNS),
+        f"dump            walls all custom {every} {layout.WALLS} "
+        + " ".join(layout.wall_columns({"floor": floors, "side_walls": sides})),
         "dump_modify     walls sort id format float %.17g",
     ]
     if restart:
@@ -103,6 +108,15 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
         f"write_restart   {layout.FINAL_RESTART}",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _load_lines(name: str, fixes: list[str]) -> list[str]:
+    """A compute summing column 3 (the y force) of each fix, and ``v_name``, their sum."""
+    # One input gives a scalar compute, several a vector.
+    total = (f"c_{name}" if len(fixes) == 1 else
+             "+".join(f"c_{name}[{k + 1}]" for k in range(len(fixes))))
+    return [f"compute         {name} all reduce sum " + " ".join(f"f_{f}[3]" for f in fixes),
+            f"variable        {name} equal {total}"]
 
 
 def _weight(cfg: SceneConfig, disks: Disks) -> float:
@@ -172,7 +186,8 @@ def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOpti
     ``disks``: the initial disks (default: the scene's, as a taichi_dem run would start)."""
     disks = disks if disks is not None else initial_disks(cfg)
     steps, every, thermo, restart = _resolve(cfg, opt)
-    lm = bench.model(cfg, disks)
+    lm = bench.model(cfg, disks, exact_damping=True)
+    floors, sides = bench.wall_fix_ids(lm)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     bench.write_data(folder / layout.DATA, cfg, disks, lm)
@@ -186,6 +201,7 @@ def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOpti
         "restart_every": restart, "gravity": [float(g) for g in cfg.run.gravity_vector],
         "files": {"particles": layout.PARTICLES, "contacts": layout.CONTACTS, "walls": layout.WALLS,
                   "scene": layout.SCENE, "log": layout.LOG},
+        "wall_fixes": {"floor": floors, "side_walls": sides},
         "notes": lm.notes,
     }
     (folder / layout.MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")

@@ -10,8 +10,9 @@ Contacts: ``compute pair/local`` lists every neighbour pair within the force cut
 a contact when its centres are closer than the sum of the radii (taichi_dem's test,
 docs/MODEL.md, 3.1), each pair once with i < j and the force on i from j (normal ``fx fy``
 plus tangential ``p1 p2``, both on ``patom1``; swapped and negated where patom1 is the larger
-index). Wall contacts: the floor's and side walls' per-atom arrays, the side wall told by the
-disk's side of the box. A missing file, frame or column is a ConfigError naming it.
+index). Wall contacts: the per-atom arrays of the floor and side-wall fixes (one of each per
+atom type, named in the manifest), the side wall told by the disk's side of the box. A
+missing file, frame or column is a ConfigError naming it.
 """
 
 from __future__ import annotations
@@ -120,20 +121,36 @@ def _contacts(folder: Path, step: int, ids: np.ndarray, radius: np.ndarray):
     return i[first].astype(np.int64), j[first].astype(np.int64), force[first]
 
 
-def _walls(folder: Path, step: int, ids: np.ndarray, pos: np.ndarray, width: float):
+def wall_fixes(manifest: dict) -> dict[str, list[str]]:
+    """The floor and side-wall fix ids of the export (manifest "wall_fixes", or the defaults)."""
+    fixes = manifest.get("wall_fixes", layout.DEFAULT_WALL_FIXES)
+    ok = (isinstance(fixes, dict) and all(
+        isinstance(fixes.get(k), list) and fixes[k] and all(isinstance(f, str) for f in fixes[k])
+        for k in ("floor", "side_walls")))
+    if not ok:
+        raise ConfigError(f"export manifest: 'wall_fixes' = {fixes!r}: expected lists of fix "
+                          f"ids under 'floor' and 'side_walls'")
+    return fixes
+
+
+def _walls(folder: Path, step: int, ids: np.ndarray, pos: np.ndarray, width: float,
+           fixes: dict[str, list[str]]):
     frame = read_frame(folder / layout.WALLS, step)
-    col = _need(frame, layout.WALL_COLUMNS, layout.WALL_COLUMNS)
-    names = list(layout.WALL_COLUMNS)
+    columns = layout.wall_columns(fixes)
+    col = _need(frame, columns, columns)
     k = _indices(col["id"].astype(np.int64), ids, frame.path, "a wall row")
     rows = []
-    for flag, fx, fy, side in ((1, 2, 3, False), (4, 5, 6, True)):
-        on = col[names[flag]] > 0.5
-        disk = k[on]
-        if side:
-            wid = np.where(pos[disk, 0] < 0.5 * width, WALL_LEFT, WALL_RIGHT)
-        else:
-            wid = np.full(disk.size, WALL_BOTTOM)
-        rows.append((disk, wid, np.column_stack([col[names[fx]][on], col[names[fy]][on]])))
+    # A disk is in one atom-type group: it meets one floor fix and one side-wall fix.
+    for side, names in ((False, fixes["floor"]), (True, fixes["side_walls"])):
+        for fix in names:
+            on = col[f"f_{fix}[1]"] > 0.5
+            disk = k[on]
+            if side:
+                wid = np.where(pos[disk, 0] < 0.5 * width, WALL_LEFT, WALL_RIGHT)
+            else:
+                wid = np.full(disk.size, WALL_BOTTOM)
+            rows.append((disk, wid, np.column_stack([col[f"f_{fix}[2]"][on],
+                                                     col[f"f_{fix}[3]"][on]])))
     disk = np.concatenate([r[0] for r in rows]).astype(np.int64)
     wid = np.concatenate([r[1] for r in rows]).astype(np.int64)
     force = np.concatenate([r[2] for r in rows]).reshape(-1, 2)
@@ -151,7 +168,7 @@ def read_run(folder: str | Path, step: int | None = None) -> tuple[dict, SceneCo
     step, ids, state = _particles(folder, step, manifest)
     width = float(manifest["box"][0])
     ci, cj, cf = _contacts(folder, step, ids, state["radius"])
-    wi, wid, wf = _walls(folder, step, ids, state["pos"], width)
+    wi, wid, wf = _walls(folder, step, ids, state["pos"], width, wall_fixes(manifest))
     state.update(
         contact_i=ci, contact_j=cj, contact_force=cf,
         wall_contact_i=wi, wall_id=wid, wall_force=wf,

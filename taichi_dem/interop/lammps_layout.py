@@ -49,14 +49,26 @@ CONTACT_COLUMNS = {
 }
 CONTACT_KEYWORDS = "dist fx fy p1 p2"
 
-# Wall dump: the per-atom arrays of the two fix wall/gran ... contacts (column 1 the contact
-# flag, 2-4 the wall's force on the disk).
-WALL_COLUMNS = {
-    "id": "atom id",
-    f"f_{FLOOR_FIX}[1]": "1 if the disk touches the floor",
-    f"f_{FLOOR_FIX}[2]": "floor force on the disk, x (N)",
-    f"f_{FLOOR_FIX}[3]": "floor force on the disk, y (N)",
-    f"f_{SIDE_WALLS_FIX}[1]": "1 if the disk touches a side wall (left if x < W/2)",
-    f"f_{SIDE_WALLS_FIX}[2]": "side wall force on the disk, x (N)",
-    f"f_{SIDE_WALLS_FIX}[3]": "side wall force on the disk, y (N)",
-}
+# Wall dump: the per-atom arrays of the fix wall/gran ... contacts (column 1 the contact flag,
+# 2-4 the wall's force on the disk). The export writes one floor fix and one side-wall fix per
+# atom type (``floor_T``, ``side_walls_T``: each type its own damping) and lists their ids in
+# the manifest's "wall_fixes"; without that key (an older export) the single fixes ``floor``
+# and ``side_walls``.
+DEFAULT_WALL_FIXES = {"floor": [FLOOR_FIX], "side_walls": [SIDE_WALLS_FIX]}
+
+
+def wall_columns(fixes: dict[str, list[str]] = DEFAULT_WALL_FIXES) -> dict[str, str]:
+    """The wall dump's columns -> meaning, for these floor and side-wall fix ids."""
+    cols = {"id": "atom id"}
+    for fix in fixes["floor"]:
+        cols[f"f_{fix}[1]"] = f"1 if the disk touches the floor (fix {fix})"
+        cols[f"f_{fix}[2]"] = f"floor force on the disk, x (N; fix {fix})"
+        cols[f"f_{fix}[3]"] = f"floor force on the disk, y (N; fix {fix})"
+    for fix in fixes["side_walls"]:
+        cols[f"f_{fix}[1]"] = f"1 if the disk touches a side wall (left if x < W/2; fix {fix})"
+        cols[f"f_{fix}[2]"] = f"side wall force on the disk, x (N; fix {fix})"
+        cols[f"f_{fix}[3]"] = f"side wall force on the disk, y (N; fix {fix})"
+    return cols
+
+
+WALL_COLUMNS = wall_columns()  # those of an export without "wall_fixes"
