@@ -127,14 +127,15 @@ def test_benchmark_pile_is_a_disordered_stable_deposit():
     assert 0.74 < stats["packing_fraction"] < 0.86
 
 
-def two_disk_runs(rt, tmp_path, name, disks, steps=400):
-    """Final snapshots of taichi_dem and of LAMMPS after ``steps`` steps of ``disks``."""
+def two_disk_runs(rt, tmp_path, name, disks, steps=400, exact_damping=False):
+    """Final snapshots of taichi_dem and of LAMMPS after ``steps`` steps of ``disks``
+    (``exact_damping``: the export's per-type law, else the benchmark's one gamma)."""
     cfg = config.SceneConfig(name=name).replace(
         run={"gravity": 0.0}, material={"gamma_r": 0.0})  # LAMMPS has no rotational drag
     sim = Simulation(cfg, rt, disks)
     sim.advance(steps)
     ours = sim.snapshot()
-    deck, _ = lammps.write_inputs(cfg, disks, steps, tmp_path / name)
+    deck, _ = lammps.write_inputs(cfg, disks, steps, tmp_path / name, exact_damping)
     lammps.run(deck, ranks=1, timeout=120)
     theirs = lammps.read_dump(tmp_path / name / "final.dump")
     return ours, theirs
@@ -187,6 +188,21 @@ def test_bidisperse_pair_shows_the_stated_damping_mismatch(rt, tmp_path):
     ours, theirs = two_disk_runs(rt, tmp_path, "bidisperse", d)
     rel = np.abs(ours["vel"][:, 0] - theirs["vel"][:, 0]).max() / 0.5
     assert 1e-3 < rel < 0.1
+
+
+@needs_lmp
+def test_export_law_damps_a_bidisperse_pair_and_a_large_disk_on_the_floor_as_ours(rt, tmp_path):
+    """The export's law (pair_style granular, one pair_coeff per type pair; one wall fix per
+    type): a small-large head-on collision and a large disk's floor bounce as taichi_dem's."""
+    d = Disks(np.array([[0.1, 0.1], [0.1 + R_SMALL + R_LARGE + 1e-4, 0.1],
+                        [0.3, R_LARGE + 1e-4]]),
+              np.array([[0.5, 0.0], [-0.5, 0.0], [0.3, -0.5]]), np.zeros(3),
+              np.array([R_SMALL, R_LARGE, R_LARGE]), (0.4, 0.4))
+    ours, theirs = two_disk_runs(rt, tmp_path, "bidisperse_exact", d, exact_damping=True)
+    e = (ours["vel"][1, 0] - ours["vel"][0, 0]) / 1.0
+    assert 0.5 < e < 0.8 and 0.5 < ours["vel"][2, 1] / 0.5 < 0.8  # both bounced
+    np.testing.assert_allclose(ours["vel"], theirs["vel"], rtol=0, atol=TOL * 0.5)
+    assert ours["omega"][2] == pytest.approx(theirs["omega"][2], rel=TOL, abs=0)
 
 
 def test_missing_lammps_is_reported_not_an_error(monkeypatch):

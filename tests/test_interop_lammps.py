@@ -22,12 +22,13 @@ from taichi_dem.cli import import_run as import_cli
 from taichi_dem.errors import ConfigError
 from taichi_dem.interop import lammps_export, lammps_import
 from taichi_dem.interop import lammps_layout as layout
+from taichi_dem.interop.lammps_dump import read_frame
 from taichi_dem.scene import initial_disks, read_particle_file
 
 ROOT = Path(__file__).resolve().parents[1]
 LMP_MISSING = bench.skip_reason()
 needs_lmp = pytest.mark.skipif(LMP_MISSING is not None, reason=str(LMP_MISSING))
-STEPS = 120_000  # the small preset's own run: settled (kinetic energy ~5e-9 J in LAMMPS)
+STEPS = 120_000  # the small preset's own run: settled but for a disk or two on the surface
 
 
 def cli(module, argv) -> int:
@@ -81,15 +82,19 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
     mine = ours[1]
     assert theirs["n_particles"] == 400 and theirs["steps"] == STEPS
     assert theirs["total_weight"] == pytest.approx(mine["total_weight"], rel=1e-12)
-    # Two chaotic piles from the same start with slightly different damping (LAMMPS's one
-    # gamma): compare statistics, with the spreads of docs/RELIABILITY.md, section 5.
+    # Two chaotic piles from the same start and the same law (the export's damping is exact
+    # per type pair and wall): compare statistics (docs/RELIABILITY.md, section 5).
     assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
     assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
-    # The floor / side-wall split is set by the last small slips at the side walls:
-    # taichi_dem's own reruns move it by up to 5 % of the weight (docs/RELIABILITY.md, 5).
-    # Measured 3.2 % apart here (LAMMPS 1.017, taichi_dem 0.985) and 2.2 % with seed 1
-    # (README, "Moving a run to LAMMPS"): not within 2 %, so 5 % it is.
-    assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.05)
+    # The floor's share of the weight, measured (README, "Moving a run to LAMMPS"): LAMMPS
+    # 0.9784 / taichi_dem 0.9848 here (seed 0), 0.9802 / 0.9797 (seed 1), 0.9934 / 1.0045
+    # (seed 2): 0.6, 0.05 and 1.1 % apart. With the benchmark's one gamma (large disks
+    # damped at 0.21 instead of 0.175) they were 3.2 and 2.2 % apart, LAMMPS's side walls
+    # pulling down in both seeds: that was the law, not chaos. Chaos remains: taichi_dem's
+    # own reruns nudged by 1e-12 m spread the share over 0.984 - 1.028 (docs/RELIABILITY.md,
+    # 5), so another LAMMPS build (other round-off) may land farther than 2 % away without a
+    # bug; this build, 2 ranks, is deterministic and lands 0.6 % away.
+    assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.02)
     # Contacts the import kept are those LAMMPS counted (compute contact/atom, in its log).
     last = [ln.split() for ln in (folder / layout.LOG).read_text().splitlines()
             if ln.split()[:1] == [str(STEPS)]]
@@ -98,18 +103,25 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
 
 @needs_lmp
 def test_imported_forces_balance_the_weight(lammps_run):
-    _, out, s = lammps_run
+    folder, out, s = lammps_run
     weight = s["mass"].sum() * np.linalg.norm(s["gravity"])
     wy = s["wall_force"][:, 1]
     assert wy.sum() / weight == pytest.approx(1.0, abs=1e-3)  # floor + side walls
-    # Disk by disk (at rest: contacts + walls + gravity = 0): the import's signs and ids are
-    # right, as a swapped pair or a lost wall contact leaves a residual of a whole force.
+    # Disk by disk, contacts + walls + gravity + drag is the net force LAMMPS dumped (fx fy),
+    # at rest or not (a disk or two still rolls on the surface at seed 0): the import's signs
+    # and ids are right, as a swapped pair or a lost wall contact leaves a whole force. Not
+    # exact for a disk in a moving contact: pair/local's dashpot sees v(t), the step's
+    # v(t - dt/2) (measured: 1.6e-3 of a disk's weight there, 1e-5 elsewhere).
     total = np.zeros_like(s["pos"])
     np.add.at(total, s["contact_i"], s["contact_force"])
     np.add.at(total, s["contact_j"], -s["contact_force"])
     np.add.at(total, s["wall_contact_i"], s["wall_force"])
-    total += s["mass"][:, None] * s["gravity"]
-    assert np.abs(total).max() < 1e-2 * s["mass"].min() * 9.81
+    gamma_t = io.config_of(s).material.gamma_t  # fix viscous
+    total += s["mass"][:, None] * (s["gravity"] - gamma_t * s["vel"])
+    frame = read_frame(folder / layout.PARTICLES, STEPS)
+    order = np.argsort(frame.columns["id"])
+    net = np.column_stack([frame.columns["fx"][order], frame.columns["fy"][order]])
+    assert np.abs(total - net).max() < 1e-2 * s["mass"].min() * 9.81
     assert np.all(s["contact_i"] < s["contact_j"])
     assert set(np.unique(s["wall_id"])) == {0, 1, 2}
 
