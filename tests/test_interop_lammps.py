@@ -89,8 +89,8 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
     # The floor's share of the weight, measured (README, "Moving a run to LAMMPS"): LAMMPS
     # 0.9784 / taichi_dem 0.9848 here (seed 0), 0.9802 / 0.9797 (seed 1), 0.9934 / 1.0045
     # (seed 2): 0.6, 0.05 and 1.1 % apart. With the benchmark's one gamma (large disks
-    # damped at 0.21 instead of 0.175) they were 3.2 and 2.2 % apart, LAMMPS's side walls
-    # pulling down in both seeds: that was the law, not chaos. Chaos remains: taichi_dem's
+    # damped at 0.21 instead of 0.175) LAMMPS was higher in all three, by 3.2, 2.2 and
+    # 1.0 %: mostly the law, not chaos. Chaos remains: taichi_dem's
     # own reruns nudged by 1e-12 m spread the share over 0.984 - 1.028 (docs/RELIABILITY.md,
     # 5), so another LAMMPS build (other round-off) may land farther than 2 % away without a
     # bug; this build, 2 ranks, is deterministic and lands 0.6 % away.

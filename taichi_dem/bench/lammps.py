@@ -23,7 +23,8 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
   mass_velocity tangential linear_history k_t x_t mu limit_damping`` per type pair, where
   gamma_IJ = 2 zeta_n sqrt(k_n / m_eff,IJ) and x_t = gamma_t / gamma_n (the granular style's
   tangential dashpot is x_t times the normal one: the same for every pair). The same linear
-  law as ``gran/hooke/history`` (checked on head-on and oblique two-disk collisions).
+  law as ``gran/hooke/history``; a small-large collision and a large disk's floor bounce come
+  out as taichi_dem's to 1e-8 (tests/test_bench_lammps.py).
 - Walls (x = 0, x = W, y = 0): ``fix wall/gran``. LAMMPS 29Sep2021's ``hooke/history`` wall has
   no ``limit_damping`` (its normal force can pull at the end of a bounce), so the default is
   ``wall/gran granular hooke ... damping mass_velocity tangential linear_history ...
