@@ -134,7 +134,8 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> Lammps
         uniq = np.array([radius[inverse == t].max() for t in range(MAX_TYPES)])
         counts = np.bincount(inverse, minlength=MAX_TYPES)
         notes.append(f"{len(np.unique(radius))} distinct radii binned into {MAX_TYPES} atom "
-                     f"types: global damping per type uses the type's mean mass")
+                     f"types: global damping per type uses the type's mean mass"
+                     + (", as do the dashpots" if exact_damping else ""))
     type_mass = np.array([float(np.mean(mass_and_inertia(radius[inverse == t], m)[0]))
                           for t in range(len(uniq))])
     ref = int(np.argmax(counts))
