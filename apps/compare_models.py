@@ -11,7 +11,10 @@ side), photoelastic.png (the synthetic image at full resolution), pdfs.png (forc
 global and per-depth normalisation, linear and semi-log, with the q-model mean-field curve
 4 v exp(-2 v)), bottom.png (floor profiles) and comparison.json
 (per model: tail exponent beta, weak-force fraction P(f < 0.1 <f>), fractal dimension of the
-strong network, coefficient of variation of the floor profile); the table is also printed.
+strong network, coefficient of variation of the floor profile; each as mean +- std over the
+DEM states given and over --model-seeds lattice seeds), fractal.json and fractal.png (box
+counting and correlation dimension of the strong networks and of their null models, local
+slopes); both tables are also printed. Rules: docs/MODELS.md.
 """
 
 from __future__ import annotations
@@ -41,7 +44,14 @@ REQUIRED = {"pos": 2, "radius": 1, "box": 1}
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--state", help="a DEM final.npz (default: run the small scene)")
+    p.add_argument("--state", nargs="+",
+                   help="DEM final.npz file(s), one per seed (default: run the small scene)")
+    p.add_argument("--dem-seeds", type=int, default=1,
+                   help="without --state: small-scene runs, seeds 0 .. N-1 (default 1)")
+    p.add_argument("--model-seeds", type=int, default=10,
+                   help="lattice-model realisations, seeds --seed .. --seed + N - 1")
+    p.add_argument("--null-seeds", type=int, default=5,
+                   help="realisations of each fractal null model (default 5)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of the lattice models")
     p.add_argument("--mu", type=float, help="alpha-model friction (default: the state's mu)")
@@ -77,12 +87,13 @@ def load_dem_state(path: Path) -> dict:
     return state
 
 
-def run_small_scene(out: Path) -> Path:
-    """Run ``apps/deposit.py --scene small`` into out/dem_small; returns its final.npz."""
-    target = out / "dem_small"
+def run_small_scene(out: Path, seed: int = 0) -> Path:
+    """Run ``apps/deposit.py --scene small --seed S`` into out/dem_small (seed 0) or
+    out/dem_small_seedS; returns its final.npz."""
+    target = out / ("dem_small" if seed == 0 else f"dem_small_seed{seed}")
     print(f"no --state: running the small DEM scene into {target}", flush=True)
-    subprocess.run([sys.executable, "apps/deposit.py", "--scene", "small", "--out",
-                    str(target)], check=True, cwd=ROOT)
+    subprocess.run([sys.executable, "apps/deposit.py", "--scene", "small", "--seed",
+                    str(seed), "--frames", "0", "--out", str(target)], check=True, cwd=ROOT)
     return target / "final.npz"
 
 
@@ -112,59 +123,34 @@ def friction(state, mu: float | None) -> tuple[float, float]:
         return 0.3, 0.3
 
 
-def _nan_if_fails(fn):
-    try:
-        return float(fn())
-    except ValueError:  # too few samples for the fit
-        return float("nan")
-
-
 def statistics(f, y, segments, bottom_fy, d) -> tuple[dict, dict]:
-    """The four compared numbers, and the extras (per-depth beta, sample sizes)."""
-    from taichi_dem.analysis import (
-        box_counting_dimension,
-        fit_exponential_tail,
-        normalise_by_depth,
-        normalise_global,
-        strong_network,
-    )
+    """The four compared numbers, and the extras (taichi_dem.study.comparison)."""
+    from taichi_dem.study.comparison import realisation_statistics
 
-    f_norm = normalise_global(f)
-    p0, p1, fs = strong_network(*segments)
-    cv = (float(np.std(bottom_fy) / np.mean(bottom_fy))
-          if len(bottom_fy) and np.mean(bottom_fy) > 0 else float("nan"))
-    main = {
-        "beta": _nan_if_fails(lambda: fit_exponential_tail(f_norm).beta),
-        "weak_fraction": float(np.mean(f_norm < WEAK)) if f.size else float("nan"),
-        "fractal_dimension": _nan_if_fails(
-            lambda: box_counting_dimension(p0, p1, min_box=d).dimension),
-        "bottom_cv": cv,
-    }
-    extra = {
-        "beta_depth_normalised": _nan_if_fails(
-            lambda: fit_exponential_tail(normalise_by_depth(f, y, N_DEPTH_LAYERS)).beta),
-        "n_contacts": int(f.size),
-        "n_strong": int(fs.size),
-    }
-    return main, extra
+    return realisation_statistics(f, y, segments, bottom_fy, d)
 
 
-def gather(state, args):
-    """Force sets, segments and floor profiles of the DEM state and of both models."""
+def dem_data(state):
+    """(f, y, segments, floor profile) of a DEM state, as gather puts them."""
     from taichi_dem.analysis import bottom_profile, contact_segments, force_magnitudes
+
+    f_dem, y_dem = force_magnitudes(state, include_walls=False)
+    return f_dem, y_dem, contact_segments(state, include_walls=True), bottom_profile(state)
+
+
+def gather(state, args, seed=None):
+    """Force sets, segments and floor profiles of the DEM state and of both models."""
     from taichi_dem.models import run_alpha_model, run_qmodel
 
     width, depth, d = lattice_size(state)
     mu, mu_wall = friction(state, args.mu)
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(args.seed if seed is None else seed)
     q = run_qmodel(width, depth, q="uniform", sides="walls", rng=rng)
     alpha = run_alpha_model(width, depth, mu=mu, mu_wall=mu_wall, sides="walls", rng=rng)
-    f_dem, y_dem = force_magnitudes(state, include_walls=False)
     qp0, qp1, qf = q.segments(d, include_supports=False)
     af, ay = alpha.forces()
     data = {
-        "dem": (f_dem, y_dem, contact_segments(state, include_walls=True),
-                bottom_profile(state)),
+        "dem": dem_data(state),
         "q_model": (qf, 0.5 * (qp0[:, 1] + qp1[:, 1]), q.segments(d), q.bottom_profile(d)),
         "alpha_model": (af, ay * d, alpha.segments(d), alpha.bottom_profile(d)),
     }
@@ -272,8 +258,10 @@ def main(argv=None) -> int:
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        path = Path(args.state) if args.state else run_small_scene(out)
-        state = load_dem_state(path)
+        paths = ([Path(p) for p in args.state] if args.state else
+                 [run_small_scene(out, k) for k in range(max(1, args.dem_seeds))])
+        states = [load_dem_state(p) for p in paths]
+        path, state = paths[0], states[0]  # the figures show the first realisation
         data, meta, q = gather(state, args)
     except (ConfigError, SimulationError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -286,10 +274,33 @@ def main(argv=None) -> int:
     from taichi_dem.render.photoelastic import default_stress_optic, photoelastic_image, to_rgb
 
     d = meta["grain_diameter_m"]
+    from taichi_dem.render.fractal import save_local_slopes
+    from taichi_dem.study.comparison import (
+        ensemble,
+        format_fractal_table,
+        fractal_rows,
+        json_ready,
+    )
+
     results, extras = {}, {}
     for key in MODELS:
         f, y, segments, (x, fy) = data[key]
         results[key], extras[key] = statistics(f, y, segments, fy, d)
+    rows = {"dem": [results["dem"]], "q_model": [results["q_model"]],
+            "alpha_model": [results["alpha_model"]]}
+    for s in states[1:]:
+        f, y, segments, (x, fy) = dem_data(s)
+        rows["dem"].append(statistics(f, y, segments, fy, d)[0])
+    for seed in range(args.seed + 1, args.seed + max(1, args.model_seeds)):
+        more = gather(state, args, seed)[0]
+        for key in MODELS[1:]:
+            f, y, segments, (x, fy) = more[key]
+            rows[key].append(statistics(f, y, segments, fy, d)[0])
+    summary = {key: ensemble(rows[key]) for key in MODELS}
+    fractal = {key: fractal_rows(data[key][2], d, n_null_seeds=args.null_seeds)
+               for key in MODELS}
+    (out / "fractal.json").write_text(json.dumps(json_ready(fractal), indent=1) + "\n")
+    save_local_slopes(out / "fractal.png", fractal, LABELS, COLOURS, d)
     image = photoelastic_image(state, pixel_size=d / args.pixels_per_grain,
                                stress_optic=default_stress_optic(state, args.fringes),
                                outline=0.12)
@@ -299,21 +310,25 @@ def main(argv=None) -> int:
     figure_networks(out / "networks.png", state, data, image, extent)
     figure_pdfs(out / "pdfs.png", data, q)
     figure_bottom(out / "bottom.png", data)
-    report = {key: {k: _json_value(v) for k, v in results[key].items()} for key in MODELS}
+    report = {key: {k: _json_value(summary[key][k]["mean"]) for k in STATS} for key in MODELS}
+    report["uncertainty"] = {key: {k: {m: _json_value(v) for m, v in summary[key][k].items()}
+                                   for k in STATS} for key in MODELS}
+    report["per_realisation"] = {key: [{k: _json_value(v) for k, v in r.items()}
+                                       for r in rows[key]] for key in MODELS}
     report["extra"] = {key: {k: _json_value(v) for k, v in extras[key].items()}
                        for key in MODELS}
-    report["meta"] = {**meta, "state": str(path)}
-    (out / "comparison.json").write_text(json.dumps(report, indent=2) + "\n")
-    print(table(results))
+    report["meta"] = {**meta, "state": str(path), "states": [str(p) for p in paths],
+                      "model_seeds": list(range(args.seed, args.seed + max(1, args.model_seeds)))}
+    (out / "comparison.json").write_text(json.dumps(json_ready(report), indent=2) + "\n")
+    print(table(summary))
+    print(format_fractal_table(fractal, LABELS))
     return 0
 
 
-def table(results) -> str:
-    head = f"{'model':<12}" + "".join(f"{k:>19}" for k in STATS)
-    lines = [head, "-" * len(head)]
-    for key in MODELS:
-        lines.append(f"{LABELS[key]:<12}" + "".join(f"{results[key][k]:>19.4g}" for k in STATS))
-    return "\n".join(lines)
+def table(summary) -> str:
+    from taichi_dem.study.comparison import format_table
+
+    return format_table(summary, LABELS, STATS)
 
 
 if __name__ == "__main__":

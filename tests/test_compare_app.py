@@ -73,10 +73,10 @@ def test_app_writes_all_outputs(tmp_path):
         sys.path.pop(0)
     out = tmp_path / "cmp"
     rc = compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
-                              "--seed", "3"])
+                              "--seed", "3", "--model-seeds", "3", "--null-seeds", "2"])
     assert rc == 0
     for name in ("networks.png", "pdfs.png", "bottom.png", "photoelastic.png",
-                 "comparison.json"):
+                 "comparison.json", "fractal.png", "fractal.json"):
         assert (out / name).stat().st_size > 1000, name
     report = json.loads((out / "comparison.json").read_text())
     for model in ("dem", "q_model", "alpha_model"):
@@ -87,6 +87,22 @@ def test_app_writes_all_outputs(tmp_path):
         assert report[model]["bottom_cv"] >= 0.0
     assert report["meta"]["lattice_width"] == 8 and report["meta"]["lattice_depth"] == 6
     assert report["extra"]["dem"]["n_contacts"] == 70
+    # one DEM state: no spread; three lattice seeds: mean and sample std of the realisations
+    assert report["uncertainty"]["dem"]["beta"]["n"] == 1
+    assert report["uncertainty"]["dem"]["beta"]["std"] is None
+    assert report["meta"]["model_seeds"] == [3, 4, 5]
+    for model in ("q_model", "alpha_model"):
+        per = [r["weak_fraction"] for r in report["per_realisation"][model]]
+        u = report["uncertainty"][model]["weak_fraction"]
+        assert len(per) == 3 and u["n"] == 3
+        assert u["mean"] == pytest.approx(np.mean(per)) and report[model]["weak_fraction"] == u[
+            "mean"]
+        assert u["std"] == pytest.approx(np.std(per, ddof=1))
+    fractal = json.loads((out / "fractal.json").read_text())
+    for model in ("dem", "q_model", "alpha_model"):
+        assert len(fractal[model]["shuffled"]) == len(fractal[model]["random"]) == 2
+        assert fractal[model]["real"]["box_dimension"] == pytest.approx(
+            report["per_realisation"][model][0]["fractal_dimension"], rel=1e-12)
     check_report_content(report, synthetic_state(), seed=3, state_path=tmp_path / "final.npz")
 
 
@@ -101,7 +117,8 @@ def test_report_content_on_a_larger_pile(tmp_path):
     finally:
         sys.path.pop(0)
     out = tmp_path / "cmp"
-    assert compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out)]) == 0
+    assert compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
+                                "--model-seeds", "2", "--null-seeds", "2"]) == 0
     report = json.loads((out / "comparison.json").read_text())
     assert report["meta"]["lattice_width"] == 20 and report["meta"]["lattice_depth"] == 14
     assert 0.02 < report["dem"]["weak_fraction"] < 0.1
@@ -113,6 +130,7 @@ def check_report_content(report, state, seed, state_path):
     it was given (any mix-up of pair and wall forces, of normalisations or of the floor's
     contacts changes it), ranges every model's statistics must lie in, and the metadata."""
     from taichi_dem.analysis import fit_exponential_tail, normalise_by_depth
+    from taichi_dem.analysis.tails import fit_exponential_mle
 
     f_pair = np.linalg.norm(state["contact_force"], axis=1)
     f_wall = np.linalg.norm(state["wall_force"], axis=1)
@@ -123,11 +141,14 @@ def check_report_content(report, state, seed, state_path):
     assert extra["n_contacts"] == f_pair.size
     assert dem["weak_fraction"] == pytest.approx(np.mean(f_pair / f_pair.mean() < 0.1),
                                                  abs=1e-12)
-    assert dem["beta"] == pytest.approx(fit_exponential_tail(f_pair / f_pair.mean()).beta,
-                                        rel=1e-9)
+    mle = fit_exponential_mle(f_pair / f_pair.mean())
+    assert dem["beta"] == pytest.approx(mle.beta, rel=1e-9)
+    assert extra["beta_ci95"] == pytest.approx([mle.ci_low, mle.ci_high], rel=1e-9)
+    assert extra["beta_least_squares"] == pytest.approx(
+        fit_exponential_tail(f_pair / f_pair.mean()).beta, rel=1e-9)
     y_pair = 0.5 * (state["pos"][state["contact_i"], 1] + state["pos"][state["contact_j"], 1])
     assert extra["beta_depth_normalised"] == pytest.approx(
-        fit_exponential_tail(normalise_by_depth(f_pair, y_pair, 8)).beta, rel=1e-9)
+        fit_exponential_mle(normalise_by_depth(f_pair, y_pair, 8), n_boot=0).beta, rel=1e-9)
     # the strong network of pairs and walls: segments above the mean force of both
     f_all = np.concatenate([f_pair, f_wall])
     assert extra["n_strong"] == int(np.sum(f_all > f_all.mean()))
