@@ -276,6 +276,7 @@ def main(argv=None) -> int:
     d = meta["grain_diameter_m"]
     from taichi_dem.render.fractal import save_local_slopes
     from taichi_dem.study.comparison import (
+        EXTRA_STATS,
         ensemble,
         format_fractal_table,
         fractal_rows,
@@ -286,17 +287,18 @@ def main(argv=None) -> int:
     for key in MODELS:
         f, y, segments, (x, fy) = data[key]
         results[key], extras[key] = statistics(f, y, segments, fy, d)
-    rows = {"dem": [results["dem"]], "q_model": [results["q_model"]],
-            "alpha_model": [results["alpha_model"]]}
+    rows = {key: [{**results[key], **extras[key]}] for key in MODELS}
     for s in states[1:]:
         f, y, segments, (x, fy) = dem_data(s)
-        rows["dem"].append(statistics(f, y, segments, fy, d)[0])
+        rows["dem"].append({k: v for part in statistics(f, y, segments, fy, d) for k, v in
+                            part.items()})
     for seed in range(args.seed + 1, args.seed + max(1, args.model_seeds)):
         more = gather(state, args, seed)[0]
         for key in MODELS[1:]:
             f, y, segments, (x, fy) = more[key]
-            rows[key].append(statistics(f, y, segments, fy, d)[0])
-    summary = {key: ensemble(rows[key]) for key in MODELS}
+            rows[key].append({k: v for part in statistics(f, y, segments, fy, d) for k, v in
+                              part.items()})
+    summary = {key: ensemble(rows[key], STATS + EXTRA_STATS) for key in MODELS}
     fractal = {key: fractal_rows(data[key][2], d, n_null_seeds=args.null_seeds)
                for key in MODELS}
     (out / "fractal.json").write_text(json.dumps(json_ready(fractal), indent=1) + "\n")
@@ -311,8 +313,7 @@ def main(argv=None) -> int:
     figure_pdfs(out / "pdfs.png", data, q)
     figure_bottom(out / "bottom.png", data)
     report = {key: {k: _json_value(summary[key][k]["mean"]) for k in STATS} for key in MODELS}
-    report["uncertainty"] = {key: {k: {m: _json_value(v) for m, v in summary[key][k].items()}
-                                   for k in STATS} for key in MODELS}
+    report["uncertainty"] = summary
     report["per_realisation"] = {key: [{k: _json_value(v) for k, v in r.items()}
                                        for r in rows[key]] for key in MODELS}
     report["extra"] = {key: {k: _json_value(v) for k, v in extras[key].items()}
@@ -321,14 +322,15 @@ def main(argv=None) -> int:
                       "model_seeds": list(range(args.seed, args.seed + max(1, args.model_seeds)))}
     (out / "comparison.json").write_text(json.dumps(json_ready(report), indent=2) + "\n")
     print(table(summary))
+    print(table(summary, EXTRA_STATS))
     print(format_fractal_table(fractal, LABELS))
     return 0
 
 
-def table(summary) -> str:
+def table(summary, keys=STATS) -> str:
     from taichi_dem.study.comparison import format_table
 
-    return format_table(summary, LABELS, STATS)
+    return format_table(summary, LABELS, keys)
 
 
 if __name__ == "__main__":

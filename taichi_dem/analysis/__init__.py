@@ -1,8 +1,11 @@
 """Analysis of NumPy state snapshots: NumPy in, NumPy out; never Taichi, never matplotlib.
 
 A state is a dict of arrays with the keys of ``docs/FORMATS.md``. Modules: ``forces`` (force
-magnitudes, normalisation, PDF, exponential tail), ``network`` (force-network segments and
-their box-counting dimension), ``structure`` (coordination, packing fraction, floor profile),
+magnitudes, normalisation, PDF, least-squares exponential tail), ``tails`` (tail exponents by
+maximum likelihood, bootstrap intervals, exponential against stretched exponential),
+``network`` (force-network segments and their box-counting dimension), ``fractal`` (the
+dimension's fit-range sensitivity, null models, the correlation dimension), ``structure``
+(coordination, packing fraction, floor profile),
 ``summary`` (all scalar results of a state in one dict).
 """
 

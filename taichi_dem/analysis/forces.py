@@ -163,13 +163,18 @@ class TailFit:
 def fit_exponential_tail(
     f_norm: np.ndarray, lo: float = 1.0, hi: float = 4.0, bins: int = 24, weighted: bool = False
 ) -> TailFit:
-    """Least-squares fit of log P(f) = log A - beta f over the non-empty bins in [lo, hi].
+    """Least-squares line through the log of histogram densities on [lo, hi]: log P = log A
+    - beta f, over the non-empty ones of ``bins`` equal bins (empty bins are dropped).
 
-    P is the histogram density of :func:`force_pdf` (normalised by all samples). Uniform bins
-    make the fit unbiased for a pure exponential: averaging exp(-beta f) over a bin changes A,
-    not beta. ``weighted=True`` weights each bin by its count (the inverse Poisson variance of
-    log count), which reduces the pull of sparse far-tail bins on small samples; the default is
-    the plain, unweighted fit. Raises ValueError when fewer than 3 bins are non-empty.
+    This is *not* a maximum-likelihood fit and gives no error bar: dropping empty bins biases
+    beta upwards on small samples, and the unweighted fit gives the sparse far-tail bins as
+    much pull as the full ones. On samples of a truncated exponential with beta = 1.2 and
+    5000 samples in [1, 4] its RMS error is 1.5 times the MLE's (tests/test_analysis_tails.py).
+    Prefer :func:`taichi_dem.analysis.tails.fit_exponential_mle` (truncated-exponential MLE
+    with a bootstrap interval); this fit stays for comparison and for
+    :func:`taichi_dem.analysis.summarise`. P is the histogram density of :func:`force_pdf`
+    (normalised by all samples); ``weighted=True`` weights each bin by its count (the inverse
+    Poisson variance of log count). Raises ValueError when fewer than 3 bins are non-empty.
     """
     f_norm = np.asarray(f_norm, dtype=float)
     f_norm = f_norm[np.isfinite(f_norm)]

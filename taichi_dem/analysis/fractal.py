@@ -139,19 +139,19 @@ def correlation_dimension(p0, p1, r_min: float, r_max: float | None = None,
     ``n_centres`` centres drawn (seeded) from the set's points (the set is sampled every
     r_min / 4 along its length; beyond _MAX_POINTS samples, a seeded random subset of them
     is the neighbour set) that lie at least r_max inside
-    its bounding box along every axis the set spans more than 2 r_max of (a thin set along
-    an axis has no edge to cut there). ``r_max`` defaults to a quarter of the smaller such
-    side. Raises ValueError when no point is that far inside.
+    its bounding box along every axis the set spans more than r_min of (a set thinner than
+    that along an axis, such as a straight chain, has no edge to cut there). ``r_max``
+    defaults to a quarter of the smaller such side. Raises ValueError when no point is that
+    far inside.
     """
     p0, p1 = _segments(p0, p1)
     points, weight = _length_sample(p0, p1, r_min / _POINTS_PER_MIN_RADIUS)
     lo, hi = points.min(axis=0), points.max(axis=0)
     span = hi - lo
+    restricted = span > r_min
     if r_max is None:
-        wide = span[span > 0]
-        r_max = 0.25 * float(wide.min()) if wide.size else 0.0
+        r_max = 0.25 * float(span[restricted].min()) if restricted.any() else 0.0
     _check_range(r_min, r_max, n_sizes)
-    restricted = span > 2.0 * r_max
     inside = np.all(~restricted | ((points - lo >= r_max) & (hi - points >= r_max)), axis=1)
     candidates = np.flatnonzero(inside)
     if candidates.size == 0:

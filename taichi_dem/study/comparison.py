@@ -23,6 +23,9 @@ from taichi_dem.analysis.network import strong_network
 from taichi_dem.analysis.tails import compare_tails, fit_exponential_mle
 
 STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
+# Scalars of the extras that are also aggregated over realisations (a second table).
+EXTRA_STATS = ("beta_least_squares", "beta_depth_normalised", "tail_stretched_alpha",
+               "fractal_inner_half", "fractal_outer_half", "correlation_dimension")
 WEAK = 0.1  # weak forces: f < WEAK <f>
 N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
 _NAN = float("nan")
@@ -46,7 +49,8 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
     Extras: beta's bootstrap 95 % interval (``n_boot`` resamples, ``seed``), the
     least-squares beta of :func:`fit_exponential_tail` for comparison, the depth-normalised
     MLE beta, the stretched-exponential alpha and likelihood-ratio p-value, the inner- and
-    outer-half box-counting slopes and the sample sizes.
+    outer-half box-counting slopes, the correlation dimension over [d, r_max]
+    (:func:`correlation_dimension`, default r_max) and the sample sizes.
     """
     f = np.asarray(f, dtype=float)
     f_norm = normalise_global(f)
@@ -65,6 +69,7 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
         dim, inner, outer = bc.dimension, bc.inner, bc.outer
     except ValueError:
         dim = inner = outer = _NAN
+    corr = _nan_if_fails(lambda: correlation_dimension(p0, p1, r_min=d, seed=seed).dimension)
     main = {
         "beta": float(beta),
         "weak_fraction": float(np.mean(f_norm < WEAK)) if f.size else _NAN,
@@ -81,6 +86,7 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
         "tail_lr_p_value": float(p_lr),
         "fractal_inner_half": float(inner),
         "fractal_outer_half": float(outer),
+        "correlation_dimension": corr,
         "n_contacts": int(f.size),
         "n_tail": int(n_tail),
         "n_strong": int(fs.size),
