@@ -81,6 +81,19 @@ def _scaling_fit(sizes: np.ndarray, values: np.ndarray, sign: float) -> ScalingF
         local_slopes=sign * local)
 
 
+def window_slopes(sizes, values, width: int = 3, sign: float = 1.0):
+    """Slopes of log values against log sizes fitted over ``width`` neighbouring sizes
+    (a smoother local slope than between neighbours): (centre sizes, slopes)."""
+    x, y = np.log(np.asarray(sizes, dtype=float)), np.log(np.asarray(values, dtype=float))
+    if x.size < width or width < 2:
+        raise ValueError(f"window_slopes needs >= width >= 2 sizes; got {x.size}, {width}")
+    k = np.arange(x.size - width + 1)[:, None] + np.arange(width)
+    xw, yw = x[k], y[k]
+    xm, ym = xw.mean(axis=1, keepdims=True), yw.mean(axis=1, keepdims=True)
+    slope = ((xw - xm) * (yw - ym)).sum(axis=1) / ((xw - xm) ** 2).sum(axis=1)
+    return np.exp(xm[:, 0]), sign * slope
+
+
 def _segments(p0, p1):
     p0 = np.asarray(p0, dtype=float).reshape(-1, 2)
     p1 = np.asarray(p1, dtype=float).reshape(-1, 2)

@@ -18,6 +18,7 @@ from taichi_dem.analysis.fractal import (
     box_counting,
     correlation_dimension,
     null_networks,
+    window_slopes,
 )
 from taichi_dem.analysis.network import strong_network
 from taichi_dem.analysis.tails import compare_tails, fit_exponential_mle
@@ -150,7 +151,9 @@ def fractal_rows(segments, d: float, n_null_seeds: int = 5, seed: int = 0) -> di
     and [d, r_max] (a quarter of the smaller side, see :func:`correlation_dimension`) for
     the correlation dimension; the nulls use the real network's ranges. Returns
     {"real": row, "shuffled": [rows], "random": [rows]}, a row holding D, R^2, the inner-
-    and outer-half slopes, D2 with its halves, the ranges, and the local-slope curves.
+    and outer-half slopes, D2 with its halves, the ranges, and local-slope curves for the
+    figure: 3-size window slopes over a wider range, from d / 4 (where single segments,
+    D = 1, show) to extent / 2 for box counting and to r_max for the correlation sum.
     """
     p0, p1, f = (np.asarray(a, dtype=float) for a in segments)
     s0, s1, _ = strong_network(p0, p1, f)
@@ -162,20 +165,25 @@ def fractal_rows(segments, d: float, n_null_seeds: int = 5, seed: int = 0) -> di
 
     def row(q0, q1, null_seed):
         b = box_counting(q0, q1, min_box=d, max_box=bc.fit_hi)
+        wide_b = box_counting(q0, q1, min_box=0.25 * d, max_box=2.0 * bc.fit_hi, n_sizes=19)
+        b_sizes, b_slopes = window_slopes(wide_b.sizes, wide_b.values, sign=-1.0)
         try:
             c = (correlation_dimension(q0, q1, r_min=d, r_max=r_max, seed=null_seed)
                  if r_max else None)
+            wide_c = (correlation_dimension(q0, q1, r_min=0.25 * d, r_max=r_max, n_sizes=16,
+                                            seed=null_seed) if r_max else None)
         except ValueError:
-            c = None
+            c = wide_c = None
+        c_sizes, c_slopes = (window_slopes(wide_c.sizes, wide_c.values) if wide_c else
+                             (np.zeros(0), np.zeros(0)))
         return {
             "box_dimension": b.dimension, "box_r2": b.r2, "box_inner": b.inner,
             "box_outer": b.outer, "box_range": [b.fit_lo, b.fit_hi],
-            "box_local_sizes": b.local_sizes.tolist(), "box_local_slopes": b.local_slopes.tolist(),
+            "box_local_sizes": b_sizes.tolist(), "box_local_slopes": b_slopes.tolist(),
             "corr_dimension": c.dimension if c else _NAN, "corr_inner": c.inner if c else _NAN,
             "corr_outer": c.outer if c else _NAN,
             "corr_range": [c.fit_lo, c.fit_hi] if c else [_NAN, _NAN],
-            "corr_local_sizes": c.local_sizes.tolist() if c else [],
-            "corr_local_slopes": c.local_slopes.tolist() if c else [],
+            "corr_local_sizes": c_sizes.tolist(), "corr_local_slopes": c_slopes.tolist(),
             "n_segments": int(len(q0)),
         }
 
