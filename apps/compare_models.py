@@ -281,6 +281,7 @@ def main(argv=None) -> int:
         format_fractal_table,
         fractal_rows,
         json_ready,
+        significance,
     )
 
     results, extras = {}, {}
@@ -314,6 +315,7 @@ def main(argv=None) -> int:
     figure_bottom(out / "bottom.png", data)
     report = {key: {k: _json_value(summary[key][k]["mean"]) for k in STATS} for key in MODELS}
     report["uncertainty"] = summary
+    report["dem_vs_model_t"] = significance(summary, STATS + EXTRA_STATS)
     report["per_realisation"] = {key: [{k: _json_value(v) for k, v in r.items()}
                                        for r in rows[key]] for key in MODELS}
     report["extra"] = {key: {k: _json_value(v) for k, v in extras[key].items()}
@@ -323,6 +325,9 @@ def main(argv=None) -> int:
     (out / "comparison.json").write_text(json.dumps(json_ready(report), indent=2) + "\n")
     print(table(summary))
     print(table(summary, EXTRA_STATS))
+    for key, ts in report["dem_vs_model_t"].items():
+        print(f"|DEM - {LABELS[key]}| / combined standard error: "
+              + ", ".join(f"{k} {t:.1f}" for k, t in ts.items()))
     print(format_fractal_table(fractal, LABELS))
     return 0
 

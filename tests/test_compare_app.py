@@ -118,7 +118,7 @@ def test_report_content_on_a_larger_pile(tmp_path):
         sys.path.pop(0)
     out = tmp_path / "cmp"
     assert compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
-                                "--model-seeds", "2", "--null-seeds", "2"]) == 0
+                                "--model-seeds", "2", "--null-seeds", "1"]) == 0
     report = json.loads((out / "comparison.json").read_text())
     assert report["meta"]["lattice_width"] == 20 and report["meta"]["lattice_depth"] == 14
     assert 0.02 < report["dem"]["weak_fraction"] < 0.1

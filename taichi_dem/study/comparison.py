@@ -128,6 +128,12 @@ def welch_t(a: dict, b: dict) -> float:
     return abs(a["mean"] - b["mean"]) / math.hypot(a["sem"], b["sem"])
 
 
+def significance(summary: dict, keys=STATS, reference: str = "dem") -> dict:
+    """{model: {key: welch_t(reference, model)}} for every model but the reference."""
+    return {m: {k: welch_t(summary[reference][k], summary[m][k]) for k in keys}
+            for m in summary if m != reference}
+
+
 def format_table(summary: dict, labels: dict, keys=STATS) -> str:
     """Rows "mean +- std (n)" per model; the +- is the standard deviation over seeds."""
     head = f"{'model':<12}" + "".join(f"{k:>24}" for k in keys)
