@@ -26,7 +26,9 @@ from taichi_dem.analysis.tails import compare_tails, fit_exponential_mle
 STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
 # Scalars of the extras that are also aggregated over realisations (a second table).
 EXTRA_STATS = ("beta_least_squares", "beta_depth_normalised", "tail_stretched_alpha",
-               "fractal_inner_half", "fractal_outer_half", "correlation_dimension")
+               "fractal_inner_half", "fractal_outer_half", "fractal_minus_shuffled",
+               "correlation_dimension")
+N_SHUFFLES = 5  # shuffled-force nulls per realisation for fractal_minus_shuffled
 WEAK = 0.1  # weak forces: f < WEAK <f>
 N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
 _NAN = float("nan")
@@ -50,7 +52,8 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
     Extras: beta's bootstrap 95 % interval (``n_boot`` resamples, ``seed``), the
     least-squares beta of :func:`fit_exponential_tail` for comparison, the depth-normalised
     MLE beta, the stretched-exponential alpha and likelihood-ratio p-value, the inner- and
-    outer-half box-counting slopes, the correlation dimension over [d, r_max]
+    outer-half box-counting slopes, D minus the mean D of N_SHUFFLES shuffled-force nulls of
+    the same network (same range; seeds 0 ..), the correlation dimension over [d, r_max]
     (:func:`correlation_dimension`, default r_max) and the sample sizes.
     """
     f = np.asarray(f, dtype=float)
@@ -68,8 +71,12 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
     try:
         bc = box_counting(p0, p1, min_box=d)
         dim, inner, outer = bc.dimension, bc.inner, bc.outer
+        shuffled = [box_counting(q0, q1, min_box=d, max_box=bc.fit_hi).dimension
+                    for kind, _, q0, q1 in null_networks(*segments, n_seeds=N_SHUFFLES)
+                    if kind == "shuffled"]
+        excess = dim - float(np.mean(shuffled))
     except ValueError:
-        dim = inner = outer = _NAN
+        dim = inner = outer = excess = _NAN
     corr = _nan_if_fails(lambda: correlation_dimension(p0, p1, r_min=d, seed=seed).dimension)
     main = {
         "beta": float(beta),
@@ -87,6 +94,7 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
         "tail_lr_p_value": float(p_lr),
         "fractal_inner_half": float(inner),
         "fractal_outer_half": float(outer),
+        "fractal_minus_shuffled": excess,
         "correlation_dimension": corr,
         "n_contacts": int(f.size),
         "n_tail": int(n_tail),
