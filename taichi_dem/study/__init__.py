@@ -4,5 +4,7 @@ Modules: ``ensemble`` (many two-body contacts stepped at once with the engine's 
 and contact law, each with its own time step), ``stability`` (where each integrator fails,
 measured and from the linear theory), ``tradeoff`` (whole depositions: cost, outcomes, errors
 against a reference, Pareto front, feature table), ``plan`` (the grids of the quick and full
-modes), ``charts`` (matplotlib only; computing never needs it).
+modes), ``charts`` (matplotlib only; computing never needs it). Also ``comparison``: DEM
+against the lattice models with error bars, for ``apps/compare_models.py``
+(docs/MODELS.md).
 """
