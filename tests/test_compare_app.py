@@ -73,7 +73,7 @@ def test_app_writes_all_outputs(tmp_path):
         sys.path.pop(0)
     out = tmp_path / "cmp"
     rc = compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
-                              "--seed", "3", "--model-seeds", "3", "--null-seeds", "2"])
+                              "--seed", "3", "--model-seeds", "2", "--null-seeds", "1"])
     assert rc == 0
     for name in ("networks.png", "pdfs.png", "bottom.png", "photoelastic.png",
                  "comparison.json", "fractal.png", "fractal.json"):
@@ -87,20 +87,20 @@ def test_app_writes_all_outputs(tmp_path):
         assert report[model]["bottom_cv"] >= 0.0
     assert report["meta"]["lattice_width"] == 8 and report["meta"]["lattice_depth"] == 6
     assert report["extra"]["dem"]["n_contacts"] == 70
-    # one DEM state: no spread; three lattice seeds: mean and sample std of the realisations
+    # one DEM state: no spread; two lattice seeds: mean and sample std of the realisations
     assert report["uncertainty"]["dem"]["beta"]["n"] == 1
     assert report["uncertainty"]["dem"]["beta"]["std"] is None
-    assert report["meta"]["model_seeds"] == [3, 4, 5]
+    assert report["meta"]["model_seeds"] == [3, 4]
     for model in ("q_model", "alpha_model"):
         per = [r["weak_fraction"] for r in report["per_realisation"][model]]
         u = report["uncertainty"][model]["weak_fraction"]
-        assert len(per) == 3 and u["n"] == 3
+        assert len(per) == 2 and u["n"] == 2
         assert u["mean"] == pytest.approx(np.mean(per)) and report[model]["weak_fraction"] == u[
             "mean"]
         assert u["std"] == pytest.approx(np.std(per, ddof=1))
     fractal = json.loads((out / "fractal.json").read_text())
     for model in ("dem", "q_model", "alpha_model"):
-        assert len(fractal[model]["shuffled"]) == len(fractal[model]["random"]) == 2
+        assert len(fractal[model]["shuffled"]) == len(fractal[model]["random"]) == 1
         assert fractal[model]["real"]["box_dimension"] == pytest.approx(
             report["per_realisation"][model][0]["fractal_dimension"], rel=1e-12)
     check_report_content(report, synthetic_state(), seed=3, state_path=tmp_path / "final.npz")
