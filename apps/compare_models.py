@@ -37,7 +37,6 @@ STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
 MODELS = ("dem", "q_model", "alpha_model")
 LABELS = {"dem": "DEM", "q_model": "q-model", "alpha_model": "alpha-model"}
 COLOURS = {"dem": "black", "q_model": "tab:blue", "alpha_model": "tab:red"}
-WEAK = 0.1  # weak forces: f < WEAK <f>
 N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
 REQUIRED = {"pos": 2, "radius": 1, "box": 1}
 
