@@ -174,5 +174,5 @@ def test_legacy_window_where_vulkan_is_missing(xvfb, tmp_path):
 def test_no_display_says_so_and_points_to_deposit(tmp_path):
     done = run_app(tmp_path, frames=1)
     assert done.returncode == 4
-    assert "no display" in done.stdout and "apps/deposit.py" in done.stdout
-    assert "--offscreen" in done.stdout
+    assert done.stderr.startswith("error: no display") and "taichi-dem deposit" in done.stderr
+    assert "--offscreen" in done.stderr

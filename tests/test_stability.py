@@ -114,9 +114,6 @@ def _result(label, group, value, seed=0, cpu=1.0):
 
 
 def test_errors_against_the_reference_and_the_runs_file(tmp_path):
-    import importlib.util
-    from pathlib import Path
-
     from taichi_dem.study.tradeoff import errors, key_numbers, reference, row
 
     refs = [_result(f"reference seed {s}", "reference", v, seed=s)
@@ -130,10 +127,8 @@ def test_errors_against_the_reference_and_the_runs_file(tmp_path):
     rows = [row(r, ref) for r in refs + [paper]]
     numbers = key_numbers(rows, ref)
     assert numbers["fastest_within_2pct"] is None  # 5 % off
-    spec = importlib.util.spec_from_file_location(
-        "speed_accuracy", Path(__file__).resolve().parents[1] / "apps" / "speed_accuracy.py")
-    app = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(app)
+    from taichi_dem.cli import speed_accuracy as app
+
     app.save_runs(tmp_path / "runs.npz", refs + [paper])
     back = app.load_runs(tmp_path / "runs.npz")
     assert [r.setting for r in back] == [r.setting for r in refs + [paper]]

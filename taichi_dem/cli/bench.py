@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """taichi_dem side by side with LAMMPS on the same scenes, on this machine's CPU.
 
-    python apps/bench.py --quick                 # paper scene 30,000 steps; piles up to 36,000
-    python apps/bench.py --full                  # paper scene 300,000 steps; piles to 1,000,000
-    python apps/bench.py --n 3600,36000 --pile-steps 5000 --threads 1,2 --precision f64
-    python apps/bench.py --profile-only          # where taichi_dem's time goes
+    taichi-dem bench --quick             # paper scene 30,000 steps; piles up to 36,000
+    taichi-dem bench --full              # paper scene 300,000 steps; piles to 1,000,000
+    taichi-dem bench --n 3600,36000 --pile-steps 5000 --threads 1,2 --precision f64
+    taichi-dem bench --profile-only      # where taichi_dem's time goes
 
 For each scene the LAMMPS deck and data file are written from the very SceneConfig and Disks
 that taichi_dem runs (taichi_dem/bench/lammps.py). taichi_dem and LAMMPS runs alternate, each
@@ -15,23 +15,22 @@ per kernel on all threads; ``--modes both`` adds the parallel mode, a launch per
 
 Writes into --out (default out/bench): results.csv (one row per run), summary.json (medians,
 ratios, profiles), scaling.png (particle-steps per second against N, both codes), report.md
-(the tables of docs/PERFORMANCE.md), and the decks and logs under runs/. LAMMPS is skipped,
-with a message, when ``lmp`` is not installed.
+(the tables of docs/PERFORMANCE.md), run.log, and the decks and logs under runs/. LAMMPS is
+skipped, with a message, when ``lmp`` is not installed.
+
+Exit status: 0 every run done; 3 one run or more FAILED (each is named as it fails and again
+at the end; the tables hold the runs that did not); 2 bad input; 4 a file error.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a clone, uninstalled
-
-from taichi_dem import config  # noqa: E402
-from taichi_dem.bench import (  # noqa: E402
+from .. import config
+from ..bench import (
     TaichiJob,
     cpu_busy_seconds,
     engine_fingerprint,
@@ -44,14 +43,17 @@ from taichi_dem.bench import (  # noqa: E402
     wait_for_quiet,
     write_scene,
 )
-from taichi_dem.scene import initial_disks  # noqa: E402
+from ..scene import initial_disks
+from . import EXIT_OK, EXIT_RUN, runlog
+
+HELP = "taichi_dem against LAMMPS on the same scenes: timings, scaling, profiles"
 
 QUICK_PILE_STEPS = {3600: 20_000, 36_000: 3_000}
 FULL_PILE_STEPS = {3600: 20_000, 36_000: 10_000, 360_000: 1_000, 1_000_000: 300}
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def configure(p) -> None:
+    """bench's options: its --threads and --precision are lists to time, not cli.main's."""
     g = p.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true",
                    help="paper scene at 30,000 steps, piles of 3,600 and 36,000 (default)")
@@ -91,7 +93,6 @@ def parse(argv):
                    help="run nothing: summarise the results.csv (and profiles) of these "
                         "comma-separated output folders together into --out")
     p.add_argument("--out", default="out/bench", help="output folder")
-    return p.parse_args(argv)
 
 
 class Bench:
@@ -107,9 +108,12 @@ class Bench:
         self.engine = engine_fingerprint()
         self.profiles: list[dict] = []
         self.scenes: dict[str, dict] = {}
+        self.failures: list[str] = []  # one line per FAILED run: the exit code is 3 if any
+        self.log = runlog.log_function()
 
-    def log(self, msg: str) -> None:
-        print(msg, flush=True)
+    def failed(self, what: str, exc: Exception) -> None:
+        self.failures.append(f"{what}: {exc}")
+        runlog.logger().error(f"FAILED {what}: {exc}")
 
     # -- configurations ---------------------------------------------------------------------
 
@@ -166,14 +170,14 @@ class Bench:
                     try:
                         res = run_in_subprocess(job)
                     except RuntimeError as exc:
-                        self.log(f"  FAILED {job.label()}: {exc}")
+                        self.failed(f"{name} {job.label()} repeat {rep}", exc)
                         continue
                     self.record_taichi(name, rep, res, load, steps, timed)
                 else:
                     try:
                         res = lammps.run(decks[conf], conf)
                     except RuntimeError as exc:
-                        self.log(f"  FAILED LAMMPS {conf} ranks: {exc}")
+                        self.failed(f"{name} LAMMPS {conf} ranks repeat {rep}", exc)
                         continue
                     self.record_lammps(name, rep, res, load)
 
@@ -259,7 +263,7 @@ class Bench:
         try:
             res = run_in_subprocess(job)
         except RuntimeError as exc:
-            self.log(f"  FAILED profile {name}: {exc}")
+            self.failed(f"profile {name} ({mode}, {threads}t, {precision})", exc)
             return
         others = (cpu_busy_seconds() - busy0 - res.cpu_s) / (time.perf_counter() - t0)
         prof = {"scene": name, "load_before": load, "others_cores_before": quiet,
@@ -320,7 +324,7 @@ class Bench:
         self.log(f"\nwrote {self.csv_path}, {self.out / 'summary.json'}, "
                  f"{self.out / 'report.md'}" + (f", {self.out / 'scaling.png'}"
                                                 if (self.out / "scaling.png").exists() else ""))
-        print(report(s))
+        self.log(report(s))
 
 
 def report(s: dict) -> str:
@@ -420,14 +424,30 @@ def merge(bench: Bench, folders: list[str]) -> None:
     bench.write_csv()
 
 
-def main(argv=None) -> int:
-    args = parse(argv)
-    full = args.full
+def exit_code(failures: list[str]) -> int:
+    """0 when every run was done, 3 (EXIT_RUN) when any FAILED."""
+    return EXIT_RUN if failures else EXIT_OK
+
+
+def main(args) -> int:
+    """Errors raise (ConfigError, OSError): cli.main maps them to codes. A run that fails
+    is logged and the others go on; the exit code says whether any failed."""
     bench = Bench(args)
+    try:
+        _bench(bench, args)
+    finally:
+        if bench.failures:
+            runlog.logger().error(f"{len(bench.failures)} run(s) FAILED; the results hold "
+                                  f"only the others:\n  " + "\n  ".join(bench.failures))
+    return exit_code(bench.failures)
+
+
+def _bench(bench: Bench, args) -> None:
+    full = args.full
     if args.report_from:
         merge(bench, [f for f in args.report_from.split(",") if f])
         bench.finish()
-        return 0
+        return
     if bench.lammps_skip:
         bench.log(f"LAMMPS skipped: {bench.lammps_skip}")
     paper_steps = args.steps or (300_000 if full else 30_000)
@@ -476,8 +496,4 @@ def main(argv=None) -> int:
         bench.profile(f"pile_{big}", cfg, d, "team", 2, prec)
         bench.profile(f"pile_{big}", cfg, d, "parallel", 2, prec)
     bench.finish()
-    return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

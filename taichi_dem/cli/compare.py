@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Compare a DEM pile with the q-model, the alpha-model and a synthetic photoelastic image.
 
-    python apps/compare_models.py --state out/paper/final.npz --out out/compare
-    python apps/compare_models.py --out out/compare     # runs the small DEM scene first
+    taichi-dem compare --state out/paper/final.npz --out out/compare
+    taichi-dem compare --out out/compare     # runs the small DEM scene first (or --scene)
 
 The lattices get the DEM pile's boundary conditions: walled sides, a floor, the width of the
 box in mean grain diameters and the pile height in rows (docs/MODELS.md). Writes into --out:
@@ -11,24 +11,26 @@ side), photoelastic.png (the synthetic image at full resolution), pdfs.png (forc
 global and per-depth normalisation, linear and semi-log, with the q-model mean-field curve
 4 v exp(-2 v)), bottom.png (floor profiles) and comparison.json
 (per model: tail exponent beta, weak-force fraction P(f < 0.1 <f>), fractal dimension of the
-strong network, coefficient of variation of the floor profile); the table is also printed.
+strong network, coefficient of variation of the floor profile) and run.log; the table is
+also printed. Without --state, the DEM run (--scene, --arch, --precision, --threads) goes into
+--out/dem_<scene>, in this process.
+
+Exit status: 0 done; 2 bad input (a bad or missing --state file, a bad option); 3 the DEM
+run was stopped by a run-time guard; 4 a file could not be read or written.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # run from a clone, uninstalled
+import numpy as np
 
-import numpy as np  # noqa: E402
+from ..errors import ConfigError
+from . import EXIT_OK, runlog
 
-from taichi_dem.errors import ConfigError, SimulationError  # noqa: E402
+HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
 
 STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
 MODELS = ("dem", "q_model", "alpha_model")
@@ -39,9 +41,9 @@ N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
 REQUIRED = {"pos": 2, "radius": 1, "box": 1}
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--state", help="a DEM final.npz (default: run the small scene)")
+def configure(p) -> None:
+    """compare's own options (--scene etc., for the DEM run without --state: cli.main)."""
+    p.add_argument("--state", help="a DEM final.npz (default: run --scene, small, first)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of the lattice models")
     p.add_argument("--mu", type=float, help="alpha-model friction (default: the state's mu)")
@@ -49,7 +51,6 @@ def parse(argv):
                    help="photoelastic image resolution, pixels per mean diameter")
     p.add_argument("--fringes", type=float, default=0.3,
                    help="fringe orders at the centre of a disk under the mean force")
-    return p.parse_args(argv)
 
 
 def load_dem_state(path: Path) -> dict:
@@ -77,12 +78,23 @@ def load_dem_state(path: Path) -> dict:
     return state
 
 
-def run_small_scene(out: Path) -> Path:
-    """Run ``apps/deposit.py --scene small`` into out/dem_small; returns its final.npz."""
-    target = out / "dem_small"
-    print(f"no --state: running the small DEM scene into {target}", flush=True)
-    subprocess.run([sys.executable, "apps/deposit.py", "--scene", "small", "--out",
-                    str(target)], check=True, cwd=ROOT)
+def run_dem_scene(out: Path, args) -> Path:
+    """A deposition of ``--scene`` (small by default) into out/dem_<name>, in this process
+    (as ``taichi-dem deposit`` runs it); returns its final.npz. A folder that already holds
+    one is refused: pass it as --state instead."""
+    from ..config import load_scene
+    from ..deposition import Options, deposit
+
+    cfg = load_scene(args.scene or "small")
+    target = out / f"dem_{cfg.name}"
+    if (target / "final.npz").exists():
+        raise ConfigError(f"{target} already holds a DEM run: compare it with --state "
+                          f"{target / 'final.npz'}, or remove the folder to run it again")
+    log = runlog.log_function()
+    log(f"no --state: running the {cfg.name} DEM scene into {target}")
+    deposit(cfg, target, Options(arch=args.arch, precision=args.precision,
+                                 threads=args.threads, overwrite=True,
+                                 progress=not args.quiet), log=log)
     return target / "final.npz"
 
 
@@ -267,20 +279,16 @@ def _json_value(x):
     return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
-def main(argv=None) -> int:
-    args = parse(argv)
+def main(args) -> int:
+    """Errors raise (ConfigError, SimulationError, OSError): cli.main maps them to codes."""
+    if args.state and args.scene:
+        raise ConfigError(f"--scene {args.scene!r} is for the DEM run made without --state; "
+                          f"give one of --state and --scene")
     out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        path = Path(args.state) if args.state else run_small_scene(out)
-        state = load_dem_state(path)
-        data, meta, q = gather(state, args)
-    except (ConfigError, SimulationError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except subprocess.CalledProcessError as exc:
-        print(f"error: the small DEM scene failed (exit {exc.returncode})", file=sys.stderr)
-        return 3
+    out.mkdir(parents=True, exist_ok=True)
+    path = Path(args.state) if args.state else run_dem_scene(out, args)
+    state = load_dem_state(path)
+    data, meta, q = gather(state, args)
     import imageio.v3 as iio
 
     from taichi_dem.render.photoelastic import default_stress_optic, photoelastic_image, to_rgb
@@ -304,8 +312,8 @@ def main(argv=None) -> int:
                        for key in MODELS}
     report["meta"] = {**meta, "state": str(path)}
     (out / "comparison.json").write_text(json.dumps(report, indent=2) + "\n")
-    print(table(results))
-    return 0
+    runlog.log_function()(table(results))
+    return EXIT_OK
 
 
 def table(results) -> str:
@@ -315,6 +323,3 @@ def table(results) -> str:
         lines.append(f"{LABELS[key]:<12}" + "".join(f"{results[key][k]:>19.4g}" for k in STATS))
     return "\n".join(lines)
 
-
-if __name__ == "__main__":
-    sys.exit(main())

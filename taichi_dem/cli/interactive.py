@@ -1,41 +1,40 @@
 #!/usr/bin/env python3
 """The interactive DEM window: the pile live, with its force chains, under your mouse.
 
-    python apps/interactive.py                         # the small scene, GGUI window
-    python apps/interactive.py --scene paper --arch gpu
-    python apps/interactive.py --offscreen --frames 60 --script demo.txt --screenshot shot.png
+    taichi-dem interactive                         # the small scene, GGUI window
+    taichi-dem interactive --scene paper --arch gpu
+    taichi-dem interactive --offscreen --frames 60 --script demo.txt --screenshot shot.png
 
 Keys, mouse and sliders: the on-screen help panel (h), or docs/INTERACTIVE.md. The window is
 Taichi GGUI (needs Vulkan; `mesa-vulkan-drivers` gives a software one); where Vulkan is
 missing the legacy ti.GUI window (X11 only) is used instead. With no display at all, use
---offscreen for scripted frames, or apps/deposit.py for headless movies.
+--offscreen for scripted frames, or `taichi-dem deposit` for headless movies.
+
+Exit status: 0 done; 2 bad input; 3 a run-time guard stopped the simulation; 4 no display,
+or a file (--script, --screenshot) could not be read or written.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a clone, uninstalled
+from ..config import load_scene
+from ..errors import ConfigError
+from . import EXIT_INPUT, EXIT_OK, EXIT_SYSTEM, runlog
 
-from taichi_dem.config import PRECISIONS, load_scene  # noqa: E402
-from taichi_dem.errors import ConfigError, SimulationError  # noqa: E402
+HELP = "the live window: the pile, its force chains, mouse and sliders"
 
 NO_DISPLAY = ("no display: DISPLAY (X11) and WAYLAND_DISPLAY are unset, so no window can "
               "open. For scripted frames without a display use --offscreen (with --frames, "
               "--script, --screenshot), run under a virtual display (xvfb-run -s '-screen 0 "
-              "1280x1024x24' python apps/interactive.py ...), or make headless movies with "
-              "apps/deposit.py (e.g. python apps/deposit.py --scene small --renderer ggui)")
+              "1280x1024x24' taichi-dem interactive ...), or make headless movies with "
+              "taichi-dem deposit (e.g. taichi-dem deposit --scene small --renderer ggui)")
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--scene", default="small", help="paper, small, or a scene .toml file")
-    p.add_argument("--arch", default="cpu", help="cpu or gpu (or cuda, vulkan, metal, ...)")
-    p.add_argument("--precision", default="f64", choices=PRECISIONS)
-    p.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
+def configure(p) -> None:
+    """The window's own options (--scene, --arch, --precision, --threads: cli.main)."""
     p.add_argument("--spare", type=int, default=None,
                    help="parked slots to pour into (default: max(128, N/4))")
     p.add_argument("--steps-per-frame", type=int, default=None,
@@ -52,7 +51,6 @@ def parse(argv):
     p.add_argument("--colour", default="size", choices=("size", "speed", "pressure"))
     p.add_argument("--overlay", action="store_true", help="start with the force chains on")
     p.add_argument("--out", default="out/interactive", help="folder for screenshots, movies")
-    return p.parse_args(argv)
 
 
 def has_display() -> bool:
@@ -81,49 +79,43 @@ def open_front(kind: str, ctl, res, log):
         return LegacyFront(ctl, res)
 
 
-def main(argv=None, log=print) -> int:
-    args = parse(argv)
+def main(args) -> int:
+    """Errors raise (ConfigError, SimulationError, OSError): cli.main maps them to codes."""
+    log = runlog.log_function()
     kind = "offscreen" if args.offscreen else args.window
     if kind != "offscreen" and not has_display():
-        log(f"error: {NO_DISPLAY}")
-        return 4
+        runlog.logger().error(NO_DISPLAY)
+        return EXIT_SYSTEM
     try:
         res = tuple(int(v) for v in args.size.lower().split("x"))
         if len(res) != 2 or min(res) < 200:
             raise ValueError
     except ValueError:
-        log(f"error: --size {args.size!r}: expected WxH, each at least 200 pixels")
-        return 2
-    from taichi_dem import runtime
-    from taichi_dem.interactive import Controller
-    from taichi_dem.interactive.window import read_script, run
+        runlog.logger().error(f"--size {args.size!r}: expected WxH, each at least 200 pixels")
+        return EXIT_INPUT
+    from .. import runtime
+    from ..interactive import Controller
+    from ..interactive.window import read_script, run
 
-    try:
-        script = read_script(Path(args.script).read_text()) if args.script else None
-        cfg = load_scene(args.scene)
-        rt = runtime.init(args.arch, args.precision, args.threads)
-        ctl = Controller(cfg, rt, spare=args.spare, steps_per_frame=args.steps_per_frame,
-                         out_dir=args.out)
-        ctl.colour_mode, ctl.overlay = args.colour, args.overlay
-        if args.advance > 0:
-            log(f"advancing {args.advance} steps first ...")
-            ctl.sim.run(args.advance, progress=True)
-        log(f"{cfg.name}: {ctl.n_scene} disks (+{ctl.spare} to pour), {ctl.steps_per_frame} "
-            f"steps/frame, simulation on {rt.arch}, {ctl.sim.mode} mode")
-        front = open_front(kind, ctl, res, log)
-        log(f"window: {type(front).__name__}{' (offscreen)' if kind == 'offscreen' else ''}")
-        stats = run(ctl, front, frames=args.frames, script=script, screenshot=args.screenshot)
-    except (ConfigError, SimulationError, OSError) as exc:
-        log(f"error: {exc}")
-        return 2 if isinstance(exc, (ConfigError, OSError)) else 3
+    script = read_script(Path(args.script).read_text()) if args.script else None
+    cfg = load_scene(args.scene or "small")
+    rt = runtime.init(args.arch, args.precision, args.threads)
+    ctl = Controller(cfg, rt, spare=args.spare, steps_per_frame=args.steps_per_frame,
+                     out_dir=args.out)
+    ctl.colour_mode, ctl.overlay = args.colour, args.overlay
+    if args.advance > 0:
+        log(f"advancing {args.advance} steps first ...")
+        ctl.sim.run(args.advance, progress=not args.quiet)
+    log(f"{cfg.name}: {ctl.n_scene} disks (+{ctl.spare} to pour), {ctl.steps_per_frame} "
+        f"steps/frame, simulation on {rt.arch}, {ctl.sim.mode} mode")
+    front = open_front(kind, ctl, res, log)
+    log(f"window: {type(front).__name__}{' (offscreen)' if kind == 'offscreen' else ''}")
+    stats = run(ctl, front, frames=args.frames, script=script, screenshot=args.screenshot)
     log(f"frames={stats['frames']} wall_s={stats['wall_s']:.2f} "
         f"frames_per_s={stats['frames_per_s']:.2f} steps_per_s={stats['steps_per_s']:.0f} "
         f"n={stats['n']} steps={stats['steps']}" + (f" message={stats['message']!r}"
                                                    if stats["message"] else ""))
     if args.screenshot:
         log(f"screenshot: {args.screenshot}")
-    return 0
+    return EXIT_OK
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -2,8 +2,8 @@
 """The speed-accuracy study (docs/SPEED_ACCURACY.md): stability map, speed against accuracy
 on the deposition, and what each physics switch costs and changes.
 
-    python apps/speed_accuracy.py --quick --out out/speed_accuracy_quick   # minutes, small
-    python apps/speed_accuracy.py --out out/speed_accuracy                 # the paper scene
+    taichi-dem speed-accuracy --quick --out out/speed_accuracy_quick   # minutes, small
+    taichi-dem speed-accuracy --out out/speed_accuracy                 # the paper scene
 
 Writes into --out: ``stability.csv`` (one row per integrator, precision and damping ratio:
 method, precision, zeta, dt_fail_over_dt_crit, and each contact mode's limit beside the linear
@@ -14,31 +14,34 @@ theory), ``stability_curves.csv`` (every ensemble point), ``stability_curves.png
 ``features.csv`` / ``features.png`` (the switches), ``stability.md`` and ``features.md`` (the
 two tables in Markdown), ``timing.json`` (the switches timed on the settled pile),
 ``runs.npz`` (every run's results, for ``--reanalyse``), ``summary.json`` (the key numbers)
-and ``log.txt``. Timings:
+and ``run.log``. Timings:
 process CPU time of one thread in serial mode (and wall time beside it), compile time
 excluded. ``--jobs 2`` runs two depositions at once (CPU times stay comparable; wall times do
 not). ``--replot`` redraws the charts and tables from the CSV files of an earlier run.
+
+Exit status: 0 done; 2 bad input (a non-empty --out without --overwrite, or --replot with
+no CSV file in --out to draw from); 4 a file could not be read or written.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # run from a clone, uninstalled
+from ..errors import ConfigError
+from . import EXIT_OK, runlog
+
+HELP = "the speed-accuracy study: stability map, cost against error, physics switches"
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def configure(p) -> None:
+    """The study's own options (it takes no --scene or --arch: the plan chooses them)."""
     p.add_argument("--quick", action="store_true", help="the small scene and a coarse map")
     p.add_argument("--smoke", action="store_true",
                    help="a tiny pile and a one-point map: seconds, to test the app itself")
@@ -52,7 +55,6 @@ def parse(argv):
     p.add_argument("--overwrite", action="store_true", help="write into a non-empty --out")
     p.add_argument("--replot", action="store_true",
                    help="redraw the charts from the CSV files in --out, running nothing")
-    return p.parse_args(argv)
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -206,27 +208,20 @@ def _report(res, log, k, n):
     return res
 
 
-def main(argv=None) -> int:
-    args = parse(argv)
-    from taichi_dem.study import charts
-    from taichi_dem.study.plan import plan as make_plan
+def main(args) -> int:
+    """Errors raise (ConfigError, OSError): cli.main maps them to codes."""
+    from ..study import charts
+    from ..study.plan import plan as make_plan
 
     out = Path(args.out)
     if args.replot:
         return replot(out)
     if out.exists() and any(out.iterdir()) and not (args.overwrite or args.only or
                                                     args.reanalyse):
-        print(f"--out {out}: not empty (use --overwrite)", file=sys.stderr)
-        return 2
+        raise ConfigError(f"--out {out}: not empty (use --overwrite)")
     out.mkdir(parents=True, exist_ok=True)
     plan = make_plan("smoke" if args.smoke else "quick" if args.quick else "full")
-    log_file = (out / "log.txt").open("a")
-
-    def log(msg):
-        line = f"{time.strftime('%H:%M:%S')} {msg}"
-        print(line, flush=True)
-        log_file.write(line + "\n")
-        log_file.flush()
+    log = runlog.log_function()  # the console, and run.log in --out (timestamped there)
 
     log(f"mode {plan.mode}: scene {plan.base.name}, {plan.sim_time} s simulated, "
         f"{len(plan.settings)} depositions, jobs {args.jobs}, load average "
@@ -263,7 +258,7 @@ def main(argv=None) -> int:
     summary[f"wall_s_{args.only or 'all'}"] = time.perf_counter() - start
     summary_path.write_text(json.dumps(_clean(summary), indent=1))
     log(f"done in {time.perf_counter() - start:.0f} s wall; outputs in {out}")
-    return 0
+    return EXIT_OK
 
 
 def _fmt(v, digits=3) -> str:
@@ -332,8 +327,10 @@ def replot(out: Path) -> int:
         drawn.append(charts.features([f for f in feats if f["status"] == "ok"],
                                      out / "features.png"))
         (out / "features.md").write_text(features_markdown(feats))
-    print("\n".join(str(p) for p in drawn) or f"no CSV files in {out}")
-    return 0 if drawn else 1
+    if not drawn:
+        raise ConfigError(f"--replot: no CSV files in {out} to draw from")
+    runlog.log_function()("\n".join(str(p) for p in drawn))
+    return EXIT_OK
 
 
 def _clean(v):
@@ -350,6 +347,3 @@ def _clean(v):
         return str(v)
     return f if math.isfinite(f) else None
 
-
-if __name__ == "__main__":
-    sys.exit(main())
