@@ -1,7 +1,8 @@
 """A whole deposition run with its outputs: movie, figures, final.npz, summary.json,
 checkpoints; interrupts stop cleanly and ``resume`` continues a run.
 
-``apps/deposit.py`` is the command-line face of :func:`deposit`. Order of a run:
+``taichi-dem deposit`` (taichi_dem/cli/deposit.py) is the command-line face of
+:func:`deposit`. Order of a run:
 
 1. :func:`preflight` checks everything it can before Taichi starts or any file is written:
    the options, the scene's disks (box, overlaps, masses, capacities) and dt against the

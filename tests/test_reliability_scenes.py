@@ -42,7 +42,7 @@ def write_scene(folder: Path, steps: int = 12_000, frames: int = 4, name: str = 
 
 
 def app_cmd(*args) -> list[str]:
-    return [sys.executable, str(APP), *map(str, args), "--quiet"]
+    return [sys.executable, str(APP), *map(str, args), "--no-progress"]
 
 
 def run_app(*args, timeout: float = 240) -> subprocess.CompletedProcess:

@@ -94,7 +94,7 @@ def run_dem_scene(out: Path, args) -> Path:
     log(f"no --state: running the {cfg.name} DEM scene into {target}")
     deposit(cfg, target, Options(arch=args.arch, precision=args.precision,
                                  threads=args.threads, overwrite=True,
-                                 progress=not args.quiet), log=log)
+                                 progress=not (args.quiet or args.no_progress)), log=log)
     return target / "final.npz"
 
 

@@ -52,7 +52,8 @@ def _run(args, log) -> dict:
     opts = Options(arch=args.arch, precision=args.precision, threads=args.threads,
                    renderer=args.renderer, colour_by=args.colour_by, overwrite=args.overwrite,
                    checkpoint_every=args.checkpoint_every,
-                   checkpoint_every_s=args.checkpoint_minutes * 60.0, progress=not args.quiet)
+                   checkpoint_every_s=args.checkpoint_minutes * 60.0,
+                   progress=not (args.quiet or args.no_progress))
     if args.resume:
         given = [f"--{k.replace('_', '-')}" for k in RUN_OPTIONS if getattr(args, k) is not None]
         given += ["--out"] if args.out else []

@@ -105,7 +105,7 @@ def main(args) -> int:
     ctl.colour_mode, ctl.overlay = args.colour, args.overlay
     if args.advance > 0:
         log(f"advancing {args.advance} steps first ...")
-        ctl.sim.run(args.advance, progress=not args.quiet)
+        ctl.sim.run(args.advance, progress=not (args.quiet or args.no_progress))
     log(f"{cfg.name}: {ctl.n_scene} disks (+{ctl.spare} to pour), {ctl.steps_per_frame} "
         f"steps/frame, simulation on {rt.arch}, {ctl.sim.mode} mode")
     front = open_front(kind, ctl, res, log)

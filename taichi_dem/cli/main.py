@@ -8,9 +8,10 @@ reported as such, with exit code 5, without breaking the others.
 
 Shared options come from parent parsers (``SHARED``): every subcommand gets ``-v/--verbose``,
 ``-q/--quiet`` and ``--version``; those that run a scene also get ``--scene`` and those that
-start Taichi ``--arch``, ``--precision`` and ``--threads``. ``bench`` and ``speed-accuracy``
-take neither: bench's ``--threads`` and ``--precision`` are lists of configurations to time,
-and the study chooses its own scenes. A module may redefine a shared option (its own wins).
+run Taichi in this process ``--arch``, ``--precision``, ``--threads`` and ``--no-progress``.
+``bench`` and ``speed-accuracy`` take neither: bench's ``--threads`` and ``--precision`` are
+lists of configurations to time, and the study chooses its own scenes. A module may redefine
+a shared option (its own wins).
 
 Exceptions a subcommand raises become exit codes here (``EXIT_CODES``, and the table in
 README.md): ConfigError 2, SimulationError 3, OSError 4, KeyboardInterrupt 130, anything
@@ -109,6 +110,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
     rt.add_argument("--precision", default="f64", choices=PRECISIONS,
                     help="f64 (default), mixed (f64 positions and overlaps), f32")
     rt.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
+    rt.add_argument("--no-progress", action="store_true",
+                    help="no progress line (stderr), the other messages as usual")
     return {"common": common, "scene": scene, "runtime": rt}
 
 
@@ -127,7 +130,7 @@ def build_parser(wanted: str | None = None) -> argparse.ArgumentParser:
     """The whole parser; only ``wanted``'s module is imported (its arguments)."""
     parser = argparse.ArgumentParser(
         prog=PROG, description="taichi_dem: a Taichi discrete element simulator for 2D "
-        "granular media. Each subcommand has its own --help.",
+        "granular media.\nEach subcommand has its own help: taichi-dem deposit --help.",
         epilog=_exit_table() + "\n\nrun.log: a subcommand with an output folder (--out) "
         "writes one there:\nthe command line, versions, git revision and every message.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
