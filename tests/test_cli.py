@@ -94,13 +94,21 @@ def test_bad_input_exits_2_with_one_message(capsys, tmp_path):
     assert code == 2 and "not allowed with argument" in err
 
 
-def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch):
+def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")
     assert code == EXIT_UNAVAILABLE
     assert err == ("error: subcommand ghost is not available in this build (its module "
                    "taichi_dem.cli.no_such_module is not installed)\n")
     assert _cli(capsys, "--help")[0] == 0  # the others are unaffected
+    # a module that is there but needs a package that is not
+    (tmp_path / "ghost_subcommand.py").write_text("import no_such_package_xyz\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "ghost_subcommand")
+    code, _, err = _cli(capsys, "ghost")
+    assert code == EXIT_UNAVAILABLE and err == (
+        "error: subcommand ghost is not available in this build (its module ghost_subcommand "
+        "needs 'no_such_package_xyz', which is not installed)\n")
 
 
 def test_bench_exits_3_when_a_run_failed(capsys, monkeypatch, tmp_path):

@@ -116,14 +116,21 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
 
 
 def _load(name: str):
-    """The subcommand's module, or None where this build lacks it."""
+    """The subcommand's module, or None where this build lacks it (see ``_missing``)."""
+    return None if _missing(name) else importlib.import_module(SUBCOMMANDS[name])
+
+
+def _missing(name: str) -> str | None:
+    """Why the subcommand cannot be loaded here (its module, or a package it needs, is not
+    installed), or None when it can."""
     path = SUBCOMMANDS[name]
     try:
-        return importlib.import_module(path)
+        importlib.import_module(path)
     except ModuleNotFoundError as exc:
-        if exc.name and path.startswith(exc.name):  # the module itself, not one it imports
-            return None
-        raise
+        if exc.name and path.startswith(exc.name):  # the module itself
+            return f"its module {path} is not installed"
+        return f"its module {path} needs {exc.name!r}, which is not installed"
+    return None
 
 
 def build_parser(wanted: str | None = None) -> argparse.ArgumentParser:
@@ -191,9 +198,10 @@ def run(module, args, log) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     name = _wanted(argv)
-    if name is not None and _load(name) is None:
-        print(f"error: subcommand {name} is not available in this build (its module "
-              f"{SUBCOMMANDS[name]} is not installed)", file=sys.stderr)
+    why = _missing(name) if name is not None else None
+    if why:
+        print(f"error: subcommand {name} is not available in this build ({why})",
+              file=sys.stderr)
         return EXIT_UNAVAILABLE
     parser = build_parser(name)
     args = parser.parse_args(argv)  # usage errors: exit 2, from argparse
