@@ -7,11 +7,11 @@ only to build its own parser, so ``taichi-dem --help`` imports no subcommand, an
 reported as such, with exit code 5, without breaking the others.
 
 Shared options come from parent parsers (``SHARED``): every subcommand gets ``-v/--verbose``,
-``-q/--quiet`` and ``--version``; those that run a scene also get ``--scene`` and those that
-run Taichi in this process ``--arch``, ``--precision``, ``--threads`` and ``--no-progress``.
-``bench`` and ``speed-accuracy`` take neither: bench's ``--threads`` and ``--precision`` are
-lists of configurations to time, and the study chooses its own scenes. A module may redefine
-a shared option (its own wins).
+``-q/--quiet`` and ``--version``; those that run a scene in this process (deposit,
+interactive, compare) also ``--scene`` and ``--arch``, ``--precision``, ``--threads``,
+``--no-progress``. The others take neither: bench's ``--threads`` and ``--precision`` are
+lists of configurations to time, the study chooses its own scenes, export takes its scene as
+a positional argument. A module may redefine a shared option (its own wins).
 
 Exceptions a subcommand raises become exit codes here (``EXIT_CODES``, and the table in
 README.md): ConfigError 2, SimulationError 3, OSError 4, KeyboardInterrupt 130, anything
@@ -54,7 +54,7 @@ SHARED = {
     "compare": ("scene", "runtime"),  # the DEM run made when no --state is given
     "speed-accuracy": (),
     "bench": (),
-    "export": ("scene",),
+    "export": (),  # its scene is a positional argument (export SCENE DIR)
     "import": (),
 }
 
@@ -67,8 +67,9 @@ SUMMARY = {
     "speed-accuracy": "the speed-accuracy study: stability map, cost against error, physics "
                       "switches",
     "bench": "taichi_dem against LAMMPS on the same scenes: timings, scaling, profiles",
-    "export": "export a run to other formats (taichi_dem.cli.export)",
-    "import": "import a run (taichi_dem.cli.import_run)",
+    "export": "write a scene as a LAMMPS run (deck, data, dumps of pair and wall forces) for a "
+              "cluster",
+    "import": "read a LAMMPS run of an exported scene back into final.npz, summary and figures",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "
