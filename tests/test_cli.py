@@ -111,6 +111,50 @@ def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch
         "needs 'no_such_package_xyz', which is not installed)\n")
 
 
+FAKE = """
+import errno
+from taichi_dem.errors import ConfigError, SimulationError
+HELP = "raises what it is told to"
+def configure(parser):
+    parser.add_argument("--raise", dest="what")
+    parser.add_argument("--out")
+def main(args):
+    if args.what == "config":
+        raise ConfigError("bad value")
+    if args.what == "guard":
+        raise SimulationError("NaN at step 7")
+    if args.what == "file":
+        raise OSError(errno.EACCES, "Permission denied", "/some/file")
+    if args.what == "ctrl-c":
+        raise KeyboardInterrupt
+    if args.what == "bug":
+        return 1 // 0
+    return 0
+"""
+
+
+@pytest.mark.parametrize("what, code, message", [
+    ("none", 0, ""),
+    ("config", 2, "error: bad value\n"),
+    ("guard", 3, "error: NaN at step 7\n"),
+    ("file", 4, "error: /some/file: Permission denied\n"),
+    ("ctrl-c", 130, "error: interrupted before the run could stop cleanly"),
+    ("bug", 1, "error: internal error, please report it with the traceback"),
+])
+def test_exceptions_become_exit_codes(capsys, monkeypatch, tmp_path, what, code, message):
+    (tmp_path / "fake_subcommand.py").write_text(FAKE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(main.SUBCOMMANDS, "fake", "fake_subcommand")
+    out = tmp_path / "out"
+    out.mkdir()
+    got, stdout, err = _cli(capsys, "fake", "--raise", what, "--out", out)
+    assert got == code and err.startswith(message) and stdout == ""
+    assert (err == "") == (code == 0) and "Traceback" not in err  # one line, no traceback
+    log = (out / "run.log").read_text()
+    assert f"exit code {code}" in log
+    assert ("Traceback" in log and "ZeroDivisionError" in log) == (what == "bug")
+
+
 def test_bench_exits_3_when_a_run_failed(capsys, monkeypatch, tmp_path):
     """The real bench loop on the paper scene, with the worker process replaced by one that
     fails: the failure is logged, the tables are still written, the exit code is 3."""

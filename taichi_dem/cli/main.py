@@ -191,8 +191,8 @@ def run(module, args, log) -> int:
                   "complete write left them")
         return EXIT_SIGNAL["SIGINT"]
     except Exception as exc:  # noqa: BLE001 - a bug: say so, keep the traceback in run.log
-        log.error(f"internal error, please report it: {type(exc).__name__}: {exc}",
-                  exc_info=True)
+        log.error(f"internal error, please report it with the traceback (in run.log, or on "
+                  f"the console with -v): {type(exc).__name__}: {exc}", exc_info=True)
         return EXIT_INTERNAL
 
 
