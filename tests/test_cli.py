@@ -262,6 +262,9 @@ def test_a_non_editable_install_runs_outside_the_repository(tmp_path):
                              cwd=work, env=env, timeout=60)
     assert version.returncode == 0 and version.stdout.strip() == \
         f"taichi_dem {taichi_dem.__version__}", version.stderr
+    module = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "--version"],
+                            capture_output=True, text=True, cwd=work, env=env, timeout=60)
+    assert module.returncode == 0 and module.stdout == version.stdout, module.stderr
     out = work / "X"
     done = subprocess.run([str(exe), "deposit", "--scene", "small", "--steps", "2000",
                            "--frames", "0", "--out", "X", "-q"], capture_output=True, text=True,
