@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Compare a DEM pile with the q-model, the alpha-model and a synthetic photoelastic image.
 
-    python apps/compare_models.py --state out/paper/final.npz --out out/compare
-    python apps/compare_models.py --out out/compare     # runs the small DEM scene first
+    taichi-dem compare --state out/paper/final.npz --out out/compare
+    taichi-dem compare --out out/compare     # runs the small DEM scene first (or --scene)
 
 The lattices get the DEM pile's boundary conditions: walled sides, a floor, the width of the
 box in mean grain diameters and the pile height in rows (docs/MODELS.md). Writes into --out:
@@ -14,24 +14,26 @@ global and per-depth normalisation, linear and semi-log, with the q-model mean-f
 strong network, coefficient of variation of the floor profile; each as mean +- std over the
 DEM states given and over --model-seeds lattice seeds), fractal.json and fractal.png (box
 counting and correlation dimension of the strong networks and of their null models, local
-slopes); both tables are also printed. Rules: docs/MODELS.md.
+slopes) and run.log; both tables are also printed. Rules: docs/MODELS.md. Without --state,
+the DEM runs (--scene, --arch, --precision, --threads) go into --out/dem_<scene>[_seedS], in
+this process.
+
+Exit status: 0 done; 2 bad input (a bad or missing --state file, a bad option); 3 the DEM
+run was stopped by a run-time guard; 4 a file could not be read or written.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # run from a clone, uninstalled
+import numpy as np
 
-import numpy as np  # noqa: E402
+from ..errors import ConfigError
+from . import EXIT_OK, runlog
 
-from taichi_dem.errors import ConfigError, SimulationError  # noqa: E402
+HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
 
 STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
 MODELS = ("dem", "q_model", "alpha_model")
@@ -41,12 +43,12 @@ N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
 REQUIRED = {"pos": 2, "radius": 1, "box": 1}
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def configure(p) -> None:
+    """compare's own options (--scene etc., for the DEM runs without --state: cli.main)."""
     p.add_argument("--state", nargs="+",
-                   help="DEM final.npz file(s), one per seed (default: run the small scene)")
+                   help="DEM final.npz file(s), one per seed (default: run --scene, small)")
     p.add_argument("--dem-seeds", type=int, default=1,
-                   help="without --state: small-scene runs, seeds 0 .. N-1 (default 1)")
+                   help="without --state: DEM runs of --scene, seeds 0 .. N-1 (default 1)")
     p.add_argument("--model-seeds", type=int, default=10,
                    help="lattice-model realisations, seeds --seed .. --seed + N - 1")
     p.add_argument("--null-seeds", type=int, default=5,
@@ -58,7 +60,6 @@ def parse(argv):
                    help="photoelastic image resolution, pixels per mean diameter")
     p.add_argument("--fringes", type=float, default=0.3,
                    help="fringe orders at the centre of a disk under the mean force")
-    return p.parse_args(argv)
 
 
 def load_dem_state(path: Path) -> dict:
@@ -86,13 +87,24 @@ def load_dem_state(path: Path) -> dict:
     return state
 
 
-def run_small_scene(out: Path, seed: int = 0) -> Path:
-    """Run ``apps/deposit.py --scene small --seed S`` into out/dem_small (seed 0) or
-    out/dem_small_seedS; returns its final.npz."""
-    target = out / ("dem_small" if seed == 0 else f"dem_small_seed{seed}")
-    print(f"no --state: running the small DEM scene into {target}", flush=True)
-    subprocess.run([sys.executable, "apps/deposit.py", "--scene", "small", "--seed",
-                    str(seed), "--frames", "0", "--out", str(target)], check=True, cwd=ROOT)
+def run_dem_scene(out: Path, args, seed: int = 0) -> Path:
+    """A deposition of ``--scene`` (small by default) at ``seed`` into out/dem_<name> (seed 0)
+    or out/dem_<name>_seedS, in this process (as ``taichi-dem deposit`` runs it); returns its
+    final.npz. A folder that already holds one is refused: pass it as --state instead."""
+    from ..config import load_scene
+    from ..deposition import Options, deposit
+
+    cfg = load_scene(args.scene or "small")
+    cfg = cfg.replace(run={"seed": seed, "frames": 0})
+    target = out / (f"dem_{cfg.name}" if seed == 0 else f"dem_{cfg.name}_seed{seed}")
+    if (target / "final.npz").exists():
+        raise ConfigError(f"{target} already holds a DEM run: compare it with --state "
+                          f"{target / 'final.npz'}, or remove the folder to run it again")
+    log = runlog.log_function()
+    log(f"no --state: running the {cfg.name} DEM scene (seed {seed}) into {target}")
+    deposit(cfg, target, Options(arch=args.arch, precision=args.precision,
+                                 threads=args.threads, overwrite=True,
+                                 progress=not (args.quiet or args.no_progress)), log=log)
     return target / "final.npz"
 
 
@@ -252,22 +264,18 @@ def _json_value(x):
     return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
-def main(argv=None) -> int:
-    args = parse(argv)
+def main(args) -> int:
+    """Errors raise (ConfigError, SimulationError, OSError): cli.main maps them to codes."""
+    if args.state and args.scene:
+        raise ConfigError(f"--scene {args.scene!r} is for the DEM run made without --state; "
+                          f"give one of --state and --scene")
     out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        paths = ([Path(p) for p in args.state] if args.state else
-                 [run_small_scene(out, k) for k in range(max(1, args.dem_seeds))])
-        states = [load_dem_state(p) for p in paths]
-        path, state = paths[0], states[0]  # the figures show the first realisation
-        data, meta, q = gather(state, args)
-    except (ConfigError, SimulationError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except subprocess.CalledProcessError as exc:
-        print(f"error: the small DEM scene failed (exit {exc.returncode})", file=sys.stderr)
-        return 3
+    out.mkdir(parents=True, exist_ok=True)
+    paths = ([Path(p) for p in args.state] if args.state else
+             [run_dem_scene(out, args, k) for k in range(max(1, args.dem_seeds))])
+    states = [load_dem_state(p) for p in paths]
+    path, state = paths[0], states[0]  # the figures show the first realisation
+    data, meta, q = gather(state, args)
     import imageio.v3 as iio
 
     from taichi_dem.render.photoelastic import default_stress_optic, photoelastic_image, to_rgb
@@ -322,13 +330,14 @@ def main(argv=None) -> int:
     report["meta"] = {**meta, "state": str(path), "states": [str(p) for p in paths],
                       "model_seeds": list(range(args.seed, args.seed + max(1, args.model_seeds)))}
     (out / "comparison.json").write_text(json.dumps(json_ready(report), indent=2) + "\n")
-    print(table(summary))
-    print(table(summary, EXTRA_STATS))
+    log = runlog.log_function()
+    log(table(summary))
+    log(table(summary, EXTRA_STATS))
     for key, ts in report["dem_vs_model_t"].items():
-        print(f"|DEM - {LABELS[key]}| / combined standard error: "
-              + ", ".join(f"{k} {t:.1f}" for k, t in ts.items()))
-    print(format_fractal_table(fractal, LABELS))
-    return 0
+        log(f"|DEM - {LABELS[key]}| / combined standard error: "
+            + ", ".join(f"{k} {t:.1f}" for k, t in ts.items()))
+    log(format_fractal_table(fractal, LABELS))
+    return EXIT_OK
 
 
 def table(summary, keys=STATS) -> str:
@@ -336,6 +345,3 @@ def table(summary, keys=STATS) -> str:
 
     return format_table(summary, LABELS, keys)
 
-
-if __name__ == "__main__":
-    sys.exit(main())
