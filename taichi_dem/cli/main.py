@@ -45,6 +45,8 @@ SUBCOMMANDS = {
     "bench": "taichi_dem.cli.bench",
     "export": "taichi_dem.cli.export",
     "import": "taichi_dem.cli.import_run",
+    "stress": "taichi_dem.cli.stress",
+    "janssen": "taichi_dem.cli.janssen",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -56,6 +58,8 @@ SHARED = {
     "bench": (),
     "export": (),  # its scene is a positional argument (export SCENE DIR)
     "import": (),
+    "stress": (),
+    "janssen": (),  # its scene and precision come from the checkpoint it continues
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -70,6 +74,9 @@ SUMMARY = {
     "export": "write a scene as a LAMMPS run (deck, data, dumps of pair and wall forces) for a "
               "cluster",
     "import": "read a LAMMPS run of an exported scene back into final.npz, summary and figures",
+    "stress": "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)",
+    "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
+               "law",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "
@@ -101,7 +108,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
     common.add_argument("--version", action="version", version=_version())
     scene = argparse.ArgumentParser(add_help=False)
     scene.add_argument("--scene", default=None,
-                       help="paper, small (the default), or a scene .toml file")
+                       help="paper, small (the default), frictionless, column, or a scene "
+                            ".toml file")
     rt = argparse.ArgumentParser(add_help=False)
     from ..config import PRECISIONS
 
