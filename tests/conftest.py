@@ -1,11 +1,19 @@
 """Taichi on the CPU backend, initialised and reset around every test (fields made before a
 ti.reset fail after it, so each test builds its own state)."""
 
+import os
+
 import matplotlib
 import pytest
 import taichi as ti
 
 matplotlib.use("Agg")
+
+# Taichi's kernel cache holds 100 MB by default and, once over it, drops the least recently
+# used quarter at every ti.reset(). The suite compiles some 2,500 kernel variants (about
+# 130 MB), so under the default it recompiles what it dropped, warm or cold. The apps the
+# tests start as subprocesses inherit the setting.
+os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(2 << 30))
 
 
 @pytest.fixture
