@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 # used quarter at every ti.reset(). The suite compiles some 2,500 kernel variants (about
 # 130 MB), so under the default it recompiles what it dropped, warm or cold. The apps the
 # tests start as subprocesses inherit the setting.
-os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(2 << 30))
+os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(1 << 30))
 
 
 @pytest.fixture
