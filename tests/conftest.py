@@ -14,6 +14,12 @@ matplotlib.use("Agg")
 # 130 MB), so under the default it recompiles what it dropped, warm or cold. The apps the
 # tests start as subprocesses inherit the setting.
 os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(1 << 30))
+# The tests compile without Taichi's advanced IR optimisation, which takes about 40 % of the
+# compile time, and compiling is most of a cold run. It changes the arithmetic at round-off
+# level only, below every tolerance of the physics tests; the bit-exact comparisons with the
+# stored end states (tests/exact.py, tests/golden.py) compile as production runs do
+# (tests.helpers.production_compile).
+os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 
 
 @pytest.fixture

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .helpers import production_compile
+
 EXACT = Path(__file__).resolve().parents[1] / "assets" / "exact_serial.npz"
 KEYS = ("pos", "vel", "omega", "contact_force", "wall_force")
 SMALL = {"n_columns": 10, "n_rows": 12}
@@ -49,7 +51,8 @@ def run(name: str) -> dict:
     from taichi_dem.simulation import Simulation
 
     precision, changes, steps, orifice = variants()[name]
-    rt = runtime.init("cpu", precision, threads=2)
+    with production_compile():
+        rt = runtime.init("cpu", precision, threads=2)
     try:
         cfg = config.preset("paper").replace(**changes).replace(numerics={"mode": "serial"})
         sim = Simulation(cfg, rt)

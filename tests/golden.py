@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .helpers import production_compile
+
 GOLDEN = Path(__file__).resolve().parents[1] / "assets" / "golden_deposition.npz"
 STEPS = 6_000
 KEYS = ("pos", "vel", "omega", "contact_i", "contact_j", "contact_force")
@@ -37,7 +39,8 @@ def run(mode: str = "serial", threads: int = 2, **material) -> dict:
     from taichi_dem import runtime
     from taichi_dem.simulation import Simulation
 
-    rt = runtime.init("cpu", "f64", threads=threads)
+    with production_compile():
+        rt = runtime.init("cpu", "f64", threads=threads)
     try:
         cfg = golden_config(**material).replace(numerics={"mode": mode})
         sim = Simulation(cfg, rt)

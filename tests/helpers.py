@@ -1,5 +1,8 @@
 """Small scenes built directly from arrays, for the physics tests."""
 
+import contextlib
+import os
+
 import numpy as np
 
 from taichi_dem import config
@@ -30,3 +33,18 @@ def in_contact_pair(sim) -> bool:
     p = sim.state.pos.to_numpy()
     r = sim.props.radius.to_numpy()
     return bool(np.linalg.norm(p[1] - p[0]) < r[0] + r[1])
+
+
+@contextlib.contextmanager
+def production_compile():
+    """``ti.init`` inside this compiles as production runs do (Taichi's advanced IR
+    optimisation on: tests/conftest.py turns it off for speed), for the bit-exact tests."""
+    key, old = "TI_ADVANCED_OPTIMIZATION", os.environ.get("TI_ADVANCED_OPTIMIZATION")
+    os.environ[key] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = old
