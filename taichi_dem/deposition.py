@@ -15,6 +15,7 @@ checkpoints; interrupts stop cleanly and ``resume`` continues a run.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import json
 import math
@@ -116,6 +117,7 @@ class _StopOnSignal:
     def __init__(self, sim, log):
         self.sim, self.log, self.count, self.previous = sim, log, 0, {}
         self.name: str | None = None  # the first signal's name
+        self.pending: collections.deque[str] = collections.deque()
 
     def __enter__(self):
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -131,14 +133,24 @@ class _StopOnSignal:
         self.sim.stop_requested = True
         name = signal.Signals(signum).name
         self.name = self.name or name
+        # Noted, not logged: a signal that comes while the log is writing would re-enter its
+        # stream (RuntimeError: reentrant call). flush() logs it from the run's own flow.
         if self.count == 1:
-            self.log(f"\n{name}: stopping at the end of this chunk, then writing a checkpoint")
+            self.pending.append(f"\n{name}: stopping at the end of this chunk, then writing a "
+                                f"checkpoint")
         elif self.count == 2:
-            self.log(f"\n{name} again: already stopping, please wait (a third one stops at once)")
+            self.pending.append(f"\n{name} again: already stopping, please wait (a third one "
+                                f"stops at once)")
         else:
             raise KeyboardInterrupt(f"{name} received three times")
 
+    def flush(self) -> None:
+        """Log the messages of the signals that came since the last call."""
+        while self.pending:
+            self.log(self.pending.popleft())
+
     def __exit__(self, *exc):
+        self.flush()
         for sig, handler in self.previous.items():
             signal.signal(sig, handler)
 
@@ -283,6 +295,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                 movie.append(render(st.pos.to_numpy(), st.vel.to_numpy(), s.time))
 
         def on_chunk(s):
+            stop.flush()
             if stop.requested:  # a signal that came before run() started reset its flag
                 s.stop_requested = True
             if frame_every and s.step % frame_every == 0:
@@ -310,6 +323,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                 result = sim.run(cfg.run.steps - sim.step, callback=on_chunk,
                                  callback_every=callback_every,
                                  progress=opts.progress)
+            stop.flush()
         except SimulationError as exc:
             error = exc
         except BaseException:

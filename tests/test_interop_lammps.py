@@ -25,6 +25,8 @@ from taichi_dem.interop import lammps_layout as layout
 from taichi_dem.interop.lammps_dump import read_frame
 from taichi_dem.scene import initial_disks, read_particle_file
 
+from .helpers import production_compile
+
 ROOT = Path(__file__).resolve().parents[1]
 LMP_MISSING = bench.skip_reason()
 needs_lmp = pytest.mark.skipif(LMP_MISSING is not None, reason=str(LMP_MISSING))
@@ -54,14 +56,17 @@ def lammps_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ours():
-    """taichi_dem's run of the same scene (the shape of the small preset: no new kernels)."""
+    """taichi_dem's run of the same scene, compiled as production runs are (the suite's
+    faster compile changes round-off, and so the chaotic pile: its packing fraction moved
+    from 0.8121 to 0.8155 against LAMMPS's 0.8070, past the 1 % of the issue)."""
     import taichi as ti
 
     from taichi_dem import runtime
     from taichi_dem.analysis import summarise
     from taichi_dem.simulation import Simulation
 
-    rt = runtime.init("cpu", "f64", threads=2)
+    with production_compile():
+        rt = runtime.init("cpu", "f64", threads=2)
     try:
         sim = Simulation(config.preset("small"), rt)
         sim.advance(STEPS)
@@ -85,6 +90,8 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
     # Two chaotic piles from the same start and the same law (the export's damping is exact
     # per type pair and wall): compare statistics (docs/RELIABILITY.md, section 5).
     assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
+    # Packing fraction: 0.8070 (LAMMPS) against 0.8121 (taichi_dem), 0.6 % apart; the seeds
+    # of taichi_dem's own runs spread it by about 0.8 % (0.8121, 0.8058), so 1 % is tight.
     assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
     # The floor's share of the weight, measured (README, "Moving a run to LAMMPS"): LAMMPS
     # 0.9784 / taichi_dem 0.9848 here (seed 0), 0.9802 / 0.9797 (seed 1), 0.9934 / 1.0045

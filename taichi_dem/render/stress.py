@@ -103,7 +103,8 @@ def save_janssen(m: janssen_mod.ColumnMeasurement, path, title: str = "") -> Pat
     if math.isfinite(m.fit.k):
         ax.plot(janssen_mod.janssen_sigma(zz, m.fit.k, rho_g, m.width, m.mu_w), zz, "tab:red",
                 lw=2, label=f"Janssen fit: K = {m.fit.k:.3f} (μ_w = {m.mu_w:g})")
-        ax.axvline(m.fit.saturation, color="tab:red", ls=":", lw=1)
+        ax.axvline(m.fit.saturation, color="tab:red", ls=":", lw=1,
+                   label="saturation ρ_b g W / (2 μ K) of the fit")
     if math.isfinite(m.fit_mobilised.k) and abs(m.mobilised - m.mu_w) > 1e-3 * m.mu_w:
         ax.plot(janssen_mod.janssen_sigma(zz, m.fit_mobilised.k, rho_g, m.width, m.mobilised),
                 zz, "tab:blue", lw=1.2, ls="-.",
