@@ -392,16 +392,6 @@ def _last_good(ck_path: Path, last_ck: dict) -> str:
     return "no checkpoint was written before the failure"
 
 
-def _jsonable(x):
-    """Plain Python numbers for JSON; NaN and infinities become null."""
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
 
 def _summary(sim, snap, result, wall) -> dict:
     from .analysis import summarise
@@ -431,4 +421,4 @@ def _summary(sim, snap, result, wall) -> dict:
         "dt_over_dt_stable": sim.cfg.run.dt / sim.stable.dt,
     }
     out.update(stats)
-    return {key: _jsonable(value) for key, value in out.items()}
+    return {key: io.jsonable(value) for key, value in out.items()}

@@ -9,6 +9,7 @@ and a file of another format, or of a newer format version, is refused with Conf
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -253,3 +254,19 @@ def disks_of_checkpoint(ck: dict[str, np.ndarray]):
     return Disks(ck["pos"].astype(np.float64), ck["vel"].astype(np.float64),
                  ck["omega"].astype(np.float64), ck["radius"].astype(np.float64),
                  tuple(float(b) for b in ck["box"]))
+
+
+def jsonable(obj):
+    """obj for ``json.dumps``: NumPy scalars as Python numbers, NaN and infinities as null (JSON
+    has neither), dicts, lists and tuples converted throughout."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj

@@ -30,6 +30,7 @@ from taichi_dem.analysis.network import (
     _SAMPLES_PER_MIN_BOX,
     _count_boxes,
     sample_segments,
+    segment_ends,
     strong_network,
 )
 
@@ -94,16 +95,6 @@ def window_slopes(sizes, values, width: int = 3, sign: float = 1.0):
     return np.exp(xm[:, 0]), sign * slope
 
 
-def _segments(p0, p1):
-    p0 = np.asarray(p0, dtype=float).reshape(-1, 2)
-    p1 = np.asarray(p1, dtype=float).reshape(-1, 2)
-    if p0.shape != p1.shape:
-        raise ValueError(f"p0 and p1 must have the same shape; got {p0.shape} and {p1.shape}")
-    if len(p0) == 0:
-        raise ValueError("a dimension needs at least one segment; got none")
-    return p0, p1
-
-
 def _check_range(lo, hi, n):
     if not 0 < lo < hi:
         raise ValueError(f"the fit range needs 0 < smallest < largest size; got {lo}, {hi}")
@@ -119,7 +110,7 @@ def box_counting(p0, p1, min_box: float, max_box: float | None = None,
     the lower-left corner of the segments' bounding box, sampling every min_box / 16);
     ``max_box`` defaults to a quarter of the larger side of that box, as there.
     """
-    p0, p1 = _segments(p0, p1)
+    p0, p1 = segment_ends(p0, p1)
     both = np.concatenate([p0, p1])
     origin = both.min(axis=0)
     span = both.max(axis=0) - origin
@@ -157,7 +148,7 @@ def correlation_dimension(p0, p1, r_min: float, r_max: float | None = None,
     defaults to a quarter of the smaller such side. Raises ValueError when no point is that
     far inside.
     """
-    p0, p1 = _segments(p0, p1)
+    p0, p1 = segment_ends(p0, p1)
     points, weight = _length_sample(p0, p1, r_min / _POINTS_PER_MIN_RADIUS)
     lo, hi = points.min(axis=0), points.max(axis=0)
     span = hi - lo
@@ -219,7 +210,7 @@ def null_networks(p0, p1, f, n_seeds: int = 10, seed: int = 0):
     "random" (:func:`random_segments` with the real strong segments' lengths, in the
     bounding box of the whole network); seeds seed, seed + 1, ... are reproducible.
     """
-    p0, p1 = _segments(p0, p1)
+    p0, p1 = segment_ends(p0, p1)
     s0, s1, _ = strong_network(p0, p1, f)
     lengths = np.linalg.norm(s1 - s0, axis=1)
     both = np.concatenate([p0, p1])

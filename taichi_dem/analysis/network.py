@@ -124,12 +124,7 @@ def box_counting_dimension(
     one grain diameter up, since below it every segment is a plain line of dimension 1), and
     ``r2`` says how straight log N(s) is over it.
     """
-    p0 = np.asarray(p0, dtype=float).reshape(-1, 2)
-    p1 = np.asarray(p1, dtype=float).reshape(-1, 2)
-    if p0.shape != p1.shape:
-        raise ValueError(f"p0 and p1 must have the same shape; got {p0.shape} and {p1.shape}")
-    if len(p0) == 0:
-        raise ValueError("box counting needs at least one segment; got none")
+    p0, p1 = segment_ends(p0, p1, "box counting")
     both = np.concatenate([p0, p1])
     origin = both.min(axis=0)
     span = both.max(axis=0) - origin
@@ -162,3 +157,14 @@ def box_counting_dimension(
         fit_lo=float(min_box),
         fit_hi=float(fit_hi),
     )
+
+
+def segment_ends(p0, p1, what: str = "a dimension"):
+    """The two (M, 2) end-point arrays of M segments, checked: the same shape, M >= 1."""
+    p0 = np.asarray(p0, dtype=float).reshape(-1, 2)
+    p1 = np.asarray(p1, dtype=float).reshape(-1, 2)
+    if p0.shape != p1.shape:
+        raise ValueError(f"p0 and p1 must have the same shape; got {p0.shape} and {p1.shape}")
+    if len(p0) == 0:
+        raise ValueError(f"{what} needs at least one segment; got none")
+    return p0, p1

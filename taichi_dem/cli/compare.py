@@ -25,12 +25,12 @@ run was stopped by a run-time guard; 4 a file could not be read or written.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..io import jsonable
 from . import EXIT_OK, runlog
 
 HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
@@ -260,9 +260,6 @@ def figure_bottom(path, data):
     fig.savefig(path, dpi=110)
 
 
-def _json_value(x):
-    return None if isinstance(x, float) and not math.isfinite(x) else x
-
 
 def main(args) -> int:
     """Errors raise (ConfigError, SimulationError, OSError): cli.main maps them to codes."""
@@ -287,7 +284,6 @@ def main(args) -> int:
         ensemble,
         format_fractal_table,
         fractal_rows,
-        json_ready,
         significance,
     )
 
@@ -309,7 +305,7 @@ def main(args) -> int:
     summary = {key: ensemble(rows[key], STATS + EXTRA_STATS) for key in MODELS}
     fractal = {key: fractal_rows(data[key][2], d, n_null_seeds=args.null_seeds)
                for key in MODELS}
-    (out / "fractal.json").write_text(json.dumps(json_ready(fractal), indent=1) + "\n")
+    (out / "fractal.json").write_text(json.dumps(jsonable(fractal), indent=1) + "\n")
     save_local_slopes(out / "fractal.png", fractal, LABELS, COLOURS, d)
     image = photoelastic_image(state, pixel_size=d / args.pixels_per_grain,
                                stress_optic=default_stress_optic(state, args.fringes),
@@ -320,16 +316,16 @@ def main(args) -> int:
     figure_networks(out / "networks.png", state, data, image, extent)
     figure_pdfs(out / "pdfs.png", data, q)
     figure_bottom(out / "bottom.png", data)
-    report = {key: {k: _json_value(summary[key][k]["mean"]) for k in STATS} for key in MODELS}
+    report = {key: {k: jsonable(summary[key][k]["mean"]) for k in STATS} for key in MODELS}
     report["uncertainty"] = summary
     report["dem_vs_model_t"] = significance(summary, STATS + EXTRA_STATS)
-    report["per_realisation"] = {key: [{k: _json_value(v) for k, v in r.items()}
+    report["per_realisation"] = {key: [{k: jsonable(v) for k, v in r.items()}
                                        for r in rows[key]] for key in MODELS}
-    report["extra"] = {key: {k: _json_value(v) for k, v in extras[key].items()}
+    report["extra"] = {key: {k: jsonable(v) for k, v in extras[key].items()}
                        for key in MODELS}
     report["meta"] = {**meta, "state": str(path), "states": [str(p) for p in paths],
                       "model_seeds": list(range(args.seed, args.seed + max(1, args.model_seeds)))}
-    (out / "comparison.json").write_text(json.dumps(json_ready(report), indent=2) + "\n")
+    (out / "comparison.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     log = runlog.log_function()
     log(table(summary))
     log(table(summary, EXTRA_STATS))

@@ -18,7 +18,6 @@ missing file, frame or column is a ConfigError naming it.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -179,22 +178,13 @@ def read_run(folder: str | Path, step: int | None = None) -> tuple[dict, SceneCo
     return state, cfg
 
 
-def _jsonable(x):
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
 
 def import_run(folder: str | Path, out: str | Path, step: int | None = None,
                figures: bool = True) -> dict:
     """Write ``final.npz``, ``summary.json`` and (``figures``) force_chains.png,
     force_pdf.png and bottom_forces.png into ``out``; returns the summary."""
     from ..analysis.summary import summarise
-    from ..io import atomic_write_text, save_state
+    from ..io import atomic_write_text, jsonable, save_state
 
     state, cfg = read_run(folder, step)
     out = Path(out)
@@ -205,7 +195,7 @@ def import_run(folder: str | Path, out: str | Path, step: int | None = None,
                "n_particles": len(state["radius"]), "steps": int(state["step"]),
                "dt": cfg.run.dt, "sim_time": float(state["time"]),
                "translational_kinetic_energy": ke, **summarise(state)}
-    summary = {k: _jsonable(v) for k, v in summary.items()}
+    summary = jsonable(summary)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     if figures:
         from ..render import figures as fig

@@ -103,16 +103,6 @@ def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
     return main, extra
 
 
-def json_ready(obj):
-    """obj with every non-finite float replaced by None (JSON has no NaN), recursively."""
-    if isinstance(obj, dict):
-        return {k: json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_ready(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
 
 def spread(values) -> dict:
     """mean, std (ddof 1; NaN for one value), sem = std / sqrt(n) and n of the finite values."""
