@@ -445,18 +445,18 @@ def parse_log(log: str, ranks: int, wall: float, cpu: float, folder: Path) -> La
 
 
 def read_dump(path: str | Path) -> dict[str, np.ndarray]:
-    """A ``write_dump ... custom id type x y vx vy omegaz radius mass`` file, sorted by id."""
-    path = Path(path)
-    lines = path.read_text().splitlines()
-    start = next(k for k, ln in enumerate(lines) if ln.startswith("ITEM: ATOMS"))
-    cols = lines[start].split()[2:]
-    table = np.loadtxt(lines[start + 1:], ndmin=2)
-    table = table[np.argsort(table[:, cols.index("id")])]
-    get = {c: table[:, k] for k, c in enumerate(cols)}
+    """A ``write_dump ... custom id type x y vx vy omegaz radius mass`` file, sorted by id
+    (read by the import's parser, :func:`taichi_dem.interop.lammps_dump.read_frame`)."""
+    from ..interop.lammps_dump import read_frame
+
+    frame = read_frame(path)
+    get = {c: frame.column(c, "the benchmark's final state")
+           for c in ("id", "x", "y", "vx", "vy", "omegaz", "radius", "mass")}
+    order = np.argsort(get["id"])
     return {
-        "pos": np.column_stack([get["x"], get["y"]]),
-        "vel": np.column_stack([get["vx"], get["vy"]]),
-        "omega": get["omegaz"],
-        "radius": get["radius"],
-        "mass": get["mass"],
+        "pos": np.column_stack([get["x"], get["y"]])[order],
+        "vel": np.column_stack([get["vx"], get["vy"]])[order],
+        "omega": get["omegaz"][order],
+        "radius": get["radius"][order],
+        "mass": get["mass"][order],
     }

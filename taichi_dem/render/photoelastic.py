@@ -75,14 +75,13 @@ def disk_loads(state, include_walls: bool = True):
 
 
 def mean_stress(state, include_walls: bool = True) -> np.ndarray:
-    """Per-disk mean stress (1 / (pi R^2)) sum_k sym(r_k (x) F_k), (N, 2, 2), N/m."""
-    pos = np.asarray(state["pos"], dtype=float).reshape(-1, 2)
-    radius = np.asarray(state["radius"], dtype=float)
-    points, forces, valid = disk_loads(state, include_walls)
-    r = (points - pos[:, None, :]) * valid[..., None]
-    sigma = np.einsum("nki,nkj->nij", r, forces)
-    sigma = 0.5 * (sigma + np.swapaxes(sigma, 1, 2))
-    return sigma / (np.pi * radius**2)[:, None, None]
+    """Per-disk mean stress (1 / (pi R^2)) sum_k sym(r_k (x) F_k), (N, 2, 2), N/m, tension
+    positive as in the Flamant field: the Love-Weber stress of
+    :func:`taichi_dem.analysis.stress.love_weber` over the disk's own area, symmetrised."""
+    from taichi_dem.analysis.stress import love_weber
+
+    sigma = -love_weber(state, area="disk", include_walls=include_walls)
+    return 0.5 * (sigma + np.swapaxes(sigma, 1, 2))
 
 
 def flamant_stress(x: np.ndarray, centre: np.ndarray, radius: np.ndarray, points: np.ndarray,
