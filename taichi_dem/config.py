@@ -29,6 +29,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 INTEGRATORS = ("verlet", "euler", "pverlet", "gear5")
+LAWS = ("linear", "hertz_mindlin")
+ROLLING_MODELS = ("none", "epsd")
 MASS_MODELS = ("sphere", "disc")
 PRECISIONS = ("f64", "mixed", "f32")
 
@@ -93,7 +95,8 @@ def _in_range(key, value, lo, hi, *, lo_open=False, hi_open=False, unit=""):
 
 def _choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
     if not isinstance(value, str) or value not in choices:
-        hint = difflib.get_close_matches(str(value), choices, n=1)
+        hint = (difflib.get_close_matches(str(value), choices, n=1)
+                or [c for c in choices if str(value) and c.startswith(str(value))][:1])
         _fail(key, value, f"must be one of {', '.join(choices)}",
               f"did you mean {hint[0]!r}?" if hint else "")
 
@@ -129,6 +132,18 @@ class Material:
     mass_model: str = "sphere"  # "sphere": m = 4/3 pi rho R^3, I = 2/5 m R^2; "disc": rho pi R^2 h
     thickness: float = 0.016  # disc thickness h for mass_model = "disc", m
     clamp_normal: bool = True  # f_n >= 0: dry grains do not pull (docs/MODEL.md, 8.6)
+    # The normal and tangential law (docs/MODEL.md, section 3.7): "linear" takes k_n, k_t,
+    # k_wall, zeta_n, zeta_t; "hertz_mindlin" takes youngs_modulus, poisson_ratio and
+    # restitution instead (walls of the disks' material), and ignores those five.
+    law: str = "linear"
+    youngs_modulus: float = 0.0  # E, Pa (hertz_mindlin only)
+    poisson_ratio: float = 0.0  # nu (hertz_mindlin only), in [0, 0.5)
+    restitution: float = 0.0  # normal restitution e (hertz_mindlin only), in (0, 1]
+    # Rolling resistance (docs/MODEL.md, section 3.8): "epsd", an elastic-plastic spring with
+    # a dashpot, torque capped at mu_roll R* f_n, pairs and walls alike.
+    rolling: str = "none"
+    mu_roll: float = 0.0  # rolling friction coefficient (epsd only), >= 0
+    zeta_roll: float = 0.3  # damping ratio of the rolling spring (epsd only), in [0, 1)
 
     def __post_init__(self):
         for key in ("density", "k_n", "k_t", "k_wall", "thickness"):
@@ -143,10 +158,48 @@ class Material:
         _choice("material.mass_model", self.mass_model, MASS_MODELS)
         if not isinstance(self.clamp_normal, bool):
             _fail("material.clamp_normal", self.clamp_normal, "must be true or false")
+        self._check_law()
+        self._check_rolling()
+
+    def _check_law(self) -> None:
+        _choice("material.law", self.law, LAWS)
+        hertz = ("youngs_modulus", "poisson_ratio", "restitution")
+        for key in hertz:
+            _check_number(f"material.{key}", getattr(self, key))
+        if self.law == "linear":
+            for key in hertz:
+                if getattr(self, key) != 0.0:
+                    _fail(f"material.{key}", getattr(self, key),
+                          'is read only with material.law = "hertz_mindlin"',
+                          "the linear law takes k_n, k_t, k_wall, zeta_n and zeta_t; remove "
+                          f"{key} or set law = \"hertz_mindlin\"")
+            return
+        _positive("material.youngs_modulus", self.youngs_modulus, "Pa")
+        _in_range("material.poisson_ratio", self.poisson_ratio, 0.0, 0.5, hi_open=True)
+        _in_range("material.restitution", self.restitution, 0.0, 1.0, lo_open=True,
+                  unit="(1: elastic)")
+
+    def _check_rolling(self) -> None:
+        _choice("material.rolling", self.rolling, ROLLING_MODELS)
+        _check_number("material.mu_roll", self.mu_roll)
+        if self.mu_roll < 0:
+            _fail("material.mu_roll", self.mu_roll, "must be >= 0")
+        _in_range("material.zeta_roll", self.zeta_roll, 0.0, 1.0, hi_open=True,
+                  unit="(a damping ratio)")
+        if self.rolling == "none" and self.mu_roll != 0.0:
+            _fail("material.mu_roll", self.mu_roll, 'is read only with material.rolling = '
+                  '"epsd"', 'set rolling = "epsd" to resist rolling, or remove mu_roll')
 
     @property
-    def restitution(self) -> float:
-        """Normal restitution of the unclamped linear dashpot for this zeta_n."""
+    def hertz(self) -> bool:
+        return self.law == "hertz_mindlin"
+
+    def normal_restitution(self) -> float:
+        """The normal restitution: ``restitution`` under Hertz-Mindlin (Tsuji's damping keeps
+        it independent of the impact speed), that of the unclamped linear dashpot for this
+        zeta_n under the linear law."""
+        if self.hertz:
+            return self.restitution
         return restitution_from_damping_ratio(self.zeta_n)
 
 
@@ -374,6 +427,9 @@ def _check_cross(cfg: SceneConfig) -> None:
             _fail(f"material.{key}", rate,
                   f"{key} * run.dt = {rate * dt:.3g} must be < 1 (a global damping faster than "
                   f"one time step reverses the velocities)", f"lower {key} or run.dt")
+    if cfg.material.rolling != "none" and not cfg.model.rotation:
+        _fail("material.rolling", cfg.material.rolling, "needs model.rotation = true (the "
+              "rolling torque acts on the spins)", 'set rolling = "none" or rotation = true')
     p, slots = cfg.packing, cfg.numerics.contact_slots
     if not p.particle_file:
         n = p.n_columns * p.n_rows

@@ -52,16 +52,60 @@ def tangential_force(xi_old, v_t, n, f_n, k_t, b_t, mu, dt):
     return f_t, xi
 
 
+@ti.func
+def hertz_mindlin(delta, r_star, sqrt_m_eff, p):
+    """(k_n, b_n, k_t, b_t) of a Hertz-Mindlin contact at overlap ``delta`` (docs/MODEL.md,
+    section 3.7), to go through :func:`contact_force` as the linear law's constants do.
+
+    With a = sqrt(R* delta): f_n = k_n delta, k_n = (4/3) E* a (Hertz); the tangential
+    stiffness k_t = 8 G* a (Mindlin, no slip); Tsuji's dashpots b = hz_c sqrt(S m*) with the
+    normal contact stiffness S_n = d f_n / d delta = 2 E* a = 1.5 k_n and S_t = k_t. b grows
+    as delta^(1/4), which keeps the restitution independent of the impact speed.
+    ``p``: the kernels' parameters (hz_kn = 4/3 E*, hz_kt = 8 G*, hz_c)."""
+    a = ti.sqrt(r_star * delta)
+    k_n = p.hz_kn * a
+    k_t = p.hz_kt * a
+    return k_n, p.hz_c * ti.sqrt(1.5 * k_n) * sqrt_m_eff, k_t, p.hz_c * ti.sqrt(k_t) * sqrt_m_eff
+
+
+@ti.func
+def rolling_torque(m_old, w_rel, f_n, k_n, r_star, inertia_roll, p):
+    """Elastic-plastic spring-dashpot rolling resistance (docs/MODEL.md, section 3.8; the
+    EPSD model of Ai, Chen, Rotter & Ooi, Powder Technol. 2011, with LIGGGHTS epsd2's
+    stiffness and LAMMPS rolling sds's cap). Returns (torque on i, new spring torque).
+
+    ``w_rel`` = w_i - w_j (a wall: w_i) is the rolling rate. The spring torque grows by
+    k_r w_rel dt, k_r = 2.25 mu_roll^2 R*^2 k_n, and the dashpot adds
+    2 zeta_roll sqrt(I_r k_r) w_rel. Their sum is capped at mu_roll R* |f_n|, as the
+    tangential force is at mu |f_n|: beyond it the contact rolls plastically against a
+    constant torque, and the spring is reset to match the cap. The torque on i is minus
+    the sum, on the other disk plus it."""
+    k_r = p.roll_k * r_star * r_star * k_n
+    damp = 2.0 * p.zeta_roll * ti.sqrt(inertia_roll * k_r) * w_rel
+    m = m_old + k_r * w_rel * p.dt
+    total = m + damp
+    cap = p.mu_roll * r_star * ti.abs(f_n)
+    if ti.abs(total) > cap:
+        total = ti.math.sign(total) * cap
+        m = total - damp
+    return -total, m
+
+
 @ti.data_oriented
 class LawSwitches:
     """Which parts of the law are compiled in (``ti.static``: a switched-off part costs
     nothing at run time). ``clamp``: f_n >= 0; ``friction``: the tangential spring and
-    Coulomb limit; ``tangential_damping``: the b_t v_t term."""
+    Coulomb limit; ``tangential_damping``: the b_t v_t term; ``hertz``: Hertz-Mindlin's
+    stiffnesses and dashpots (:func:`hertz_mindlin`) instead of the linear constants;
+    ``rolling``: the rolling resistance (:func:`rolling_torque`)."""
 
-    def __init__(self, clamp=True, friction=True, tangential_damping=True):
+    def __init__(self, clamp=True, friction=True, tangential_damping=True, hertz=False,
+                 rolling=False):
         self.clamp = bool(clamp)
         self.friction = bool(friction)
         self.tangential_damping = bool(tangential_damping)
+        self.hertz = bool(hertz)
+        self.rolling = bool(rolling)
 
 
 @ti.func

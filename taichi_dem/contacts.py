@@ -65,9 +65,11 @@ class ContactTable:
     step. Walls (n, N_WALLS): ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the
     largest delta / R of each disk's wall contacts at the last step (pair overlaps are
     measured by the guard from positions, at check time only: tracking them per contact cost
-    ~5 %). ``kind``: :data:`HALF` or :data:`FULL` (compiled in)."""
+    ~5 %). ``kind``: :data:`HALF` or :data:`FULL` (compiled in). With ``rolling`` (compiled
+    in), ``roll`` (2, n, slots) and ``wall_roll`` (n, N_WALLS): the rolling springs' torques,
+    N m, carried over like the tangential springs (allocated only then)."""
 
-    def __init__(self, n: int, slots: int, kind: str, real, pos_real):
+    def __init__(self, n: int, slots: int, kind: str, real, pos_real, rolling: bool = False):
         if kind not in (HALF, FULL):
             raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
         self.n = n
@@ -89,6 +91,10 @@ class ContactTable:
         self.wall_f = ti.Vector.field(2, real, shape=(n, N_WALLS))
         self.wall_on = ti.field(ti.i32, shape=(n, N_WALLS))
         self.max_overlap = ti.field(real, shape=n)
+        self.rolling = bool(rolling)
+        if self.rolling:
+            self.roll = ti.field(real, shape=(2, n, slots))
+            self.wall_roll = ti.field(real, shape=(n, N_WALLS))
 
     @ti.func
     def old_spring(self, old, i, j):
@@ -99,6 +105,15 @@ class ContactTable:
             if self.partner[old, i, k] == j:
                 xi = self.xi[old, i, k]
         return xi
+
+    @ti.func
+    def _old_roll(self, old, i, j):
+        """The rolling spring of pair (i, j) in buffer ``old`` as i's list holds it, or 0."""
+        k = self._slot_of(old, i, j)
+        m = ti.cast(0.0, self.xi.dtype)
+        if k >= 0:
+            m = self.roll[old, i, k]
+        return m
 
     @ti.func
     def _slot_of(self, buf, i, j):
@@ -119,14 +134,19 @@ class ContactTable:
             owner, k, sign = j, self._slot_of(old, j, i), -1.0
         xi = ti.Vector.zero(self.xi.dtype, 2)
         f = ti.Vector.zero(self.xi.dtype, 2)
+        m = ti.cast(0.0, self.xi.dtype)
         touching = 0
         if k >= 0:
             xi = sign * self.xi[old, owner, k]
             f = sign * self.f_pair[old, owner, k]
             touching = self.touching[old, owner, k]
+            if ti.static(self.rolling):
+                m = sign * self.roll[old, owner, k]
         self.xi[new, i, slot] = xi
         self.f_pair[new, i, slot] = f
         self.touching[new, i, slot] = touching
+        if ti.static(self.rolling):
+            self.roll[new, i, slot] = m
 
     @ti.func
     def build_disk(self, i, state, props, grid, flags, skin, carry_both: ti.template()):
@@ -161,6 +181,8 @@ class ContactTable:
                                 self._carry_either(old, new, i, count, j)
                             else:
                                 self.xi[new, i, count] = self.old_spring(old, i, j)
+                                if ti.static(self.rolling):
+                                    self.roll[new, i, count] = self._old_roll(old, i, j)
                                 # 1 = "stores due": the next force pass writes this slot
                                 # (zeros, if the carried spring's pair is apart by then).
                                 self.touching[new, i, count] = 1

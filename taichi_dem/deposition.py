@@ -94,7 +94,8 @@ def preflight(cfg: SceneConfig, opts: Options):
 
     check_options(opts)
     disks = initial_disks(cfg)
-    check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0])
+    check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0], disks.radius,
+                    disks.box[0])
     return disks
 
 

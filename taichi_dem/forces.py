@@ -15,22 +15,26 @@ contact_force` with geometry from :mod:`taichi_dem.geometry` and :mod:`taichi_de
 
 import taichi as ti
 
-from .contact_law import LawSwitches, contact_force
+from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
 from .geometry import cross2, pair_contact, relative_velocity, separation
 from .walls import N_WALLS
 
 
 @ti.data_oriented
 class ModelSwitches:
-    """The physics a scene compiles in (config ``[model]``): ``pair_law`` and ``wall_law``
-    (:class:`LawSwitches`), ``rotation`` (spins and torques), ``global_damping``."""
+    """The physics a scene compiles in (config ``[model]``, ``material.law``,
+    ``material.rolling``): ``pair_law`` and ``wall_law`` (:class:`LawSwitches`), ``rotation``
+    (spins and torques), ``global_damping``. Rolling resistance needs rotation."""
 
     def __init__(self, rotation=True, friction=True, tangential_damping=True,
-                 global_damping=True, wall_friction=True, clamp=True):
+                 global_damping=True, wall_friction=True, clamp=True, hertz=False,
+                 rolling=False):
         self.rotation = bool(rotation)
         self.global_damping = bool(global_damping)
-        self.pair_law = LawSwitches(clamp, friction, tangential_damping)
-        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping)
+        rolling = bool(rolling) and self.rotation
+        self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
+        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
+                                    hertz, rolling)
 
 
 def model_switches(cfg) -> ModelSwitches:
@@ -39,7 +43,8 @@ def model_switches(cfg) -> ModelSwitches:
     return ModelSwitches(rotation=m.rotation, friction=m.friction,
                          tangential_damping=m.tangential_damping,
                          global_damping=m.global_damping, wall_friction=m.wall_friction,
-                         clamp=cfg.material.clamp_normal)
+                         clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
+                         rolling=cfg.material.rolling != "none")
 
 
 @ti.data_oriented
@@ -85,11 +90,24 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
                 if table.wall_on[i, w]:
                     xi_old = table.wall_xi[i, w]
             s_m = props.sqrt_mass[i]
-            f, f_t, xi = contact_force(n, delta, v_rel, p.k_wall, p.c_wall * s_m, p.k_t,
-                                       p.c_t * s_m, p.mu_wall, xi_old, p.dt, model.wall_law)
+            k_n, b_n, k_t, b_t = p.k_wall, p.c_wall * s_m, p.k_t, p.c_t * s_m
+            if ti.static(model.wall_law.hertz):  # R* = R_i, m* = m_i
+                k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
+            f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
+                                       p.dt, model.wall_law)
             force += f
             if ti.static(model.rotation):
                 torque += r_i * cross2(n, f_t)
+            if ti.static(model.wall_law.rolling):
+                m_old = ti.cast(0.0, real)
+                if table.wall_on[i, w]:
+                    m_old = table.wall_roll[i, w]
+                f_n = -(f - f_t).dot(n)
+                # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
+                i_r = props.inertia[i] + m_i * r_i * r_i
+                tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
+                torque += tau
+                table.wall_roll[i, w] = m_new
             worst = ti.max(worst, delta / r_i)
             if ti.static(model.wall_law.friction):
                 table.wall_xi[i, w] = xi
@@ -99,14 +117,17 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
             table.wall_xi[i, w] = ti.Vector.zero(real, 2)
             table.wall_f[i, w] = ti.Vector.zero(real, 2)
             table.wall_on[i, w] = 0
+            if ti.static(model.wall_law.rolling):
+                table.wall_roll[i, w] = 0.0
     return force, torque, worst
 
 
 @ti.func
 def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.template()):
     """The contact of slot k of disk i (buffer ``cur``; i's position, velocity, spin and
-    radius passed in): (j, force on i, n, F_t on i, delta), updating the slot's spring, force
-    and touching flag. All zero, and the spring reset, if the pair is not touching."""
+    radius passed in): (j, force on i, n, F_t on i, delta, rolling torque on i), updating the
+    slot's spring, force and touching flag. All zero, and the springs reset, if the pair is
+    not touching. The rolling torque (zero unless compiled in) acts on j reversed."""
     real = state.vel.dtype
     j = table.partner[cur, i, k]
     d = separation(x_i, state.pos[j])
@@ -117,6 +138,8 @@ def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.
     n = ti.Vector.zero(real, 2)
     delta = ti.cast(0.0, real)
     xi = ti.Vector.zero(real, 2)
+    tau_roll = ti.cast(0.0, real)
+    m_roll = ti.cast(0.0, real)
     touching = 0
     if d.dot(d) < r_sum * r_sum:
         n_p, delta_p = pair_contact(d, r_sum)
@@ -130,17 +153,31 @@ def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.
         xi_old = ti.Vector.zero(real, 2)
         if ti.static(model.pair_law.friction):
             xi_old = table.xi[cur, i, k]
-        f, f_t, xi = contact_force(n, delta, v_rel, p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m,
-                                   p.mu, xi_old, p.dt, model.pair_law)
+        k_n, b_n, k_t, b_t = p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m
+        r_star = ti.cast(0.0, real)
+        if ti.static(model.pair_law.hertz or model.pair_law.rolling):
+            r_star = ti.cast(r_i * r_j / r_sum, real)
+        if ti.static(model.pair_law.hertz):
+            k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_star, s_m, p)
+        f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu, xi_old, p.dt,
+                                   model.pair_law)
+        if ti.static(model.pair_law.rolling):
+            ri, rj = ti.cast(r_i, real), ti.cast(r_j, real)
+            i_r = 1.0 / (1.0 / (props.inertia[i] + props.mass[i] * ri * ri)
+                         + 1.0 / (props.inertia[j] + props.mass[j] * rj * rj))
+            tau_roll, m_roll = rolling_torque(table.roll[cur, i, k], w_i - state.omega[j],
+                                              -(f - f_t).dot(n), k_n, r_star, i_r, p)
         touching = 1
     # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
     # a settled pile are never touching).
     if touching or table.touching[cur, i, k]:
         if ti.static(model.pair_law.friction):
             table.xi[cur, i, k] = xi
+        if ti.static(model.pair_law.rolling):
+            table.roll[cur, i, k] = m_roll
         table.f_pair[cur, i, k] = f
         table.touching[cur, i, k] = touching
-    return j, f, n, f_t, delta
+    return j, f, n, f_t, delta, tau_roll
 
 
 @ti.func
@@ -154,11 +191,13 @@ def gather_forces(i, state, props, table, walls, p, model: ti.template()):
         x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], props.radius[i]
         r_i = ti.cast(r_p, real)
         for k in range(table.count[cur, i]):
-            _j, f, n, f_t, _delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, props,
-                                               table, p, model)
+            _j, f, n, f_t, _delta, tau_roll = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state,
+                                                         props, table, p, model)
             force += f
             if ti.static(model.rotation):
                 torque += r_i * cross2(n, f_t)
+            if ti.static(model.pair_law.rolling):
+                torque += tau_roll
         own_totals(i, state, table, force, torque, worst)
     else:
         park_forces(i, state, table)
@@ -188,8 +227,8 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
         force = ti.Vector.zero(real, 2)
         torque = ti.cast(0.0, real)
         for k in range(table.count[cur, i]):  # a half table: every slot has j > i
-            j, f, n, f_t, delta = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state, props,
-                                             table, p, model)
+            j, f, n, f_t, delta, tau_roll = pair_force(i, k, cur, x_i, v_i, w_i, r_p, state,
+                                                       props, table, p, model)
             if delta > 0:
                 force += f
                 tau_j = ti.cast(0.0, real)
@@ -197,6 +236,9 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
                     tau = cross2(n, f_t)
                     torque += r_i * tau
                     tau_j = ti.cast(props.radius[j], real) * tau
+                if ti.static(model.pair_law.rolling):
+                    torque += tau_roll
+                    tau_j -= tau_roll
                 acc.share(state, t, own_end, j, f, tau_j, model.rotation)
         state.force[i] = state.force[i] + force
         state.torque[i] = state.torque[i] + torque

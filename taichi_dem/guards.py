@@ -38,6 +38,13 @@ def check_guard(sim, g) -> None:
             f"step {sim.step}: {g.n_bad} disk(s) have NaN or infinite state; likely dt too "
             f"large for the stiffness (dt/dt_crit = {sim.dt_ratio:.2f}, stiffest contact: "
             f"{sim.limit.mode})")
+    if g.max_overlap > sim.hertz_unstable_ratio:
+        raise SimulationError(
+            f"step {sim.step}: an overlap reached {g.max_overlap:.3g} of a radius, where the "
+            f"Hertz-Mindlin contact is so stiff that run.dt = {sim.cfg.run.dt:g} s exceeds the "
+            f"stability limit of {sim.cfg.run.integrator} (from an overlap of "
+            f"{sim.hertz_unstable_ratio:.3g} of the smallest radius on); lower run.dt, or "
+            f"the impact speeds (packing.max_initial_speed, the fall height)")
     limit = sim.cfg.numerics.max_overlap_ratio
     if g.max_overlap > limit:
         raise SimulationError(

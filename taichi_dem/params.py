@@ -10,15 +10,39 @@ def params_type(real):
     """The struct type, built after ``ti.init`` (its members take the run's precision)."""
     return ti.types.struct(dt=real, k_n=real, k_t=real, k_wall=real, mu=real, mu_wall=real,
                            c_n=real, c_t=real, c_wall=real, gamma_t=real, gamma_r=real,
-                           gx=real, gy=real, any_gap=ti.i32)
+                           gx=real, gy=real, any_gap=ti.i32, hz_kn=real, hz_kt=real,
+                           hz_c=real, roll_k=real, mu_roll=real, zeta_roll=real)
+
+
+def hertz_moduli(youngs_modulus: float, poisson_ratio: float) -> tuple[float, float]:
+    """(E*, G*) of two bodies of one material (docs/MODEL.md, 3.7): 1/E* = 2 (1 - nu^2) / E,
+    1/G* = 2 (2 - nu) / G with G = E / (2 (1 + nu)). A wall is of the disks' material."""
+    e, nu = youngs_modulus, poisson_ratio
+    g = e / (2.0 * (1.0 + nu))
+    return e / (2.0 * (1.0 - nu * nu)), g / (2.0 * (2.0 - nu))
+
+
+def tsuji_factor(restitution: float) -> float:
+    """2 sqrt(5/6) |beta|, beta = ln e / sqrt(ln^2 e + pi^2): the dashpot b = factor
+    sqrt(S m*) for a contact stiffness S (docs/MODEL.md, 3.7). 0 for e = 1."""
+    ln_e = math.log(restitution)
+    return 2.0 * math.sqrt(5.0 / 6.0) * abs(ln_e) / math.sqrt(ln_e * ln_e + math.pi**2)
 
 
 def physical_params(P, material, gravity, dt: float, any_gap: bool):
     """A ``P`` of the live material, gravity (gx, gy), spring increment ``dt`` and whether a
     wall has an open gap. The dashpots b = 2 zeta sqrt(k m_eff) = c sqrt(m_eff): the c are
-    computed once here."""
+    computed once here. Hertz-Mindlin's members (hz_kn = 4/3 E*, hz_kt = 8 G*, hz_c, the Tsuji
+    factor) are zero under the linear law, the rolling ones (roll_k = 2.25 mu_roll^2) with
+    rolling off: the kernels that do not compile those models in never read them."""
     m = material
+    hz_kn = hz_kt = hz_c = 0.0
+    if m.hertz:
+        e_star, g_star = hertz_moduli(m.youngs_modulus, m.poisson_ratio)
+        hz_kn, hz_kt, hz_c = 4.0 / 3.0 * e_star, 8.0 * g_star, tsuji_factor(m.restitution)
     return P(dt=dt, k_n=m.k_n, k_t=m.k_t, k_wall=m.k_wall, mu=m.mu, mu_wall=m.mu_wall,
              c_n=2.0 * m.zeta_n * math.sqrt(m.k_n), c_t=2.0 * m.zeta_t * math.sqrt(m.k_t),
              c_wall=2.0 * m.zeta_n * math.sqrt(m.k_wall), gamma_t=m.gamma_t,
-             gamma_r=m.gamma_r, gx=gravity[0], gy=gravity[1], any_gap=int(any_gap))
+             gamma_r=m.gamma_r, gx=gravity[0], gy=gravity[1], any_gap=int(any_gap),
+             hz_kn=hz_kn, hz_kt=hz_kt, hz_c=hz_c, roll_k=2.25 * m.mu_roll**2,
+             mu_roll=m.mu_roll, zeta_roll=m.zeta_roll)

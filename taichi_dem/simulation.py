@@ -25,7 +25,7 @@ from .phases import Phases
 from .progress import Progress
 from .runtime import Runtime
 from .scene import Disks, initial_disks, mass_and_inertia
-from .stability import check_time_step, expected_overlap, warn_precision
+from .stability import check_time_step, expected_overlap, hertz_unstable_ratio, warn_precision
 from .walls import WALL_BOTTOM
 from .walls.fields import Walls
 
@@ -63,7 +63,8 @@ class Simulation:
         self.n_scene = d.n
         self.disks = d = population.with_spare_slots(d, int(spare)) if spare else d
         mass, inertia = mass_and_inertia(d.radius, cfg.material)
-        self.limit, self.stable = check_time_step(cfg, mass)
+        self.limit, self.stable = check_time_step(cfg, mass, d.radius, d.box[0])
+        self.hertz_unstable_ratio = hertz_unstable_ratio(cfg, mass, d.radius, d.box[0])
         self.expected_overlap = expected_overlap(cfg.material, mass, d.radius, d.box[0],
                                                  cfg.run.gravity)
         warn_precision(rt.precision, d.box, self.expected_overlap)
@@ -79,14 +80,14 @@ class Simulation:
         slots = slots_needed(d.pos[:self.n_scene], d.radius[:self.n_scene],
                              self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
                              cfg.numerics.contact_slots)
+        self.model = model_switches(cfg)
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
-                                  rt.pos_real)
+                                  rt.pos_real, rolling=self.model.pair_law.rolling)
         self.walls = Walls(d.box, rt.real, rt.pos_real)
         self.flags = Flags()
         self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
         self.stop_requested = False
-        self.model = model_switches(cfg)
         self.Params = params_type(rt.real)
         self.phases = Phases(self.state, self.props, self.gear, self.table, self.grid,
                              self.walls, self.flags, self.model, cfg.run.integrator, self.skin,
@@ -117,8 +118,8 @@ class Simulation:
 
     def set_material(self, **changes) -> None:
         """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
-        (mass_model, clamp_normal) cannot change here."""
-        for key in ("mass_model", "clamp_normal", "density", "thickness"):
+        (mass_model, clamp_normal, law, rolling: compiled in) cannot change here."""
+        for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling"):
             if key in changes and changes[key] != getattr(self.material, key):
                 raise ConfigError(f"material.{key} cannot change during a run")
         self.material = replace(self.material, **changes)

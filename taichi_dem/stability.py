@@ -10,6 +10,7 @@ refused above the stability limit and warned within :data:`WARN_FRACTION` of it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -120,11 +121,20 @@ def contact_duration(k: float, m_eff: float, zeta: float) -> float:
 
 def expected_overlap(material: Material, mass: np.ndarray, radius: np.ndarray,
                      box_width: float, gravity: float) -> float:
-    """Typical overlap in a settled pile: half the weight of one column over k_n, m."""
+    """Typical overlap in a settled pile: half the weight of one column over k_n, m (under
+    Hertz-Mindlin, the overlap at which (4/3) E* sqrt(R*) delta^(3/2) carries it, R* of two
+    mean disks)."""
     if gravity <= 0:
         return math.inf
     columns = max(1.0, box_width / (2.0 * float(np.mean(radius))))
-    return 0.5 * float(np.sum(mass)) * gravity / columns / material.k_n
+    load = 0.5 * float(np.sum(mass)) * gravity / columns
+    if material.hertz:
+        from .params import hertz_moduli
+
+        e_star, _ = hertz_moduli(material.youngs_modulus, material.poisson_ratio)
+        r_star = float(np.mean(radius)) / 2.0
+        return (load / (4.0 / 3.0 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)
+    return load / material.k_n
 
 
 def warn_precision(precision: str, box: tuple[float, float], overlap: float) -> float | None:
@@ -144,7 +154,69 @@ def warn_precision(precision: str, box: tuple[float, float], overlap: float) -> 
     return None
 
 
-def check_time_step(cfg, mass: np.ndarray) -> tuple[StepLimit, StableStep]:
+def hertz_reference_overlap(cfg, mass: np.ndarray, radius: np.ndarray,
+                            box_width: float) -> float:
+    """The largest overlap a Hertz-Mindlin scene is expected to reach, m (docs/MODEL.md,
+    3.7): the larger of the lightest pair's impact at the fastest expected speed (the
+    initial speed plus a fall through the box height) and the static load of half a column's
+    weight. Hertz theory: delta = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) and
+    f = (4/3) E* sqrt(R*) delta^(3/2)."""
+    from .params import hertz_moduli
+
+    m = cfg.material
+    e_star, _ = hertz_moduli(m.youngs_modulus, m.poisson_ratio)
+    i = int(np.argmin(mass))
+    m_star, r_star = float(mass[i]) / 2.0, float(radius[i]) / 2.0
+    p = cfg.packing
+    fall = p.box_height or p.n_rows * p.pitch
+    v = p.max_initial_speed + math.sqrt(2.0 * cfg.run.gravity * fall)
+    impact = (15.0 * m_star * v * v / (16.0 * e_star * math.sqrt(r_star))) ** 0.4
+    columns = max(1.0, box_width / (2.0 * float(np.mean(radius))))
+    load = 0.5 * float(np.sum(mass)) * cfg.run.gravity / columns
+    static = (load / (4.0 / 3.0 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)
+    return max(impact, static)
+
+
+def linearised(cfg, mass: np.ndarray, radius: np.ndarray | None,
+               box_width: float | None) -> Material:
+    """The material whose linear law the step limits are taken from: the scene's own under
+    the linear law; under Hertz-Mindlin, the linear law with the Hertz contact's stiffnesses
+    at :func:`hertz_reference_overlap` (the normal stiffness d f_n / d delta = 2 E* a, the
+    tangential 8 G* a, a = sqrt(R* delta), of the lightest disks with each other and with a
+    wall) and the damping ratio sqrt(5/6) |beta| of Tsuji's dashpots."""
+    m = cfg.material
+    if not m.hertz:
+        return m
+    from .params import hertz_moduli, tsuji_factor
+
+    if radius is None or box_width is None:
+        raise ValueError("the step limits of a Hertz-Mindlin scene need the disks' radii")
+    delta = hertz_reference_overlap(cfg, mass, radius, box_width)
+    e_star, g_star = hertz_moduli(m.youngs_modulus, m.poisson_ratio)
+    r = float(radius[int(np.argmin(mass))])
+    a_pair, a_wall = math.sqrt(r / 2.0 * delta), math.sqrt(r * delta)
+    zeta = tsuji_factor(m.restitution) / 2.0
+    return dataclasses.replace(
+        m, law="linear", youngs_modulus=0.0, poisson_ratio=0.0, restitution=0.0,
+        k_n=2.0 * e_star * a_pair, k_wall=2.0 * e_star * a_wall,
+        k_t=8.0 * g_star * max(a_pair, a_wall), zeta_n=zeta, zeta_t=zeta)
+
+
+def hertz_unstable_ratio(cfg, mass: np.ndarray, radius: np.ndarray,
+                         box_width: float) -> float:
+    """Under Hertz-Mindlin, the overlap (as a fraction of the smallest radius) at which the
+    stiffening contact makes run.dt reach the integrator's stability limit: the stiffness
+    grows as delta^(1/2), so the limit falls as delta^(-1/4) from its value at the reference
+    overlap. The run-time guard stops a run there (inf under the linear law)."""
+    if not cfg.material.hertz:
+        return math.inf
+    delta = hertz_reference_overlap(cfg, mass, radius, box_width)
+    stable = stable_step(linearised(cfg, mass, radius, box_width), mass, cfg.run.integrator)
+    return delta * (stable.dt / cfg.run.dt) ** 4 / float(np.min(radius))
+
+
+def check_time_step(cfg, mass: np.ndarray, radius: np.ndarray | None = None,
+                    box_width: float | None = None) -> tuple[StepLimit, StableStep]:
     """The scene's :class:`StepLimit` and :class:`StableStep` after checking run.dt against
     the integrator's stability limit (:func:`stable_step`): ConfigError above it (unless
     run.allow_unstable_dt: then the deposition's description of the run says it is forced),
@@ -153,8 +225,9 @@ def check_time_step(cfg, mass: np.ndarray) -> tuple[StepLimit, StableStep]:
     from .errors import ConfigError
 
     dt, integrator = cfg.run.dt, cfg.run.integrator
-    limit = critical_step(cfg.material, mass)
-    stable = stable_step(cfg.material, mass, integrator)
+    material = linearised(cfg, mass, radius, box_width)
+    limit = critical_step(material, mass)
+    stable = stable_step(material, mass, integrator)
     ratio = dt / limit.dt_crit
     what = (f"the stability limit of {integrator} with this damping is {stable.fraction:.3f} "
             f"dt_crit = {stable.dt:.3g} s ({stable.basis})")

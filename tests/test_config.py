@@ -53,6 +53,19 @@ def test_toml_preset_key_and_int_for_float():
     ({"materail": {}}, ["unknown key 'materail'", "did you mean 'material'"]),
     ({"numerics": {"contact_slots": 0}}, ["numerics.contact_slots", "> 0"]),
     ({"run": {"frames": True}}, ["run.frames", "integer", "bool"]),
+    ({"material": {"law": "hertz"}}, ["material.law", "did you mean 'hertz_mindlin'"]),
+    ({"material": {"law": "hertz_mindlin"}}, ["material.youngs_modulus", "> 0 Pa"]),
+    ({"material": {"law": "hertz_mindlin", "youngs_modulus": 1e8, "poisson_ratio": 0.5,
+                   "restitution": 0.5}}, ["material.poisson_ratio", "[0.0, 0.5)"]),
+    ({"material": {"law": "hertz_mindlin", "youngs_modulus": 1e8}},
+     ["material.restitution", "(0.0, 1.0]"]),
+    ({"material": {"youngs_modulus": 1e8}}, ["material.youngs_modulus", "hertz_mindlin"]),
+    ({"material": {"rolling": "epsd2"}}, ["material.rolling", "did you mean 'epsd'"]),
+    ({"material": {"mu_roll": 0.1}}, ["material.mu_roll", 'rolling = "epsd"']),
+    ({"material": {"rolling": "epsd", "mu_roll": -0.1}}, ["material.mu_roll", ">= 0"]),
+    ({"material": {"rolling": "epsd", "zeta_roll": 1.0}}, ["material.zeta_roll", "[0.0, 1.0)"]),
+    ({"material": {"rolling": "epsd"}, "model": {"rotation": False}},
+     ["material.rolling", "model.rotation"]),
 ])
 def test_bad_values_name_key_and_range(doc, words):
     with pytest.raises(ConfigError) as err:

@@ -49,7 +49,8 @@ numbers = st.one_of(
 )
 scalars = st.one_of(numbers, st.booleans(), st.text(max_size=12), st.none(),
                     st.sampled_from(["verlet", "euler", "sphere", "disc", "auto", "serial",
-                                     "parallel", "paper", "small", ""]))
+                                     "parallel", "paper", "small", "", "linear",
+                                     "hertz_mindlin", "epsd", "none"]))
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=3),
     st.dictionaries(st.one_of(st.text(max_size=6), st.integers(-3, 3)), inner, max_size=3)),

@@ -125,6 +125,15 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> Lammps
     if cfg.run.integrator != "verlet":
         raise ValueError(f"run.integrator = {cfg.run.integrator!r}: LAMMPS's fix nve/sphere is "
                          f"velocity Verlet; only 'verlet' has a LAMMPS counterpart")
+    # Not mapped yet: LAMMPS has both (pair granular: hertz/material with damping tsuji and
+    # tangential mindlin, rolling sds), but its Tsuji dashpot and its rolling stiffness are
+    # other formulas than ours (docs/MODEL.md, 3.7-3.8): a silent near-match would mislead.
+    if m.law != "linear":
+        raise ValueError(f"material.law = {m.law!r}: the LAMMPS export writes the linear law "
+                         f"only (hertz_mindlin is not mapped to pair granular yet)")
+    if m.rolling != "none":
+        raise ValueError(f"material.rolling = {m.rolling!r}: the LAMMPS export has no rolling "
+                         f"resistance yet (LAMMPS's rolling sds is another stiffness)")
     radius = np.asarray(disks.radius, dtype=np.float64)
     uniq, inverse, counts = np.unique(radius, return_inverse=True, return_counts=True)
     notes = []

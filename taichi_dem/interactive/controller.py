@@ -128,7 +128,7 @@ class Controller:
                                 else self._check_steps(steps_per_frame))
         self.colour_mode, self.overlay = "size", False
         self.friction = cfg.material.mu
-        self.restitution = cfg.material.restitution
+        self.restitution = cfg.material.normal_restitution()
         self.tilt = cfg.run.gravity_angle
         self.grabbed, self.target = None, None
         self.orifice = None
@@ -219,8 +219,12 @@ class Controller:
         self.friction = mu
 
     def set_restitution(self, e: float) -> None:
-        """Normal restitution e in (0, 1], as the damping ratio zeta_n of the linear dashpot."""
-        self.sim.set_material(zeta_n=damping_ratio_from_restitution(float(e)))
+        """Normal restitution e in (0, 1]: the damping ratio zeta_n of the linear dashpot, or
+        Hertz-Mindlin's restitution itself."""
+        if self.sim.material.hertz:
+            self.sim.set_material(restitution=float(e))
+        else:
+            self.sim.set_material(zeta_n=damping_ratio_from_restitution(float(e)))
         self.restitution = float(e)
 
     def set_tilt(self, degrees: float) -> None:

@@ -186,7 +186,10 @@ def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOpti
     ``disks``: the initial disks (default: the scene's, as a taichi_dem run would start)."""
     disks = disks if disks is not None else initial_disks(cfg)
     steps, every, thermo, restart = _resolve(cfg, opt)
-    lm = bench.model(cfg, disks, exact_damping=True)
+    try:
+        lm = bench.model(cfg, disks, exact_damping=True)
+    except ValueError as exc:  # a scene LAMMPS's deck cannot express: bad input, exit 2
+        raise ConfigError(f"cannot export this scene to LAMMPS: {exc}") from None
     floors, sides = bench.wall_fix_ids(lm)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,103 @@
+"""Hertz-Mindlin's normal impact against Hertz theory (the Chung & Ooi, Granular Matter 2011,
+test 1 and 2 type: an elastic normal impact, then the restitution at two speeds).
+
+Hertz theory for two elastic bodies of effective mass m*, radius R* and modulus E* meeting at
+speed v (Johnson, "Contact Mechanics", section 11.4): the largest overlap
+delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5), the largest force
+(4/3) E* sqrt(R*) delta_max^(3/2), and the contact duration
+t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5). A disk-disk impact (m* = m/2, R* = R/2) and a
+disk-floor impact (m* = m, R* = R, the wall of the disks' material) run through the engine's
+two contact paths.
+
+Tolerances: 1 % on each, as the issue asks. The run resolves t_c with about 1,000 steps of
+velocity Verlet (second order): the discretisation error is ~1e-6 relative, and the
+duration is found by interpolating the overlap's zero crossings. Measured errors are printed.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from taichi_dem.params import hertz_moduli
+from taichi_dem.scene import mass_and_inertia
+from taichi_dem.simulation import Simulation
+
+from .helpers import disks, scene
+
+R = 0.008
+E, NU = 1.0e9, 0.3
+E_STAR = hertz_moduli(E, NU)[0]
+
+
+def hertz(m_star: float, r_star: float, v: float) -> dict:
+    d_max = (15.0 * m_star * v * v / (16.0 * E_STAR * math.sqrt(r_star))) ** 0.4
+    return {"delta": d_max, "force": 4.0 / 3.0 * E_STAR * math.sqrt(r_star) * d_max ** 1.5,
+            "t_c": 2.868 * (m_star**2 / (r_star * E_STAR**2 * v)) ** 0.2}
+
+
+def impact(rt, kind: str, v: float, restitution: float = 1.0) -> dict:
+    """Run one head-on impact; returns the measured largest overlap, force, duration and
+    restitution beside Hertz theory's."""
+    cfg = scene(material={"law": "hertz_mindlin", "youngs_modulus": E, "poisson_ratio": NU,
+                          "restitution": restitution, "mu": 0.0, "mu_wall": 0.0},
+                packing={"max_initial_speed": v})
+    m = float(mass_and_inertia(np.array([R]), cfg.material)[0][0])
+    m_star, r_star = (m / 2.0, R / 2.0) if kind == "pair" else (m, R)
+    theory = hertz(m_star, r_star, v)
+    dt = theory["t_c"] / 1000.0
+    cfg = cfg.replace(run={"dt": dt})
+    gap = 2e-3 * R  # starts just apart
+    if kind == "pair":
+        d = disks([[0.5 - R - gap / 2, 0.5], [0.5 + R + gap / 2, 0.5]],
+                  [[v / 2, 0.0], [-v / 2, 0.0]], radius=R)
+    else:
+        d = disks([[0.5, R + gap]], [[0.0, -v]], radius=R)
+    sim = Simulation(cfg, rt, d)
+    ts, overlap, force = [], [], []
+    for _ in range(int(1.6 * theory["t_c"] / dt) + int(gap / v / dt) + 10):
+        sim.advance(1)
+        pos = sim.state.pos.to_numpy()
+        if kind == "pair":
+            ov = 2 * R - (pos[1, 0] - pos[0, 0])
+        else:
+            ov = R - pos[0, 1]
+        ts.append(sim.time)
+        overlap.append(ov)
+        force.append(float(np.linalg.norm(sim.state.force.to_numpy()[0])))
+    ts, overlap, force = np.array(ts), np.array(overlap), np.array(force)
+    on = np.nonzero(overlap > 0)[0]
+    a, b = on[0], on[-1]
+    t_in = ts[a - 1] + (ts[a] - ts[a - 1]) * (-overlap[a - 1]) / (overlap[a] - overlap[a - 1])
+    t_out = ts[b] + (ts[b + 1] - ts[b]) * overlap[b] / (overlap[b] - overlap[b + 1])
+    vel = sim.state.vel.to_numpy()
+    v_after = (vel[1, 0] - vel[0, 0]) if kind == "pair" else vel[0, 1]
+    return {"theory": theory, "delta": overlap.max(), "force": force.max(),
+            "t_c": t_out - t_in, "e": v_after / v}
+
+
+@pytest.mark.parametrize("kind", ["pair", "wall"])
+@pytest.mark.parametrize("v", [0.2, 2.0])
+def test_elastic_impact_matches_hertz_theory(rt, kind, v):
+    got = impact(rt, kind, v)
+    th = got["theory"]
+    errors = {k: got[k] / th[k] - 1.0 for k in ("delta", "force", "t_c")}
+    print(kind, v, {k: f"{e:+.2e}" for k, e in errors.items()}, "e =", got["e"])
+    for key, err in errors.items():
+        assert abs(err) < 0.01, (key, err)
+    assert got["e"] == pytest.approx(1.0, abs=1e-3)  # elastic: no dashpot at e = 1
+
+
+@pytest.mark.parametrize("kind", ["pair", "wall"])
+def test_restitution_is_independent_of_impact_speed(rt, kind):
+    """Tsuji's dashpot grows as delta^(1/4), so the restitution does not depend on the speed
+    (unlike a constant dashpot on a Hertz spring). Measured at 0.2 and 2 m/s: equal within 1 %
+    (measured: 1e-4). The speed-free value is not the e asked for: Tsuji's factor
+    2 sqrt(5/6) beta is the linear law's e(zeta) carried over, not exact for Hertz, and the
+    clamp f_n >= 0 cuts the dashpot's pull at the end (measured 0.550 for e = 0.5, as
+    docs/MODEL.md, 3.7, says; within 0.06 here)."""
+    e_in = 0.5
+    slow, fast = impact(rt, kind, 0.2, e_in)["e"], impact(rt, kind, 2.0, e_in)["e"]
+    print(kind, "e(0.2 m/s) =", slow, "e(2 m/s) =", fast)
+    assert fast == pytest.approx(slow, rel=0.01)
+    assert slow == pytest.approx(e_in, abs=0.06)
