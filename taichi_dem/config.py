@@ -221,6 +221,9 @@ class Packing:
     box_width: float = 0.0  # m; 0 means n_columns * pitch
     box_height: float = 0.0  # m; the domain top (open, but gridded); 0 means automatic
     particle_file: str = ""  # path to CSV/npz of initial disks; "" uses the lattice
+    # No side walls: x wraps at the box width, pairs across the seam are found and carry their
+    # history (docs/MODEL.md, section 1.7). Needs a box at least three grid cells wide.
+    periodic_x: bool = False
 
     def __post_init__(self):
         for key in ("n_columns", "n_rows"):
@@ -243,6 +246,8 @@ class Packing:
             if getattr(self, key) < 0:
                 _fail(f"packing.{key}", getattr(self, key), "must be >= 0 m (0 = automatic)")
         _check_text("packing.particle_file", self.particle_file, "a path string")
+        if not isinstance(self.periodic_x, bool):
+            _fail("packing.periodic_x", self.periodic_x, "must be true or false")
 
     @property
     def pitch(self) -> float:

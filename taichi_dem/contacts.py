@@ -24,7 +24,7 @@ import numpy as np
 import taichi as ti
 
 from .flags import CONTACT_SLOTS
-from .geometry import separation
+from .geometry import periodic_separation
 from .scene import touching_pairs
 from .walls import N_WALLS
 
@@ -67,9 +67,12 @@ class ContactTable:
     measured by the guard from positions, at check time only: tracking them per contact cost
     ~5 %). ``kind``: :data:`HALF` or :data:`FULL` (compiled in). With ``rolling`` (compiled
     in), ``roll`` (2, n, slots) and ``wall_roll`` (n, N_WALLS): the rolling springs' torques,
-    N m, carried over like the tangential springs (allocated only then)."""
+    N m, carried over like the tangential springs (allocated only then). ``period_x``
+    (compiled in): the width of a box periodic in x, 0 if it is not; :meth:`separation`
+    then takes the minimum image, and the build wraps the grid's columns."""
 
-    def __init__(self, n: int, slots: int, kind: str, real, pos_real, rolling: bool = False):
+    def __init__(self, n: int, slots: int, kind: str, real, pos_real, rolling: bool = False,
+                 period_x: float = 0.0):
         if kind not in (HALF, FULL):
             raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
         self.n = n
@@ -92,9 +95,15 @@ class ContactTable:
         self.wall_on = ti.field(ti.i32, shape=(n, N_WALLS))
         self.max_overlap = ti.field(real, shape=n)
         self.rolling = bool(rolling)
+        self.period_x = float(period_x)  # compiled in: 0, or the periodic box width, m
         if self.rolling:
             self.roll = ti.field(real, shape=(2, n, slots))
             self.wall_roll = ti.field(real, shape=(n, N_WALLS))
+
+    @ti.func
+    def separation(self, x_i, x_j):
+        """The vector from centre i to centre j, the minimum image in a periodic box."""
+        return periodic_separation(x_i, x_j, self.period_x)
 
     @ti.func
     def old_spring(self, old, i, j):
@@ -167,11 +176,13 @@ class ContactTable:
         cx, cy = grid.cell_coords(x_i)
         for dx, dy in ti.static(ti.ndrange((-1, 2), (-1, 2))):
             nx, ny = cx + dx, cy + dy
+            if ti.static(self.period_x > 0.0):  # the columns wrap (at least 3: no repeats)
+                nx = (nx + grid.nx) % grid.nx
             if 0 <= nx < grid.nx and 0 <= ny < grid.ny:
                 c = ny * grid.nx + nx
                 for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
                     j = grid.sorted_ids[k]
-                    d = separation(x_i, state.pos[j])
+                    d = self.separation(x_i, state.pos[j])
                     r = reach + props.radius[j]
                     if j >= lo and j != i and d.dot(d) < r * r:
                         if count < self.slots:

@@ -16,7 +16,7 @@ contact_force` with geometry from :mod:`taichi_dem.geometry` and :mod:`taichi_de
 import taichi as ti
 
 from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
-from .geometry import cross2, pair_contact, relative_velocity, separation
+from .geometry import cross2, pair_contact, relative_velocity
 from .walls import N_WALLS
 
 
@@ -79,46 +79,47 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
             torque -= p.gamma_r * props.inertia[i] * w_i
     worst = ti.cast(0.0, real)
     for w in ti.static(range(N_WALLS)):
-        n_p, delta_p = walls.contact(w, x_i, props.radius[i])
-        if delta_p > 0:
-            n = ti.cast(n_p, real)
-            delta = ti.cast(delta_p, real)
-            # A wall is body j of infinite mass and no radius: m_eff = m_i.
-            v_rel = relative_velocity(v_i, walls.wall_velocity(w, real), w_i, 0.0, r_i, 0.0, n)
-            xi_old = ti.Vector.zero(real, 2)
-            if ti.static(model.wall_law.friction):
-                if table.wall_on[i, w]:
-                    xi_old = table.wall_xi[i, w]
-            s_m = props.sqrt_mass[i]
-            k_n, b_n, k_t, b_t = p.k_wall, p.c_wall * s_m, p.k_t, p.c_t * s_m
-            if ti.static(model.wall_law.hertz):  # R* = R_i, m* = m_i
-                k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
-            f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
-                                       p.dt, model.wall_law)
-            force += f
-            if ti.static(model.rotation):
-                torque += r_i * cross2(n, f_t)
-            if ti.static(model.wall_law.rolling):
-                m_old = ti.cast(0.0, real)
-                if table.wall_on[i, w]:
-                    m_old = table.wall_roll[i, w]
-                f_n = -(f - f_t).dot(n)
-                # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
-                i_r = props.inertia[i] + m_i * r_i * r_i
-                tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
-                torque += tau
-                table.wall_roll[i, w] = m_new
-            worst = ti.max(worst, delta / r_i)
-            if ti.static(model.wall_law.friction):
-                table.wall_xi[i, w] = xi
-            table.wall_f[i, w] = f
-            table.wall_on[i, w] = 1
-        elif table.wall_on[i, w]:  # the contact just opened (no writes for disks far away)
-            table.wall_xi[i, w] = ti.Vector.zero(real, 2)
-            table.wall_f[i, w] = ti.Vector.zero(real, 2)
-            table.wall_on[i, w] = 0
-            if ti.static(model.wall_law.rolling):
-                table.wall_roll[i, w] = 0.0
+        if ti.static(walls.present[w]):
+            n_p, delta_p = walls.contact(w, x_i, props.radius[i])
+            if delta_p > 0:
+                n = ti.cast(n_p, real)
+                delta = ti.cast(delta_p, real)
+                # A wall is body j of infinite mass and no radius: m_eff = m_i.
+                v_rel = relative_velocity(v_i, walls.wall_velocity(w, real), w_i, 0.0, r_i, 0.0, n)
+                xi_old = ti.Vector.zero(real, 2)
+                if ti.static(model.wall_law.friction):
+                    if table.wall_on[i, w]:
+                        xi_old = table.wall_xi[i, w]
+                s_m = props.sqrt_mass[i]
+                k_n, b_n, k_t, b_t = p.k_wall, p.c_wall * s_m, p.k_t, p.c_t * s_m
+                if ti.static(model.wall_law.hertz):  # R* = R_i, m* = m_i
+                    k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
+                f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
+                                           p.dt, model.wall_law)
+                force += f
+                if ti.static(model.rotation):
+                    torque += r_i * cross2(n, f_t)
+                if ti.static(model.wall_law.rolling):
+                    m_old = ti.cast(0.0, real)
+                    if table.wall_on[i, w]:
+                        m_old = table.wall_roll[i, w]
+                    f_n = -(f - f_t).dot(n)
+                    # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
+                    i_r = props.inertia[i] + m_i * r_i * r_i
+                    tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
+                    torque += tau
+                    table.wall_roll[i, w] = m_new
+                worst = ti.max(worst, delta / r_i)
+                if ti.static(model.wall_law.friction):
+                    table.wall_xi[i, w] = xi
+                table.wall_f[i, w] = f
+                table.wall_on[i, w] = 1
+            elif table.wall_on[i, w]:  # the contact just opened (no writes for disks far away)
+                table.wall_xi[i, w] = ti.Vector.zero(real, 2)
+                table.wall_f[i, w] = ti.Vector.zero(real, 2)
+                table.wall_on[i, w] = 0
+                if ti.static(model.wall_law.rolling):
+                    table.wall_roll[i, w] = 0.0
     return force, torque, worst
 
 
@@ -130,7 +131,7 @@ def pair_force(i, k, cur, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.
     not touching. The rolling torque (zero unless compiled in) acts on j reversed."""
     real = state.vel.dtype
     j = table.partner[cur, i, k]
-    d = separation(x_i, state.pos[j])
+    d = table.separation(x_i, state.pos[j])
     r_j = props.radius[j]
     r_sum = r_i + r_j
     f = ti.Vector.zero(real, 2)

@@ -5,8 +5,8 @@ Conventions (docs/MODEL.md, section 3.1): ``n`` is the unit normal from disk i t
 body; ``delta`` the overlap (positive when touching); ``v_rel`` the velocity of the other body
 relative to i at the contact point. A plane is the other body with zero radius and its own
 velocity. The engine's force passes, the stability study's ensemble and the run-time guard
-all take their geometry from here, so the periodic minimum image (a later scene) has one place
-to go: :func:`separation`.
+all take their geometry from here; the periodic minimum image is
+:func:`periodic_separation` (the contact table's ``separation`` picks it for a periodic scene).
 """
 
 import taichi as ti
@@ -28,6 +28,16 @@ def cross2(a, b):
 def separation(x_i, x_j):
     """The vector from centre i to centre j (the place for a periodic minimum image)."""
     return x_j - x_i
+
+
+@ti.func
+def periodic_separation(x_i, x_j, period_x: ti.template()):
+    """:func:`separation` with the minimum image in x for a domain periodic over
+    ``period_x`` m (a compile-time constant; 0: not periodic, the plain difference)."""
+    d = x_j - x_i
+    if ti.static(period_x > 0.0):
+        d[0] -= period_x * ti.round(d[0] / period_x)
+    return d
 
 
 @ti.func

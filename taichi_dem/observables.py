@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from .geometry import pair_overlap
 from .state import to_numpy
 
 
@@ -49,7 +48,8 @@ def build_guard(state, props, table, wide=ti.f64):
                     if table.touching[cur, i, k]:
                         j = table.partner[cur, i, k]
                         r_j = ti.cast(props.radius[j], wide)
-                        delta = pair_overlap(x, ti.cast(state.pos[j], wide), r_i, r_j)
+                        d = table.separation(x, ti.cast(state.pos[j], wide))
+                        delta = r_i + r_j - d.norm()
                         ti.atomic_max(out[1], delta / ti.min(r_i, r_j))
             else:
                 ti.atomic_add(out[2], 1.0)

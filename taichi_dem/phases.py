@@ -55,12 +55,26 @@ class Phases:
         if self.state.active[i]:
             before_forces(i, self.state, self.props, self.gear, p, self.integrator,
                           self.model.rotation)
-            d = self.state.pos[i] - self.table.ref_pos[i]
+            if ti.static(self.table.period_x > 0.0):
+                self._wrap(i)
+            d = self.table.separation(self.table.ref_pos[i], self.state.pos[i])
             if ti.static(self.every_step) or not d.dot(d) <= self.half_skin2:
                 self.table.need[None] = 1
             if self.walls.escaped(self.state.pos[i], p.any_gap):
                 self.state.active[i] = 0  # out of the box; the rebuild drops it
                 self.table.need[None] = 1
+
+    @ti.func
+    def _wrap(self, i):
+        """Bring disk i back into [0, W) across the periodic seam (a disk moves far less
+        than W in a step)."""
+        w = ti.static(self.table.period_x)
+        x = self.state.pos[i]
+        if x[0] < 0.0:
+            x[0] += w
+        if x[0] >= w:  # also a -1e-20 that the addition rounded up to w
+            x[0] -= w
+        self.state.pos[i] = x
 
     @ti.func
     def bin_disks(self):

@@ -306,8 +306,11 @@ def check_disks(d: Disks, cfg: SceneConfig | None = None) -> None:
         _check_capacity(d, cfg)
         _check_mass(d, cfg.material)
     x, y, r = d.pos[:, 0], d.pos[:, 1], d.radius
-    outside = np.flatnonzero((x - r < -OVERLAP_TOLERANCE * r) | (x + r > w + OVERLAP_TOLERANCE * r)
-                             | (y - r < -OVERLAP_TOLERANCE * r) | (y + r > h))
+    if cfg is not None and cfg.packing.periodic_x:  # no side walls: the centres in [0, W)
+        side = (x < 0) | (x >= w)
+    else:
+        side = (x - r < -OVERLAP_TOLERANCE * r) | (x + r > w + OVERLAP_TOLERANCE * r)
+    outside = np.flatnonzero(side | (y - r < -OVERLAP_TOLERANCE * r) | (y + r > h))
     if outside.size:
         i = outside[0]
         raise ConfigError(f"initial disk {i} at ({x[i]:.6g}, {y[i]:.6g}) m with radius "

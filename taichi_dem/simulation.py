@@ -81,9 +81,17 @@ class Simulation:
                              self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
                              cfg.numerics.contact_slots)
         self.model = model_switches(cfg)
+        periodic = cfg.packing.periodic_x
+        if periodic and self.grid.nx < 3:
+            raise ConfigError(
+                f"packing.periodic_x: the box is {d.box[0]:.4g} m wide, {self.grid.nx} grid "
+                f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
+                f"that a disk meets one image of each neighbour): widen it to "
+                f">= {3 * min_cell:.4g} m")
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
-                                  rt.pos_real, rolling=self.model.pair_law.rolling)
-        self.walls = Walls(d.box, rt.real, rt.pos_real)
+                                  rt.pos_real, rolling=self.model.pair_law.rolling,
+                                  period_x=float(d.box[0]) if periodic else 0.0)
+        self.walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic)
         self.flags = Flags()
         self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector

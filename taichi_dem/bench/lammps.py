@@ -131,6 +131,9 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> Lammps
     if m.law != "linear":
         raise ValueError(f"material.law = {m.law!r}: the LAMMPS export writes the linear law "
                          f"only (hertz_mindlin is not mapped to pair granular yet)")
+    if cfg.packing.periodic_x:
+        raise ValueError("packing.periodic_x: the LAMMPS export writes a walled box only "
+                         "(periodic sides are not mapped to boundary p yet)")
     if m.rolling != "none":
         raise ValueError(f"material.rolling = {m.rolling!r}: the LAMMPS export has no rolling "
                          f"resistance yet (LAMMPS's rolling sds is another stiffness)")

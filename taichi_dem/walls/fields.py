@@ -5,7 +5,7 @@ import numpy as np
 import taichi as ti
 
 from ..geometry import perp, plane_contact
-from . import N_WALLS, box_planes
+from . import N_WALLS, WALL_LEFT, WALL_RIGHT, box_planes
 
 
 @ti.data_oriented
@@ -15,11 +15,17 @@ class Walls:
     hand), and ``moving`` (whether the walls' velocities are read). Fields of shape
     (N_WALLS,): ``origin`` (2, pos_real) m, a point of each plane; ``velocity`` (2, real)
     m/s; ``gap_lo``, ``gap_hi`` (pos_real) m, the gap along the tangent (closed when
-    gap_hi <= gap_lo). ``any_open``: whether any gap is open (host side; the kernels get it
-    in their parameter struct, so a closed box costs one register test per disk)."""
+    gap_hi <= gap_lo). ``present``: which walls exist (compiled in; a periodic scene has no
+    side walls, and their fields are then never read). ``any_open``: whether any gap is open
+    (host side; the kernels get it in their parameter struct, so a closed box costs one
+    register test per disk)."""
 
-    def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False):
+    def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False,
+                 periodic_x: bool = False):
         self.n = N_WALLS
+        # Compiled in: which walls exist (a periodic scene has no side walls).
+        self.present = tuple(not (periodic_x and w in (WALL_LEFT, WALL_RIGHT))
+                             for w in range(N_WALLS))
         origins, normals = box_planes(float(box[0]))
         self.normals = tuple(tuple(float(c) for c in v) for v in normals)
         self.moving = bool(moving)
@@ -89,9 +95,10 @@ class Walls:
         out = False
         if any_open:
             for w in ti.static(range(N_WALLS)):
-                if (self.origin[w] - x).dot(self.normal(w)) < 0:
-                    if self._in_gap(w, x):
-                        out = True
+                if ti.static(self.present[w]):
+                    if (self.origin[w] - x).dot(self.normal(w)) < 0:
+                        if self._in_gap(w, x):
+                            out = True
         return out
 
 
