@@ -75,7 +75,8 @@ def _energy(sim, cfg) -> tuple[float, np.ndarray]:
     e += np.sum(m * cfg.run.gravity * s["pos"][:, 1])
     i, j = s["contact_i"], s["contact_j"]
     dist = np.linalg.norm(_min_image(s["pos"][j] - s["pos"][i], W), axis=1)
-    e += 0.5 * cfg.material.k_n * np.sum(np.clip(s["radius"][i] + s["radius"][j] - dist, 0, None) ** 2)
+    overlap = np.clip(s["radius"][i] + s["radius"][j] - dist, 0, None)
+    e += 0.5 * cfg.material.k_n * np.sum(overlap**2)
     floor = np.clip(s["radius"] - s["pos"][:, 1], 0, None)
     e += 0.5 * cfg.material.k_wall * np.sum(floor**2)
     return float(e), np.sum(m[:, None] * s["vel"], axis=0)
@@ -129,7 +130,8 @@ def test_neighbour_table_misses_no_pair_across_the_seam(rt, mode):
         want = {(i, j) for i, j in zip(*np.nonzero(near)) if i < j}
         count = t.count.to_numpy()[cur]
         partner = t.partner.to_numpy()[cur]
-        got = {(min(i, int(j)), max(i, int(j))) for i in range(sim.n) for j in partner[i, :count[i]]}
+        got = {(min(i, int(j)), max(i, int(j))) for i in range(sim.n)
+               for j in partner[i, :count[i]]}
         assert got == want
         seam_pairs += sum(abs(ref[i, 0] - ref[j, 0]) > W / 2 for i, j in want)
     assert seam_pairs > 0
