@@ -127,7 +127,7 @@ def test_neighbour_table_misses_no_pair_across_the_seam(rt, mode):
         d = _min_image(ref[None, :, :] - ref[:, None, :], W)
         near = np.linalg.norm(d, axis=2) < r[:, None] + r[None, :] + sim.skin
         np.fill_diagonal(near, False)
-        want = {(i, j) for i, j in zip(*np.nonzero(near)) if i < j}
+        want = {(i, j) for i, j in zip(*np.nonzero(near), strict=True) if i < j}
         count = t.count.to_numpy()[cur]
         partner = t.partner.to_numpy()[cur]
         got = {(min(i, int(j)), max(i, int(j))) for i in range(sim.n)
