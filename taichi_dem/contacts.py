@@ -18,28 +18,16 @@ Two kinds of table, for the two force loops of :mod:`taichi_dem.forces`:
 rebuild, carrying every spring over (a checkpoint resumed in another mode).
 """
 
-import math
-
 import numpy as np
 import taichi as ti
 
 from .flags import CONTACT_SLOTS
 from .geometry import separation
 from .scene import touching_pairs
+from .sizes import neighbour_bound  # noqa: F401 - the table's bound, re-exported
 from .walls import N_WALLS
 
 HALF, FULL = "half", "full"  # table kinds
-
-
-def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: float) -> int:
-    """The most disks of radius >= r_min whose surfaces can lie within ``skin`` of a disk of
-    radius r_max when no two overlap by more than ``overlap_ratio`` of a radius: neighbours sit
-    at most D = r_max + r_min + skin from its centre and at least 2 r_min (1 - overlap_ratio)
-    from each other, so each needs an angle 2 asin(r_min (1 - overlap_ratio) / D) of the turn.
-    (Disks that move apart only get more room; a blown-up pile overflows, with an error.)"""
-    d = r_max + r_min + skin
-    half_angle = math.asin(min(1.0, r_min * (1.0 - overlap_ratio) / d))
-    return max(1, math.floor(math.pi / half_angle + 1e-9))
 
 
 def slots_needed(pos, radius, r_min: float, skin: float, overlap_ratio: float,

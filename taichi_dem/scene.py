@@ -1,4 +1,5 @@
-"""Initial conditions in NumPy: the paper's seeded lattice, or disks read from a file.
+"""Initial conditions in NumPy: seeded disks (the paper's lattice and its variants), or disks
+read from a file.
 
 Nothing here touches Taichi. Positions are in metres with the floor at y = 0 and the side walls
 at x = 0 and x = box width.
@@ -15,6 +16,8 @@ import numpy as np
 
 from .config import I32_MAX, Material, SceneConfig
 from .errors import ConfigError
+from .placement import random_sequential
+from .sizes import draw_diameters
 
 PARTICLE_COLUMNS = ("x", "y", "vx", "vy", "omega", "radius")
 # Initial disks may overlap by this fraction of the smaller radius (round-off in user files).
@@ -51,26 +54,30 @@ def mass_and_inertia(radius: np.ndarray, material: Material) -> tuple[np.ndarray
     return m, inertia_factor(material) * m * r**2
 
 
-def lattice(cfg: SceneConfig) -> Disks:
-    """Disks on a regular lattice with gaps, sizes shuffled, random initial velocities.
+def seeded(cfg: SceneConfig) -> Disks:
+    """Seeded disks: sizes drawn from ``packing.sizes``, placed on the lattice (with gaps) or
+    at random, random initial velocities; one seeded generator draws them all, in this order:
+    the diameters, the random positions (if any), the speeds, the directions.
 
-    docs/MODEL.md, section 1: exactly round(large_fraction * N) large disks; speeds uniform in
-    [0, max_initial_speed] in a uniformly random direction; one seeded generator for all.
+    docs/MODEL.md, section 1: for the default bidisperse sizes exactly round(large_fraction *
+    N) large disks, shuffled; speeds uniform in [0, max_initial_speed] in a uniformly random
+    direction. The lattice's pitch is pitch_factor times the largest diameter the distribution
+    can draw; random placement fills the same n_columns x n_rows pitches.
     """
     p = cfg.packing
     rng = np.random.default_rng(cfg.run.seed)
     n = p.n_columns * p.n_rows
-    col, row = np.meshgrid(np.arange(p.n_columns), np.arange(p.n_rows))
-    pos = np.stack([(col.ravel() + 0.5) * p.pitch, (row.ravel() + 0.5) * p.pitch], axis=1)
-    n_large = int(round(p.large_fraction * n))
-    diameters = np.full(n, p.d_small)
-    diameters[:n_large] = p.d_large
-    rng.shuffle(diameters)
+    diameters = draw_diameters(p, n, rng)
+    width = p.box_width or p.n_columns * p.pitch
+    top = p.n_rows * p.pitch
+    if p.placement == "random":
+        pos = random_sequential(diameters, width, top, rng)
+    else:
+        col, row = np.meshgrid(np.arange(p.n_columns), np.arange(p.n_rows))
+        pos = np.stack([(col.ravel() + 0.5) * p.pitch, (row.ravel() + 0.5) * p.pitch], axis=1)
     speed = rng.uniform(0.0, p.max_initial_speed, n)
     angle = rng.uniform(0.0, 2.0 * math.pi, n)
     vel = np.stack([speed * np.cos(angle), speed * np.sin(angle)], axis=1)
-    width = p.box_width or p.n_columns * p.pitch
-    top = p.n_rows * p.pitch
     # The top is open; the grid needs a ceiling well above any ballistic rise from the lattice.
     g = cfg.run.gravity
     rise = p.max_initial_speed / (2.0 * g) * p.max_initial_speed if g > 0 else top  # no ** overflow
@@ -281,7 +288,7 @@ def initial_disks(cfg: SceneConfig) -> Disks:
     """The scene's initial disks, checked against the box, for overlaps, for masses the
     arithmetic can hold, and for the capacities of the fields."""
     try:
-        disks = from_file(cfg) if cfg.packing.particle_file else lattice(cfg)
+        disks = from_file(cfg) if cfg.packing.particle_file else seeded(cfg)
     except MemoryError:
         p = cfg.packing
         raise ConfigError(f"packing: the initial disks do not fit in memory (n_columns * n_rows "

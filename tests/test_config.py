@@ -6,7 +6,7 @@ import pytest
 from taichi_dem import config
 from taichi_dem.config import SceneConfig, from_dict, loads_toml, preset, to_toml
 from taichi_dem.errors import ConfigError
-from taichi_dem.scene import initial_disks, lattice
+from taichi_dem.scene import initial_disks, seeded
 
 
 def test_paper_preset_is_model_md():
@@ -18,7 +18,7 @@ def test_paper_preset_is_model_md():
     assert (p.n_columns * p.n_rows, p.d_large, p.d_small, p.large_fraction) == (3600, 0.018,
                                                                                  0.016, 0.25)
     assert (r.dt, r.steps, r.gravity) == (5e-6, 300_000, 9.81)
-    d = lattice(cfg)
+    d = seeded(cfg)
     assert np.count_nonzero(d.radius == 0.009) == 900
     assert d.box[0] == pytest.approx(60 * 1.1 * 0.018)
     speed = np.linalg.norm(d.vel, axis=1)

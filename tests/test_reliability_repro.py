@@ -6,7 +6,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_dem import config, runtime
-from taichi_dem.scene import lattice
+from taichi_dem.scene import seeded
 from taichi_dem.simulation import Simulation
 
 from .test_reliability_scenes import write_scene
@@ -23,7 +23,7 @@ def test_the_seed_is_the_only_randomness_of_a_scene():
     one seed end bit-identically: test_reliability_restart's SIGINT test; the steps' split
     into kernel calls changes nothing: its checkpoint test)."""
     cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 6})
-    a, b, c = lattice(cfg), lattice(cfg), lattice(cfg.replace(run={"seed": 1}))
+    a, b, c = seeded(cfg), seeded(cfg), seeded(cfg.replace(run={"seed": 1}))
     for key in ("pos", "vel", "radius"):
         assert np.array_equal(getattr(a, key), getattr(b, key))
     assert not np.array_equal(a.vel, c.vel) and not np.array_equal(a.radius, c.radius)
