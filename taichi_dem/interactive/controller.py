@@ -21,6 +21,7 @@ from .. import io
 from ..config import SceneConfig, damping_ratio_from_restitution, gravity_vector
 from ..errors import ConfigError, SimulationError
 from ..scene import initial_disks
+from ..sizes import draw_diameters
 
 COLOUR_MODES = ("size", "speed", "pressure")
 SPEED_RANGE = (0.0, 1.0)  # m/s, the colour scale of "speed" (as deposition.py's frames)
@@ -298,7 +299,11 @@ class Controller:
             return 0
         p = self.cfg.packing
         want = min(int(count), len(free))
-        radius = np.where(self._rng.random(want) < p.large_fraction, p.d_large, p.d_small) / 2
+        if p.sizes == "bidisperse":
+            radius = np.where(self._rng.random(want) < p.large_fraction, p.d_large,
+                              p.d_small) / 2
+        else:  # within the scene's drawn radii: the contact table is sized for them
+            radius = np.clip(draw_diameters(p, want, self._rng) / 2, self.r_min, self.r_max)
         spots = self._free_spots(x, y, want)
         k = len(spots)
         if k == 0:
