@@ -495,11 +495,13 @@ def _check_slots(p: Packing, numerics: Numerics) -> None:
     bound, slots = scene_bound(p, numerics), numerics.contact_slots
     if bound > slots:
         lo, hi = p.diameter_range
+        most = 4096  # numerics.contact_slots' upper limit
         _fail("numerics.contact_slots", slots,
               f"packing.sizes = {p.sizes!r} with diameters {lo:.4g} to {hi:.4g} m (ratio "
-              f"{hi / lo:.3g}) allows up to {bound} neighbours within the skin of one disk, "
-              f"more than the table's {slots} slots",
-              f"raise numerics.contact_slots to {bound}, or narrow the distribution")
+              f"{hi / lo:.3g}) allows up to {bound if bound <= most else f'{bound:.3g}'} "
+              f"neighbours within the skin of one disk, more than the table's {slots} slots",
+              f"raise numerics.contact_slots to {bound}, or narrow the distribution"
+              if bound <= most else f"narrow the distribution (at most {most} slots)")
 
 
 def _merge(base: dict, update: dict) -> dict:

@@ -111,13 +111,19 @@ def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: floa
     2 asin(r (1 - ratio) / (r_max + r + skin)), which grows with r (mixtures are checked
     against it by brute force in tests/test_sizes.py). Disks that move apart only get more
     room; a blown-up pile overflows, with an error."""
-    d = r_max + r_min + skin
-    ring = math.pi / math.asin(min(1.0, r_min * (1.0 - overlap_ratio) / d))
-    a, s = r_max + r_min * (1.0 - overlap_ratio), r_min * (2.0 - overlap_ratio)
+    # in units of r_min (the count depends on the ratios only); absurd size ratios are cut
+    # where the count already exceeds any table (it stays finite, as floats)
+    q, k = min(r_max / r_min, MAX_RATIO), min(skin / r_min, MAX_RATIO)
+    d = q + 1.0 + k
+    ring = math.pi / math.asin(min(1.0, (1.0 - overlap_ratio) / d))
+    a, s = q + 1.0 - overlap_ratio, 2.0 - overlap_ratio
     area = ((d + 0.5 * s) ** 2 - (a - 0.5 * s) ** 2) / (0.5 * s) ** 2
     zigzag = (2.0 * math.pi / math.acos((a * a + d * d - s * s) / (2.0 * a * d))
               if d - a < s else math.inf)
     return max(1, math.floor(min(max(ring, zigzag), area) + 1e-9))
+
+
+MAX_RATIO = 1e12  # r_max / r_min and skin / r_min beyond this give the same (huge) bound
 
 
 def scene_bound(packing, numerics) -> int:

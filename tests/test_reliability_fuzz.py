@@ -24,6 +24,7 @@ FUZZ = dict(deadline=None, derandomize=True, database=None,
             suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                    HealthCheck.function_scoped_fixture])
 N_DICTS, N_TOML, N_CSV, N_BYTES, N_NPZ, N_CHECKPOINT = 1200, 1000, 800, 400, 400, 300
+N_SIZES = 400
 
 
 def _tally(name: str) -> None:
@@ -49,7 +50,8 @@ numbers = st.one_of(
 )
 scalars = st.one_of(numbers, st.booleans(), st.text(max_size=12), st.none(),
                     st.sampled_from(["verlet", "euler", "sphere", "disc", "auto", "serial",
-                                     "parallel", "paper", "small", ""]))
+                                     "parallel", "paper", "small", "", "uniform",
+                                     "lognormal", "table", "random"]))
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=3),
     st.dictionaries(st.one_of(st.text(max_size=6), st.integers(-3, 3)), inner, max_size=3)),
@@ -85,6 +87,74 @@ def test_fuzz_scene_dicts(doc):
             disks = _accepts_or_config_error(initial_disks, cfg)
             if disks is not None:
                 assert np.all(np.isfinite(disks.pos)) and math.isfinite(disks.box[1])
+
+
+sizes_values = st.one_of(
+    st.floats(min_value=0.004, max_value=0.04), st.floats(min_value=-0.5, max_value=1.5),
+    st.sampled_from([0, 0.0, -1.0, 1e-300, 1e300, float("nan"), float("inf"), True, "0.01"]),
+    st.lists(st.floats(min_value=0.0, max_value=0.03), max_size=3))
+diameters = st.floats(min_value=0.004, max_value=0.03)
+
+
+@st.composite
+def own_size_keys(draw, sizes):
+    """Well-formed keys of one distribution (they may still be refused: too wide for the
+    contact slots, a median outside explicit cut-offs)."""
+    if sizes == "bidisperse":
+        small, large = sorted(draw(st.tuples(diameters, diameters)))
+        return {"d_small": small, "d_large": large, "large_fraction": draw(st.floats(0, 1))}
+    if sizes == "uniform":
+        lo, hi = sorted(draw(st.tuples(diameters, diameters)))
+        return {"d_min": lo, "d_max": hi}
+    if sizes == "lognormal":
+        keys = {"d_median": draw(st.floats(0.01, 0.02)), "sigma_ln": draw(st.floats(0.01, 0.5))}
+        for key in draw(st.lists(st.sampled_from(["d_min", "d_max"]), max_size=2, unique=True)):
+            keys[key] = draw(diameters)
+        return keys
+    counts = draw(st.lists(st.integers(1, 9), min_size=1, max_size=5))
+    ds = draw(st.lists(diameters, min_size=len(counts), max_size=len(counts), unique=True))
+    return {"size_table": [[d, c / sum(counts)] for d, c in zip(ds, counts, strict=True)]}
+
+
+@st.composite
+def size_docs(draw):
+    """[packing] tables of the size keys: mostly well-formed distributions (so that many are
+    accepted and sampled), some values out of range, some keys of another distribution."""
+    sizes = draw(st.sampled_from(list(config.SIZE_DISTRIBUTIONS) * 3 + ["lognorm"]))
+    packing = {"sizes": sizes,
+               "placement": draw(st.sampled_from(["lattice", "random", "random", "lattice",
+                                                  "rand"])),
+               "n_columns": draw(st.integers(1, 15)), "n_rows": draw(st.integers(1, 15)),
+               "pitch_factor": draw(st.sampled_from([1.0, 1.05, 1.1, 1.5]))}
+    if sizes in config.SIZE_DISTRIBUTIONS and draw(st.integers(0, 4)):
+        packing.update(draw(own_size_keys(sizes)))
+    keys = ["d_large", "d_small", "large_fraction", "d_min", "d_max", "d_median", "sigma_ln",
+            "pitch_factor", "box_width", "size_table"]
+    for key in draw(st.lists(st.sampled_from(keys), max_size=2, unique=True)):
+        packing[key] = draw(sizes_values)
+    doc = {"packing": packing}
+    if draw(st.booleans()):
+        doc["numerics"] = {"contact_slots": draw(st.sampled_from([4, 16, 64, 4096]))}
+    return doc
+
+
+@settings(max_examples=N_SIZES, **FUZZ)
+@given(doc=size_docs())
+def test_fuzz_size_distributions(doc):
+    """Every accepted distribution round-trips through TOML, and its disks, when they fit,
+    have the asked-for count and lie within the distribution's diameter range."""
+    _tally("size distributions")
+    cfg = _accepts_or_config_error(from_dict, doc)
+    if cfg is None:
+        return
+    assert loads_toml(config.to_toml(cfg)) == cfg
+    p = cfg.packing
+    disks = _accepts_or_config_error(initial_disks, cfg)
+    if disks is not None:
+        lo, hi = p.diameter_range
+        d = 2.0 * disks.radius
+        assert disks.n == p.n_columns * p.n_rows
+        assert np.all(d >= lo * (1 - 1e-12)) and np.all(d <= hi * (1 + 1e-12))
 
 
 def _toml_value(v) -> str:
@@ -257,7 +327,8 @@ def test_fuzz_checkpoint_reader(tmp_path, checkpoint_bytes, edits, cut):
 
 def test_every_reader_saw_all_its_inputs():
     """Runs after the fuzz tests above (file order): the counts the docs report."""
-    expected = {"scene dicts": N_DICTS, "scene TOML texts": N_TOML,
+    expected = {"scene dicts": N_DICTS, "size distributions": N_SIZES,
+                "scene TOML texts": N_TOML,
                 "particle CSV texts": N_CSV, "particle files of random bytes": N_BYTES,
                 "particle npz archives": N_NPZ, "damaged checkpoints": N_CHECKPOINT}
     ran = {k: v for k, v in COUNTS.items() if k in expected}
