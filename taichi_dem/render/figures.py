@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import ListedColormap
+from matplotlib.colors import LinearSegmentedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
@@ -112,7 +112,10 @@ def save_disks(state, path, title: str, colour_by: str = "size") -> Path:
             frameon=False,
         )
     else:
-        cmap = "viridis" if colour_by == "speed" else ListedColormap(_SIZE_PALETTE[:2])
+        # many sizes (a continuous distribution): a light scale from the small disks' colour
+        # to the large ones', so every diameter keeps its own shade
+        cmap = ("viridis" if colour_by == "speed"
+                else LinearSegmentedColormap.from_list("sizes", _SIZE_PALETTE[:2]))
         disks = add_disks(ax, pos, radius, edgecolors=_EDGE, linewidth=0.4, cmap=cmap)
         disks.set_array(values)
         label = "speed (m/s)" if colour_by == "speed" else "radius (m)"
