@@ -59,39 +59,6 @@ def _truncated_lognormal(median, sigma, lo, hi, u: np.ndarray) -> np.ndarray:
     return np.clip(median * np.exp(sigma * z), lo, hi)
 
 
-def cdf(packing, d) -> np.ndarray:
-    """The distribution's number CDF P(D <= d) (analytic; for tests and docs)."""
-    d = np.asarray(d, dtype=np.float64)
-    lo, hi = packing.diameter_range
-    if packing.sizes in ("bidisperse", "table"):
-        rows = (((packing.d_small, 1.0 - packing.large_fraction),
-                 (packing.d_large, packing.large_fraction))
-                if packing.sizes == "bidisperse" else packing.size_table)
-        return sum(f * (d >= di) for di, f in rows)
-    if packing.sizes == "uniform":
-        return np.clip((d - lo) / (hi - lo), 0.0, 1.0) if hi > lo else (d >= lo) * 1.0
-    m, s = packing.d_median, packing.sigma_ln
-    a, b = (_NORMAL.cdf(math.log(x / m) / s) for x in (lo, hi))
-    phi = np.vectorize(lambda x: _NORMAL.cdf(math.log(x / m) / s) if x > 0 else 0.0)
-    return np.clip((phi(np.clip(d, lo, hi)) - a) / (b - a), 0.0, 1.0)
-
-
-def mean_diameter(packing) -> float:
-    """The distribution's mean diameter, m (analytic)."""
-    lo, hi = packing.diameter_range
-    if packing.sizes == "bidisperse":
-        f = packing.large_fraction
-        return f * packing.d_large + (1.0 - f) * packing.d_small
-    if packing.sizes == "table":
-        return sum(d * f for d, f in packing.size_table)
-    if packing.sizes == "uniform":
-        return 0.5 * (lo + hi)
-    m, s = packing.d_median, packing.sigma_ln
-    a, b = (math.log(x / m) / s for x in (lo, hi))
-    phi = _NORMAL.cdf
-    return m * math.exp(0.5 * s * s) * (phi(b - s) - phi(a - s)) / (phi(b) - phi(a))
-
-
 def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: float) -> int:
     """The most disks of radius >= r_min whose surfaces can lie within ``skin`` of a disk of
     radius r_max when no two overlap by more than ``overlap_ratio`` of the smaller radius (the

@@ -15,7 +15,7 @@ from taichi_dem.config import Numerics, Packing, from_dict, loads_toml, to_toml
 from taichi_dem.errors import ConfigError
 from taichi_dem.placement import random_sequential
 from taichi_dem.scene import initial_disks, seeded
-from taichi_dem.sizes import draw_diameters, mean_diameter, neighbour_bound, scene_bound
+from taichi_dem.sizes import draw_diameters, neighbour_bound, scene_bound
 
 N_SAMPLE = 20_000
 # Kolmogorov's distribution: P(sqrt(n) D_n > 1.95) = 0.001 for a correct sampler. The draws
@@ -63,11 +63,10 @@ def test_truncated_lognormal_follows_the_requested_distribution():
     d = draw_diameters(p, N_SAMPLE, np.random.default_rng(2))
     assert d.min() >= lo and d.max() <= hi
     assert _ks(d, lambda x: _lognormal_cdf(x, median, sigma, lo, hi)) < KS_LIMIT
-    # the mean: numerical integration of the truncated density (1e-6 relative)
+    # the mean: numerical integration of the truncated density
     x = np.linspace(lo, hi, 200_001)
     pdf = np.exp(-0.5 * (np.log(x / median) / sigma) ** 2) / x
     mean = np.trapezoid(x * pdf, x) / np.trapezoid(pdf, x)
-    assert mean_diameter(p) == pytest.approx(mean, rel=1e-6)
     assert abs(d.mean() - mean) < 4 * d.std() / math.sqrt(N_SAMPLE)
     # a wrong median is caught: the same draws against a 2 % larger one
     assert _ks(d, lambda x: _lognormal_cdf(x, 1.02 * median, sigma, lo, hi)) > 2 * KS_LIMIT
