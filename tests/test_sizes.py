@@ -231,6 +231,9 @@ def test_the_config_refuses_too_few_contact_slots():
 
 @pytest.mark.parametrize("packing, words", [
     ({"sizes": "lognormall"}, ["packing.sizes", "did you mean 'lognormal'"]),
+    ({"sizes": 2}, ["packing.sizes = 2", "must be one of bidisperse, uniform"]),
+    ({"sigma": 0.2}, ["unknown key 'sigma'", "did you mean 'sigma_ln'"]),
+    ({"sizes": "table", "size_tabel": []}, ["unknown key 'size_tabel'", "'size_table'"]),
     ({"placement": "randon"}, ["packing.placement", "did you mean 'random'"]),
     ({"sizes": "uniform"}, ["packing.d_min = 0.0", "> 0 m", "[d_min, d_max]"]),
     ({"sizes": "uniform", "d_min": 0.02, "d_max": 0.01}, ["packing.d_min = 0.02", "<= "
