@@ -182,7 +182,7 @@ class Packing:
     max_initial_speed: float = 1.0  # speeds uniform in [0, max], random direction, m/s
     box_width: float = 0.0  # m; 0 means n_columns * pitch
     box_height: float = 0.0  # m; the domain top (open, but gridded); 0 means automatic
-    particle_file: str = ""  # path to CSV/npz of initial disks; "" uses the lattice
+    particle_file: str = ""  # path to CSV/npz of initial disks; "" draws seeded disks
 
     def __post_init__(self):
         for key in ("n_columns", "n_rows"):
