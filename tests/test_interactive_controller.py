@@ -91,6 +91,18 @@ def test_pour_fills_the_capacity_then_refuses_with_a_message(rt, tmp_path):
     assert ctl.view()["pos"][:, 1].max() < top_before - 0.01  # the poured disks fall
 
 
+def test_pour_draws_the_scenes_size_distribution(rt, tmp_path):
+    """A polydisperse scene pours disks of its own distribution, within its drawn radii (the
+    contact table is sized for them). Uniform 16 to 18 mm: the lattice scene's kernels."""
+    cfg = lattice_cfg().replace(packing={"sizes": "uniform", "d_min": 0.016, "d_max": 0.018})
+    ctl = Controller(cfg, rt, spare=SPARE, steps_per_frame=200, out_dir=tmp_path / "out")
+    n0 = ctl.status().n
+    assert ctl.pour(0.5 * ctl.box[0], 0.8 * ctl.box[1]) == 7
+    poured = ctl.view()["radius"][n0:]
+    assert len(np.unique(poured)) == 7  # not the bidisperse pair
+    assert np.all((poured >= ctl.r_min) & (poured <= ctl.r_max))
+
+
 def test_drag_pulls_the_grabbed_disk_to_the_cursor(rt, tmp_path):
     ctl = lattice(rt, tmp_path, 500)
     for _ in range(100):  # 0.25 s: landed
