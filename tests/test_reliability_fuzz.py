@@ -89,10 +89,14 @@ def test_fuzz_scene_dicts(doc):
                 assert np.all(np.isfinite(disks.pos)) and math.isfinite(disks.box[1])
 
 
+# No subnormal floats in the size strategies: once Taichi has initialised in this process
+# (an earlier test in the same worker), the CPU flushes them to zero, also in Python's float
+# parsing, so their TOML round trip would depend on the test order.
 sizes_values = st.one_of(
-    st.floats(min_value=0.004, max_value=0.04), st.floats(min_value=-0.5, max_value=1.5),
+    st.floats(min_value=0.004, max_value=0.04),
+    st.floats(min_value=-0.5, max_value=1.5, allow_subnormal=False),
     st.sampled_from([0, 0.0, -1.0, 1e-300, 1e300, float("nan"), float("inf"), True, "0.01"]),
-    st.lists(st.floats(min_value=0.0, max_value=0.03), max_size=3))
+    st.lists(st.floats(min_value=0.0, max_value=0.03, allow_subnormal=False), max_size=3))
 diameters = st.floats(min_value=0.004, max_value=0.03)
 
 
@@ -102,7 +106,8 @@ def own_size_keys(draw, sizes):
     contact slots, a median outside explicit cut-offs)."""
     if sizes == "bidisperse":
         small, large = sorted(draw(st.tuples(diameters, diameters)))
-        return {"d_small": small, "d_large": large, "large_fraction": draw(st.floats(0, 1))}
+        return {"d_small": small, "d_large": large,
+                "large_fraction": draw(st.floats(0, 1, allow_subnormal=False))}
     if sizes == "uniform":
         lo, hi = sorted(draw(st.tuples(diameters, diameters)))
         return {"d_min": lo, "d_max": hi}
