@@ -497,6 +497,52 @@ class Output:
                 or callback_every * max(1, round(steps / (200 * callback_every))))
 
 
+WALL_IDS = {"left": 0, "right": 1, "bottom": 2}  # taichi_dem.walls' ids (no Taichi here)
+WALL_MOTIONS = ("velocity", "servo")
+
+
+@dataclass(frozen=True)
+class WallSpec:
+    """A wall that moves (a ``[[walls]]`` entry; docs/MODEL.md, section 3.9): one of the box's
+    walls, at a prescribed ``velocity`` (m/s, both components: the normal one moves the
+    plane, the tangential one drags the disks' contacts, as a belt), or servo-controlled to
+    push the disks with a normal force ``target_force`` (N): its speed along its normal is
+    ``gain`` (m/s per N) times the force error, at most ``max_speed`` (m/s)."""
+
+    wall: str = "bottom"
+    motion: str = "velocity"
+    velocity: tuple = (0.0, 0.0)  # velocity motion, m/s
+    target_force: float = 0.0  # servo motion: the normal force on the disks, N
+    gain: float = 1e-4  # servo motion: m/s per N of force error
+    max_speed: float = 0.1  # servo motion: the speed cap, m/s
+
+    def __post_init__(self):
+        _choice("walls.wall", self.wall, tuple(WALL_IDS))
+        _choice("walls.motion", self.motion, WALL_MOTIONS)
+        v = self.velocity
+        if isinstance(v, str) or not isinstance(v, (list, tuple)) or len(v) != 2:
+            _fail("walls.velocity", v, "must be a pair [vx, vy] of numbers, m/s")
+        for c in v:
+            _check_number("walls.velocity", c)
+        object.__setattr__(self, "velocity", tuple(float(c) for c in v))
+        for key in ("target_force", "gain", "max_speed"):
+            _check_number(f"walls.{key}", getattr(self, key))
+        if self.motion == "servo":
+            _positive("walls.target_force", self.target_force, "N")
+            _positive("walls.gain", self.gain, "m/s per N")
+            _positive("walls.max_speed", self.max_speed, "m/s")
+            if self.velocity != (0.0, 0.0):
+                _fail("walls.velocity", self.velocity, "is set by the servo (motion = "
+                      '"servo"); remove it, or use motion = "velocity"')
+        elif self.target_force != 0.0:
+            _fail("walls.target_force", self.target_force, 'is read only with motion = '
+                  '"servo"')
+
+    @property
+    def wall_id(self) -> int:
+        return WALL_IDS[self.wall]
+
+
 @dataclass(frozen=True)
 class SceneConfig:
     """A whole scene. Build with a preset (:func:`preset`) or :func:`load_toml`."""
@@ -508,12 +554,17 @@ class SceneConfig:
     numerics: Numerics = field(default_factory=Numerics)
     model: Model = field(default_factory=Model)
     output: Output = field(default_factory=Output)
+    walls: tuple = ()  # of WallSpec: the walls that move ([[walls]] in TOML)
 
     def __post_init__(self):
         _check_text("name", self.name, "a string")
         for key, cls in _GROUPS.items():
             if not isinstance(getattr(self, key), cls):
                 _fail(key, getattr(self, key), f"must be a {cls.__name__} ([{key}] in TOML)")
+        for key, cls in _ARRAYS.items():
+            items = getattr(self, key)
+            if not isinstance(items, tuple) or not all(isinstance(x, cls) for x in items):
+                _fail(key, items, f"must be a tuple of {cls.__name__} ([[{key}]] in TOML)")
         _check_cross(self)
 
     def replace(self, **groups: dict[str, Any]) -> SceneConfig:
@@ -523,6 +574,7 @@ class SceneConfig:
 
 _GROUPS = {"material": Material, "packing": Packing, "run": Run, "numerics": Numerics,
            "model": Model, "output": Output}
+_ARRAYS = {"walls": WallSpec}  # arrays of tables ([[walls]])
 
 
 def _check_cross(cfg: SceneConfig) -> None:
@@ -538,6 +590,13 @@ def _check_cross(cfg: SceneConfig) -> None:
     if cfg.material.rolling != "none" and not cfg.model.rotation:
         _fail("material.rolling", cfg.material.rolling, "needs model.rotation = true (the "
               "rolling torque acts on the spins)", 'set rolling = "none" or rotation = true')
+    named = [w.wall for w in cfg.walls]
+    for w in set(named):
+        if named.count(w) > 1:
+            _fail("walls", w, "names this wall twice (one [[walls]] entry per wall)")
+    for w in cfg.walls:
+        if cfg.packing.periodic_x and w.wall in ("left", "right"):
+            _fail("walls.wall", w.wall, "does not exist in a periodic box (packing.periodic_x)")
     p, slots = cfg.packing, cfg.numerics.contact_slots
     if not p.particle_file:
         n = p.n_columns * p.n_rows
@@ -597,10 +656,12 @@ def from_dict(doc: dict[str, Any], name: str = "custom") -> SceneConfig:
     name = doc.pop("name", name if name != "custom" else base.name)
     if not isinstance(name, str):
         raise ConfigError(f"name = {name!r}: must be a string")
-    groups = {}
+    groups, arrays = {}, {}
+    for key in [k for k in doc if k in _ARRAYS]:
+        arrays[key] = _array_of_tables(key, doc.pop(key))
     for key, value in doc.items():
         if key not in _GROUPS:
-            raise _unknown(key, list(_GROUPS) + ["name", "preset"])
+            raise _unknown(key, list(_GROUPS) + list(_ARRAYS) + ["name", "preset"])
         if not isinstance(value, dict):
             raise ConfigError(f"{key} = {value!r}: must be a table ([{key}] in TOML)")
         cls = _GROUPS[key]
@@ -618,7 +679,27 @@ def from_dict(doc: dict[str, Any], name: str = "custom") -> SceneConfig:
         values = {k: (_as_float(f"{key}.{k}", v) if k in floats else v)
                   for k, v in values.items()}
         kwargs[key] = cls(**values)
+    for key in _ARRAYS:
+        kwargs[key] = arrays.get(key, getattr(base, key))
     return SceneConfig(name=name, **kwargs)
+
+
+def _array_of_tables(key: str, value: Any) -> tuple:
+    """The entries of ``[[key]]`` (a list of tables) as validated dataclasses."""
+    cls = _ARRAYS[key]
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, dict) for v in value):
+        raise ConfigError(f"{key} = {_show(value)}: must be an array of tables ([[{key}]] "
+                          "in TOML, one per entry)")
+    known = {f.name for f in fields(cls)}
+    floats = {f.name for f in fields(cls) if isinstance(f.default, float)}
+    out = []
+    for k, entry in enumerate(value):
+        for sub in entry:
+            if sub not in known:
+                raise ConfigError(f"[[{key}]] entry {k + 1}: {_unknown(sub, known)}")
+        out.append(cls(**{s: (_as_float(f"{key}.{s}", v) if s in floats else v)
+                          for s, v in entry.items()}))
+    return tuple(out)
 
 
 def _as_float(key: str, v: Any) -> Any:
@@ -632,7 +713,8 @@ def _as_float(key: str, v: Any) -> Any:
 
 
 def to_dict(cfg: SceneConfig) -> dict[str, Any]:
-    return {"name": cfg.name, **{k: dataclasses.asdict(getattr(cfg, k)) for k in _GROUPS}}
+    return {"name": cfg.name, **{k: dataclasses.asdict(getattr(cfg, k)) for k in _GROUPS},
+            **{k: [dataclasses.asdict(x) for x in getattr(cfg, k)] for k in _ARRAYS}}
 
 
 def to_toml(cfg: SceneConfig) -> str:
@@ -642,6 +724,11 @@ def to_toml(cfg: SceneConfig) -> str:
         lines.append(f"\n[{key}]")
         for k, v in dataclasses.asdict(getattr(cfg, key)).items():
             lines.append(f"{k} = {_toml_value(v)}")
+    for key in _ARRAYS:
+        for item in getattr(cfg, key):
+            lines.append(f"\n[[{key}]]")
+            for k, v in dataclasses.asdict(item).items():
+                lines.append(f"{k} = {_toml_value(v)}")
     return "\n".join(lines) + "\n"
 
 

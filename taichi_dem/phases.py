@@ -77,6 +77,13 @@ class Phases:
         self.state.pos[i] = x
 
     @ti.func
+    def move_walls(self, p):
+        """The walls' step (moving walls only, compiled out otherwise): run by one thread
+        after the step's forces, so the next step's contacts see the moved planes."""
+        if ti.static(self.walls.moving):
+            self.walls.move(p.dt)
+
+    @ti.func
     def bin_disks(self):
         """Bin the active disks into the cell grid where a rebuild is due (the flag is read
         in every loop, so that the parallel kernel needs no host round trip)."""

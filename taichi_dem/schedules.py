@@ -106,6 +106,7 @@ def serial(ph, P) -> Schedule:
                 ph.rebuild()
                 for i in range(n):
                     ph.pair_forces(i, p, DIRECT, 0, 0)
+                ph.move_walls(p)
                 done += 1
         if done > 0:
             ti.loop_config(serialize=True)
@@ -162,6 +163,8 @@ def team_schedule(ph, P, team) -> Schedule:
                     go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
                     for i in range(lo, hi):
                         ph.pair_forces(i, p, team, t, hi)
+                    if t == 0:  # phase B reads no wall
+                        ph.move_walls(p)
                     passed = team.barrier(passed)
                     s += 1
                 if s > 0:
@@ -196,6 +199,10 @@ def parallel(ph, P, serial_rebuild: bool) -> Schedule:
             ph.rebuild()
         for i in range(n):
             ph.all_forces(i, p)
+        if ti.static(ph.walls.moving):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                ph.move_walls(p)
 
     @ti.kernel
     def finish(p: P):

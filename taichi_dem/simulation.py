@@ -28,6 +28,7 @@ from .scene import Disks, initial_disks, mass_and_inertia
 from .stability import check_time_step, expected_overlap, hertz_unstable_ratio, warn_precision
 from .walls import WALL_BOTTOM
 from .walls.fields import Walls
+from .walls.motion import ServoWalls
 
 
 @dataclass
@@ -91,7 +92,9 @@ class Simulation:
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
                                   rt.pos_real, rolling=self.model.pair_law.rolling,
                                   period_x=float(d.box[0]) if periodic else 0.0)
-        self.walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic)
+        self.walls = Walls(d.box, rt.real, rt.pos_real, moving=bool(cfg.walls),
+                           periodic_x=periodic)
+        self.servo = ServoWalls(cfg.walls, self.walls, d.box)
         self.flags = Flags()
         self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
@@ -105,6 +108,7 @@ class Simulation:
         wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32
         self._guard = observables.build_guard(self.state, self.props, self.table, wide)
         self.walls.load_box()  # the first kernel launch (in serial and parallel modes)
+        self.servo.start()
         state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius, mass,
                    inertia)
         if spare:
@@ -112,6 +116,7 @@ class Simulation:
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
+        self.servo.lead(cfg.run.dt)
         guards.raise_flags(self)
 
     # -- physical values and controls ----------------------------------------------------------
@@ -175,6 +180,7 @@ class Simulation:
             self.step += done
             self.time += done * self.cfg.run.dt
             left -= k
+            self.servo.update(self)  # before the flags: a wall gone astray says so first
             guards.raise_flags(self)
 
     @property

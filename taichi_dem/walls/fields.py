@@ -69,6 +69,14 @@ class Walls:
         return v
 
     @ti.func
+    def move(self, dt):
+        """Advance every wall by its velocity over one step (``moving`` only; one thread, at
+        the end of a step, where no disk reads the walls)."""
+        for w in ti.static(range(N_WALLS)):
+            if ti.static(self.present[w]):
+                self.origin[w] = self.origin[w] + ti.cast(self.velocity[w] * dt, self.pos_real)
+
+    @ti.func
     def _in_gap(self, w: ti.template(), x):
         inside = False
         if self.gap_lo[w] < self.gap_hi[w]:  # only an open gap costs the projection

@@ -1,0 +1,81 @@
+"""Moving and servo-controlled walls (``[[walls]]``; docs/MODEL.md, section 3.9), driven from
+the host between kernel calls.
+
+A wall with ``motion = "velocity"`` gets its velocity once, at the start; the kernels move
+its plane by velocity * dt at the end of every step, for the next step's forces
+(:meth:`fields.Walls.move`; one step's lead is given after the priming pass, so the plane is
+where it belongs at every force evaluation), and its contacts see that velocity as body j's. A ``servo`` wall is a stress controller, as in Yade's
+and LIGGGHTS's servo walls: after every kernel call (at most ``numerics.steps_per_call``
+steps) its normal force on the disks, F, is summed from the contact table, and its velocity
+along its outward normal n is set to ``gain (F - target_force)``, capped at ``max_speed``:
+it backs off when it pushes too hard and closes in when too softly. A servo wall that leaves
+the box (it cannot reach its target: nothing in front of it, or a pile that yields without
+end) stops the run with a :class:`~taichi_dem.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SimulationError
+from . import WALL_NAMES, box_planes
+
+
+class ServoWalls:
+    """The host side of the moving walls: ``specs`` (config WallSpec), ``walls`` (the
+    fields), the box (width, height). ``forces()``: each wall's normal force on the disks, N."""
+
+    def __init__(self, specs, walls, box):
+        self.specs = tuple(specs)
+        self.walls = walls
+        self.box = (float(box[0]), float(box[1]))
+        self.normals = box_planes(self.box[0])[1]
+        self.servos = tuple(s for s in self.specs if s.motion == "servo")
+
+    def start(self) -> None:
+        """The prescribed velocities (servo walls start at rest)."""
+        for s in self.specs:
+            if s.motion == "velocity":
+                self.walls.velocity[s.wall_id] = list(s.velocity)
+
+    def lead(self, dt: float) -> None:
+        """Move the walls one step ahead after the priming force pass: the kernels move them
+        at the end of each step, for the next step's forces, so that the planes are where
+        they belong at every force evaluation (between calls the fields hold the planes of
+        the time one step on)."""
+        for s in self.specs:
+            if s.motion == "velocity":
+                w = s.wall_id
+                o = self.walls.origin[w].to_numpy().astype(np.float64)
+                self.walls.origin[w] = list(o + np.asarray(s.velocity) * dt)
+
+    def forces(self, table) -> np.ndarray:
+        """(N_WALLS,) the normal force of each wall on the disks (> 0: pushing), N."""
+        f = table.wall_f.to_numpy().astype(np.float64).sum(axis=0)  # on the disks
+        return -np.sum(f * self.normals, axis=1)
+
+    def update(self, sim) -> None:
+        """Set each servo wall's velocity from its force error; refuse a wall that left."""
+        if not self.servos:
+            return
+        force = self.forces(sim.table)
+        for s in self.servos:
+            w = s.wall_id
+            speed = float(np.clip(s.gain * (force[w] - s.target_force), -s.max_speed,
+                                  s.max_speed))
+            self.walls.velocity[w] = list(speed * self.normals[w])
+            self._inside(sim, s, force[w])
+
+    def _inside(self, sim, spec, force: float) -> None:
+        w = spec.wall_id
+        o = self.walls.origin[w].to_numpy().astype(np.float64)
+        n = self.normals[w]
+        # the plane's offset along its outward normal from the box's own wall: > 0 outside
+        out = float(np.dot(o - box_planes(self.box[0])[0][w], n))
+        axis = self.box[0] if abs(n[0]) > 0 else self.box[1]
+        if out > 0.0 or -out > axis:
+            raise SimulationError(
+                f"step {sim.step}: servo wall {WALL_NAMES[w]!r} cannot reach its target force "
+                f"{spec.target_force:g} N (it pushes {force:.4g} N): it has moved "
+                f"{abs(out):.4g} m {'out of' if out > 0 else 'across'} the box; lower "
+                f"target_force, give it disks to push, or lower its gain")

@@ -1,0 +1,86 @@
+"""Moving and servo walls ([[walls]]; docs/MODEL.md, section 3.9).
+
+- A moving wall's contacts see its velocity: a disk meeting the left wall while the wall
+  moves at u rebounds, in the wall's frame, as from a fixed wall at the same relative speed
+  (the moving-wall analogue of the restitution test): v_after = u - e (v_before - u) with the
+  e measured on a fixed wall (the linear law's e does not depend on the speed), within 1e-3
+  of v_before. (The plane must be where it belongs at every force evaluation: a lag of one
+  step, u dt, changed e by 4 % at the paper's dt, 10 steps a contact.) Its plane moves by u t
+  exactly.
+- A servo wall holds its target: a block of disks between the fixed left wall and a servo
+  right wall, no gravity: once steady, the servo wall's force is within 1 % of its target,
+  and the left wall carries the same force (nothing else pushes along x).
+- A servo floor asked to carry less than the pile's weight sinks without end: the run stops
+  with a message that names the wall and the target.
+"""
+
+import numpy as np
+import pytest
+
+from taichi_dem.errors import SimulationError
+from taichi_dem.simulation import Simulation
+from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+
+from .helpers import disks, scene
+
+R = 0.008
+
+
+def _bounce(rt, u: float, v: float) -> tuple[float, float]:
+    """A disk 0.2 mm from the left wall (at x = 0, moving at u), moving at -v towards it.
+    Returns (disk velocity after, wall x at the end - start - u t)."""
+    walls = [{"wall": "left", "motion": "velocity", "velocity": [u, 0.0]}] if u else []
+    dt, gap = 5e-7, 2e-4  # 100 steps a contact: e no longer depends on its first step's phase
+    cfg = scene(material={"mu_wall": 0.0}, packing={"box_width": 0.3}, run={"dt": dt})
+    cfg = cfg.replace(walls=walls)
+    sim = Simulation(cfg, rt, disks([[R + gap, 0.1]], [[-v, 0.0]], radius=R, box=(0.3, 0.3)))
+    x0 = float(sim.walls.origin[WALL_LEFT][0])
+    sim.advance(int(2 * gap / (v + u) / dt) + 400)
+    moved = float(sim.walls.origin[WALL_LEFT][0]) - x0 - u * sim.time
+    return float(sim.state.vel.to_numpy()[0, 0]), moved
+
+
+@pytest.mark.parametrize("u", [0.2, -0.1])
+def test_moving_wall_rebounds_as_a_fixed_wall_in_its_frame(rt, u):
+    v = 0.5
+    v_fixed, _ = _bounce(rt, 0.0, v + u)  # the same approach speed on a fixed wall
+    e = v_fixed / (v + u)
+    v_after, moved = _bounce(rt, u, v)
+    want = u + e * (v + u)
+    print("u", u, "e", e, "v_after", v_after, "want", want)
+    assert v_after == pytest.approx(want, abs=1e-3 * v)
+    assert abs(moved) < 1e-12
+
+
+def test_servo_wall_holds_its_target_force(rt):
+    target = 20.0
+    pitch = 2.0 * R * (1 + 1e-6)  # touching: the servo closes a gap of 1e-5 m
+    col, row = np.meshgrid(np.arange(6), np.arange(4))
+    pos = np.stack([(col.ravel() + 0.5) * pitch, (row.ravel() + 0.5) * pitch], axis=1)
+    # 6 contacts in series, ~2e6 N/m: the loop's time constant 1 / (K gain) = 0.025 s is
+    # 20 controller updates (one per 250-step call)
+    walls = [{"wall": "right", "motion": "servo", "target_force": target, "gain": 2e-5,
+              "max_speed": 0.01}]
+    cfg = scene(material={"gamma_t": 5.0, "gamma_r": 5.0})
+    cfg = cfg.replace(walls=walls)
+    box = (6 * pitch + 1e-5, 0.3)
+    sim = Simulation(cfg, rt, disks(pos, radius=R, box=box))
+    sim.run(steps=60_000)
+    f = sim.servo.forces(sim.table)
+    print("servo force", f[WALL_RIGHT], "left wall", f[WALL_LEFT])
+    assert f[WALL_RIGHT] == pytest.approx(target, rel=0.01)
+    assert f[WALL_LEFT] == pytest.approx(target, rel=0.01)
+    assert float(sim.walls.origin[WALL_RIGHT][0]) < box[0]  # it closed in
+
+
+def test_servo_wall_that_cannot_reach_its_target_stops_the_run(rt):
+    pos = [[0.05 + 2.1 * R * k, R] for k in range(5)]
+    cfg = scene(run={"gravity": 9.81})
+    weight = 5 * float(Simulation(cfg, rt, disks(pos, radius=R, box=(0.2, 0.2)))
+                        .props.mass.to_numpy()[0]) * 9.81
+    cfg = cfg.replace(walls=[{"wall": "bottom", "motion": "servo", "target_force":
+                              0.5 * weight, "gain": 1e-2, "max_speed": 0.2}])
+    sim = Simulation(cfg, rt, disks(pos, radius=R, box=(0.2, 0.2)))
+    with pytest.raises(SimulationError, match="servo wall 'bottom' cannot reach its target"):
+        sim.run(steps=200_000)
+    assert float(sim.walls.origin[WALL_BOTTOM][1]) < 0.0
