@@ -4,8 +4,8 @@ the host between kernel calls.
 A wall with ``motion = "velocity"`` gets its velocity once, at the start; the kernels move
 its plane by velocity * dt at the end of every step, for the next step's forces
 (:meth:`fields.Walls.move`; one step's lead is given after the priming pass, so the plane is
-where it belongs at every force evaluation), and its contacts see that velocity as body j's. A ``servo`` wall is a stress controller, as in Yade's
-and LIGGGHTS's servo walls: after every kernel call (at most ``numerics.steps_per_call``
+where it belongs at every force evaluation), and its contacts see that velocity as body j's.
+A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls: after every kernel call (at most ``numerics.steps_per_call``
 steps) its normal force on the disks, F, is summed from the contact table, and its velocity
 along its outward normal n is set to ``gain (F - target_force)``, capped at ``max_speed``:
 it backs off when it pushes too hard and closes in when too softly. A servo wall that leaves
