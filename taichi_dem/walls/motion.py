@@ -5,12 +5,13 @@ A wall with ``motion = "velocity"`` gets its velocity once, at the start; the ke
 its plane by velocity * dt at the end of every step, for the next step's forces
 (:meth:`fields.Walls.move`; one step's lead is given after the priming pass, so the plane is
 where it belongs at every force evaluation), and its contacts see that velocity as body j's.
-A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls: after every kernel call (at most ``numerics.steps_per_call``
-steps) its normal force on the disks, F, is summed from the contact table, and its velocity
-along its outward normal n is set to ``gain (F - target_force)``, capped at ``max_speed``:
-it backs off when it pushes too hard and closes in when too softly. A servo wall that leaves
-the box (it cannot reach its target: nothing in front of it, or a pile that yields without
-end) stops the run with a :class:`~taichi_dem.errors.SimulationError`.
+A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls: after every
+kernel call (at most ``numerics.steps_per_call`` steps) its normal force on the disks, F, is
+summed from the contact table, and its velocity along its outward normal n is set to ``gain (F
+- target_force)``, capped at ``max_speed``: it backs off when it pushes too hard and closes in
+when too softly. A servo wall that leaves the box (it cannot reach its target: nothing in
+front of it, or a pile that yields without end) stops the run with a
+:class:`~taichi_dem.errors.SimulationError`.
 """
 
 from __future__ import annotations
