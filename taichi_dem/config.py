@@ -497,20 +497,22 @@ class Output:
                 or callback_every * max(1, round(steps / (200 * callback_every))))
 
 
-WALL_IDS = {"left": 0, "right": 1, "bottom": 2}  # taichi_dem.walls' ids (no Taichi here)
-WALL_MOTIONS = ("velocity", "servo")
+WALL_IDS = {"left": 0, "right": 1, "bottom": 2, "top": 3}  # taichi_dem.walls' ids
+WALL_MOTIONS = ("fixed", "velocity", "servo")
 
 
 @dataclass(frozen=True)
 class WallSpec:
-    """A wall that moves (a ``[[walls]]`` entry; docs/MODEL.md, section 3.9): one of the box's
-    walls, at a prescribed ``velocity`` (m/s, both components: the normal one moves the
-    plane, the tangential one drags the disks' contacts, as a belt), or servo-controlled to
-    push the disks with a normal force ``target_force`` (N): its speed along its normal is
-    ``gain`` (m/s per N) times the force error, at most ``max_speed`` (m/s)."""
+    """A wall that moves, or the lid (a ``[[walls]]`` entry; docs/MODEL.md, section 3.9): one
+    of the box's walls, or ``top``, a lid at the height ``position`` (m), ``fixed``, at a
+    prescribed ``velocity`` (m/s, both components: the normal one moves the plane, the
+    tangential one drags the disks' contacts, as a belt), or servo-controlled to push the
+    disks with a normal force ``target_force`` (N): its speed along its normal is ``gain``
+    (m/s per N) times the force error, at most ``max_speed`` (m/s)."""
 
     wall: str = "bottom"
     motion: str = "velocity"
+    position: float = 0.0  # the lid's height (wall = "top" only), m
     velocity: tuple = (0.0, 0.0)  # velocity motion, m/s
     target_force: float = 0.0  # servo motion: the normal force on the disks, N
     gain: float = 1e-4  # servo motion: m/s per N of force error
@@ -525,8 +527,15 @@ class WallSpec:
         for c in v:
             _check_number("walls.velocity", c)
         object.__setattr__(self, "velocity", tuple(float(c) for c in v))
-        for key in ("target_force", "gain", "max_speed"):
+        for key in ("target_force", "gain", "max_speed", "position"):
             _check_number(f"walls.{key}", getattr(self, key))
+        if self.wall == "top":
+            _positive("walls.position", self.position, "m (the lid's height)")
+        elif self.position != 0.0:
+            _fail("walls.position", self.position, 'is read only for wall = "top" (the '
+                  "box's own walls stand at x = 0, x = box_width and y = 0)")
+        if self.motion == "fixed" and self.velocity != (0.0, 0.0):
+            _fail("walls.velocity", self.velocity, 'is read only with motion = "velocity"')
         if self.motion == "servo":
             _positive("walls.target_force", self.target_force, "N")
             _positive("walls.gain", self.gain, "m/s per N")
@@ -541,6 +550,12 @@ class WallSpec:
     @property
     def wall_id(self) -> int:
         return WALL_IDS[self.wall]
+
+
+def lid_height(cfg) -> float | None:
+    """The lid's height (m) if the scene has one (a ``[[walls]]`` entry ``wall = "top"``)."""
+    tops = [w.position for w in cfg.walls if w.wall == "top"]
+    return tops[0] if tops else None
 
 
 @dataclass(frozen=True)
@@ -595,6 +610,12 @@ def _check_cross(cfg: SceneConfig) -> None:
         if named.count(w) > 1:
             _fail("walls", w, "names this wall twice (one [[walls]] entry per wall)")
     for w in cfg.walls:
+        if w.motion == "fixed" and w.wall != "top":
+            _fail("walls.motion", w.motion, f"wall {w.wall!r} is fixed already (only the lid, "
+                  'wall = "top", needs an entry to stand still)')
+        if cfg.packing.box_height and w.wall == "top" and w.position >= cfg.packing.box_height:
+            _fail("walls.position", w.position, f"must be below packing.box_height = "
+                  f"{cfg.packing.box_height} m (the lid stands in the gridded domain)")
         if cfg.packing.periodic_x and w.wall in ("left", "right"):
             _fail("walls.wall", w.wall, "does not exist in a periodic box (packing.periodic_x)")
     p, slots = cfg.packing, cfg.numerics.contact_slots

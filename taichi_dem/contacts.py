@@ -50,17 +50,17 @@ class ContactTable:
     from the partner, N; zero when not touching), ``touching``, ``sqrt_m_eff`` (kg^0.5, for
     the dashpots); ``count`` (2, n); ``parity`` selects the current buffer. ``ref_pos`` (n):
     positions at the last build; ``n_builds``; ``need`` (0-d): a rebuild is due at the next
-    step. Walls (n, N_WALLS): ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the
+    step. Walls (n, n_walls): ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the
     largest delta / R of each disk's wall contacts at the last step (pair overlaps are
     measured by the guard from positions, at check time only: tracking them per contact cost
     ~5 %). ``kind``: :data:`HALF` or :data:`FULL` (compiled in). With ``rolling`` (compiled
-    in), ``roll`` (2, n, slots) and ``wall_roll`` (n, N_WALLS): the rolling springs' torques,
+    in), ``roll`` (2, n, slots) and ``wall_roll`` (n, n_walls): the rolling springs' torques,
     N m, carried over like the tangential springs (allocated only then). ``period_x``
     (compiled in): the width of a box periodic in x, 0 if it is not; :meth:`separation`
     then takes the minimum image, and the build wraps the grid's columns."""
 
     def __init__(self, n: int, slots: int, kind: str, real, pos_real, rolling: bool = False,
-                 period_x: float = 0.0):
+                 period_x: float = 0.0, n_walls: int = N_WALLS):
         if kind not in (HALF, FULL):
             raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
         self.n = n
@@ -78,15 +78,16 @@ class ContactTable:
         self.ref_pos = ti.Vector.field(2, pos_real, shape=n)
         self.n_builds = ti.field(ti.i32, shape=())
         self.need = ti.field(ti.i32, shape=())
-        self.wall_xi = ti.Vector.field(2, real, shape=(n, N_WALLS))
-        self.wall_f = ti.Vector.field(2, real, shape=(n, N_WALLS))
-        self.wall_on = ti.field(ti.i32, shape=(n, N_WALLS))
+        self.n_walls = n_walls  # 3, or 4 with a lid
+        self.wall_xi = ti.Vector.field(2, real, shape=(n, n_walls))
+        self.wall_f = ti.Vector.field(2, real, shape=(n, n_walls))
+        self.wall_on = ti.field(ti.i32, shape=(n, n_walls))
         self.max_overlap = ti.field(real, shape=n)
         self.rolling = bool(rolling)
         self.period_x = float(period_x)  # compiled in: 0, or the periodic box width, m
         if self.rolling:
             self.roll = ti.field(real, shape=(2, n, slots))
-            self.wall_roll = ti.field(real, shape=(n, N_WALLS))
+            self.wall_roll = ti.field(real, shape=(n, n_walls))
 
     @ti.func
     def separation(self, x_i, x_j):

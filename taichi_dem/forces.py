@@ -17,7 +17,6 @@ import taichi as ti
 
 from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
 from .geometry import cross2, pair_contact, relative_velocity
-from .walls import N_WALLS
 
 
 @ti.data_oriented
@@ -78,7 +77,7 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
         if ti.static(model.rotation):
             torque -= p.gamma_r * props.inertia[i] * w_i
     worst = ti.cast(0.0, real)
-    for w in ti.static(range(N_WALLS)):
+    for w in ti.static(range(walls.n)):
         if ti.static(walls.present[w]):
             n_p, delta_p = walls.contact(w, x_i, props.radius[i])
             if delta_p > 0:
@@ -259,5 +258,5 @@ def park_forces(i, state, table):
     state.force[i] = ti.Vector.zero(state.force.dtype, 2)
     state.torque[i] = 0.0
     table.max_overlap[i] = 0.0
-    for w in ti.static(range(N_WALLS)):
+    for w in ti.static(range(table.n_walls)):
         table.wall_on[i, w] = 0

@@ -14,7 +14,7 @@ import numpy as np
 import taichi as ti
 
 from . import guards, observables, population, registry, schedules, state
-from .config import Material, SceneConfig
+from .config import Material, SceneConfig, lid_height
 from .contacts import ContactTable, slots_needed
 from .errors import ConfigError, SimulationError
 from .flags import Flags
@@ -89,11 +89,13 @@ class Simulation:
                 f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
                 f"that a disk meets one image of each neighbour): widen it to "
                 f">= {3 * min_cell:.4g} m")
+        top = lid_height(cfg)
+        self.walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic, top=top,
+                           moving=any(w.motion != "fixed" for w in cfg.walls))
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
                                   rt.pos_real, rolling=self.model.pair_law.rolling,
-                                  period_x=float(d.box[0]) if periodic else 0.0)
-        self.walls = Walls(d.box, rt.real, rt.pos_real, moving=bool(cfg.walls),
-                           periodic_x=periodic)
+                                  period_x=float(d.box[0]) if periodic else 0.0,
+                                  n_walls=self.walls.n)
         self.servo = ServoWalls(cfg.walls, self.walls, d.box)
         self.flags = Flags()
         self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
@@ -237,6 +239,7 @@ class Simulation:
         (docs/FORMATS.md)."""
         return observables.snapshot(self.state, self.props, self.table, {
             "box": np.asarray(self.disks.box, dtype=np.float64),
+            "wall_origin": self.walls.origin.to_numpy().astype(np.float64),
             "gravity": np.asarray(self.gravity, dtype=np.float64),
             "step": np.int64(self.step), "time": np.float64(self.time)})
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..walls import N_WALLS, WALL_NAMES, wall_points
+from ..walls import WALL_NAMES, planes_of, wall_points
 
 # Default (empty) values for the contact keys, so states without contacts need not carry them.
 _EMPTY = {
@@ -48,17 +48,19 @@ def wall_contact_points(state) -> np.ndarray:
 
     The point is the disk centre projected on the wall's plane (:func:`taichi_dem.walls.
     wall_points`): (0, y) on the left wall, (W, y) on the right wall with W = ``box[0]``,
-    (x, 0) on the floor. It differs from "centre minus radius
+    (x, 0) on the floor, (x, top) on a lid; on the walls where the state has them
+    (``wall_origin``: moved walls) or else the box's. It differs from "centre minus radius
     along the normal" only by the overlap (about 1e-7 m in a settled pile).
     """
     wall_i = state_array(state, "wall_contact_i").astype(np.int64)
     wall_id = state_array(state, "wall_id").astype(np.int64)
     centres = np.asarray(state["pos"], dtype=float)[wall_i].reshape(-1, 2)
-    bad = (wall_id < 0) | (wall_id >= N_WALLS)
+    origins = planes_of(state)[0]
+    bad = (wall_id < 0) | (wall_id >= len(origins))
     if bad.any():
-        names = ", ".join(f"{k} ({v})" for k, v in WALL_NAMES.items())
+        names = ", ".join(f"{k} ({v})" for k, v in WALL_NAMES.items() if k < len(origins))
         raise ValueError(f"wall_id must be one of {names}; got {np.unique(wall_id[bad])}")
-    return wall_points(wall_id, centres, state["box"])
+    return wall_points(wall_id, centres, state["box"], origins)
 
 
 def force_magnitudes(state, include_walls: bool = True) -> tuple[np.ndarray, np.ndarray]:

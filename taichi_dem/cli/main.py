@@ -45,6 +45,7 @@ SUBCOMMANDS = {
     "bench": "taichi_dem.cli.bench",
     "export": "taichi_dem.cli.export",
     "import": "taichi_dem.cli.import_run",
+    "biaxial": "taichi_dem.cli.biaxial",
     "stress": "taichi_dem.cli.stress",
     "janssen": "taichi_dem.cli.janssen",
 }
@@ -60,6 +61,7 @@ SHARED = {
     "import": (),
     "stress": (),
     "janssen": (),  # its scene and precision come from the checkpoint it continues
+    "biaxial": (),  # the study builds its own scene
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -77,6 +79,7 @@ SUMMARY = {
     "stress": "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)",
     "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
                "law",
+    "biaxial": "the biaxial test: servo walls consolidate a sample, the lid shears it",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "

@@ -47,7 +47,7 @@ def configure(p) -> None:
                    help="a tiny pile and a one-point map: seconds, to test the app itself")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--jobs", type=int, default=1, help="depositions run at once (default 1)")
-    p.add_argument("--only", choices=("stability", "tradeoff", "timing"),
+    p.add_argument("--only", choices=("stability", "tradeoff", "timing", "models"),
                    help="run one part only (into --out, keeping the other parts' files); "
                         "timing needs the runs.npz of an earlier tradeoff run")
     p.add_argument("--reanalyse", action="store_true",
@@ -122,6 +122,33 @@ def tradeoff_part(plan, jobs, log):
             for f in as_completed(futures):
                 results.append(_report(f.result(), log, len(results) + 1, len(todo)))
     return results
+
+
+def models_part(plan, smoke: bool, out: Path, log) -> None:
+    """The models beyond the paper's law, each on the paper's pile (models.csv, models.md)."""
+    from taichi_dem.study import models
+    from taichi_dem.study.tradeoff import time_settled
+
+    todo = [(plan.base, s, plan.sim_time) for s in models.settings(smoke)]
+    results = []
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:  # one Taichi each
+        for f in [pool.submit(_run, t) for t in todo]:
+            results.append(_report(f.result(), log, len(results) + 1, len(todo)))
+    rows = models.table(results)
+    settled = {}
+    paper = results[0]
+    if paper.status == "ok":
+        timed = [r.setting for r in results[:-1] if r.status == "ok"]
+        with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+            settled = pool.submit(time_settled, plan.base, timed, paper.final,
+                                  plan.timing_steps, plan.timing_repeats).result()
+        log(f"settled-pile timing (CPU s per simulated s, {plan.timing_repeats} rounds): "
+            + "; ".join(f"{k}: {', '.join(f'{v:.1f}' for v in vs)}"
+                        for k, vs in settled.items()))
+    _write_csv(out / "models.csv", rows)
+    (out / "models.md").write_text(models.markdown(rows, settled))
+    (out / "models_timing.json").write_text(json.dumps(settled, indent=1))
+    log("models:\n" + models.markdown(rows, settled))
 
 
 def save_runs(path: Path, results) -> None:
@@ -231,6 +258,11 @@ def main(args) -> int:
     keep = (args.only or args.reanalyse) and summary_path.exists()
     summary = json.loads(summary_path.read_text()) if keep else {}  # the other parts' numbers
     summary.update(mode=plan.mode, scene=plan.base.name, sim_time=plan.sim_time)
+    if args.only == "models":
+        models_part(plan, args.smoke, out, log)
+        summary["wall_s_models"] = time.perf_counter() - start
+        summary_path.write_text(json.dumps(_clean(summary), indent=1))
+        return EXIT_OK
     if args.only in (None, "stability") and not args.reanalyse:
         table, curves = stability_part(plan, log)
         _write_csv(out / "stability.csv", table)

@@ -29,9 +29,10 @@ from __future__ import annotations
 import numpy as np
 
 from taichi_dem.analysis.forces import state_array
-from taichi_dem.walls import N_WALLS, box_planes
+from taichi_dem.walls import MAX_WALLS, box_planes
 
-_WALL_NORMALS = box_planes(1.0)[1]  # outward unit normals by wall id (the width is moot)
+# outward unit normals by wall id, the lid's too (the width and height are moot)
+_WALL_NORMALS = box_planes(1.0, 1.0)[1]
 _BLOCK_ELEMENTS = 4_000_000  # pixels x contacts per block of disks (memory ~ 100 MB at f8)
 
 
@@ -55,7 +56,7 @@ def disk_loads(state, include_walls: bool = True):
         wi = state_array(state, "wall_contact_i").astype(np.int64)
         wid = state_array(state, "wall_id").astype(np.int64)
         owner.append(wi)
-        normal.append(_WALL_NORMALS[np.clip(wid, 0, N_WALLS - 1)].reshape(-1, 2))
+        normal.append(_WALL_NORMALS[np.clip(wid, 0, MAX_WALLS - 1)].reshape(-1, 2))
         force.append(state_array(state, "wall_force").reshape(-1, 2).astype(float))
     owner = np.concatenate(owner)
     normal = np.concatenate(normal)

@@ -42,8 +42,9 @@ TOLERANCE = 0.02  # the issue's "within 2 % of the reference"
 
 @dataclass(frozen=True)
 class Setting:
-    """One point of the grid. ``stiffness`` scales k_n, k_t and k_wall; ``model`` and
-    ``material`` are (key, value) pairs of config ``[model]`` and ``[material]``."""
+    """One point of the grid. ``stiffness`` scales k_n, k_t and k_wall; ``model``,
+    ``material`` and ``packing`` are (key, value) pairs of config ``[model]``, ``[material]``
+    and ``[packing]``."""
 
     label: str
     group: str
@@ -55,13 +56,14 @@ class Setting:
     model: tuple = ()
     material: tuple = ()
     seed: int = 0
+    packing: tuple = ()  # (key, value) pairs of config [packing] (periodic_x)
 
     def config(self, base: SceneConfig, sim_time: float) -> SceneConfig:
         m = base.material
         mat = {"k_n": m.k_n * self.stiffness, "k_t": m.k_t * self.stiffness,
                "k_wall": m.k_wall * self.stiffness, **dict(self.material)}
         return base.replace(
-            material=mat, model=dict(self.model),
+            material=mat, model=dict(self.model), packing=dict(self.packing),
             run={"dt": self.dt, "integrator": self.integrator, "seed": self.seed,
                  "steps": steps_for(sim_time, self.dt), "frames": 0, "settle_ke": 0.0,
                  "allow_unstable_dt": True},

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, box_planes
+from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, planes_of
 
 COLUMNS = ("step", "time", "n_disks", "ke_trans", "ke_rot", "ke_trimmed_per_disk",
            "n_contacts", "n_wall_contacts", "floor_fx", "floor_fy", "left_fx", "left_fy",
@@ -35,7 +35,7 @@ def max_overlap_ratio(snap: dict) -> float:
     pos, r = snap["pos"], snap["radius"]
     i, j = snap["contact_i"], snap["contact_j"]
     pair = (r[i] + r[j] - np.linalg.norm(pos[j] - pos[i], axis=1)) / np.minimum(r[i], r[j])
-    origins, normals = box_planes(float(snap["box"][0]))
+    origins, normals = planes_of(snap)
     k, w = snap["wall_contact_i"], snap["wall_id"]
     gap = np.sum((origins[w] - pos[k]) * normals[w], axis=1)  # centre to wall along n
     wall = (r[k] - gap) / r[k]

@@ -5,7 +5,7 @@ import numpy as np
 import taichi as ti
 
 from ..geometry import perp, plane_contact
-from . import N_WALLS, WALL_LEFT, WALL_RIGHT, box_planes
+from . import MAX_WALLS, N_WALLS, WALL_LEFT, WALL_RIGHT, box_planes
 
 
 @ti.data_oriented
@@ -21,19 +21,20 @@ class Walls:
     register test per disk)."""
 
     def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False,
-                 periodic_x: bool = False):
-        self.n = N_WALLS
+                 periodic_x: bool = False, top: float | None = None):
+        self.n = N_WALLS if top is None else MAX_WALLS
+        self.top = top  # the lid's initial height, m (None: open-topped)
         # Compiled in: which walls exist (a periodic scene has no side walls).
         self.present = tuple(not (periodic_x and w in (WALL_LEFT, WALL_RIGHT))
-                             for w in range(N_WALLS))
-        origins, normals = box_planes(float(box[0]))
+                             for w in range(self.n))
+        origins, normals = box_planes(float(box[0]), top)
         self.normals = tuple(tuple(float(c) for c in v) for v in normals)
         self.moving = bool(moving)
         self.pos_real = pos_real
-        self.origin = ti.Vector.field(2, pos_real, shape=N_WALLS)
-        self.velocity = ti.Vector.field(2, real, shape=N_WALLS)
-        self.gap_lo = ti.field(pos_real, shape=N_WALLS)
-        self.gap_hi = ti.field(pos_real, shape=N_WALLS)
+        self.origin = ti.Vector.field(2, pos_real, shape=self.n)
+        self.velocity = ti.Vector.field(2, real, shape=self.n)
+        self.gap_lo = ti.field(pos_real, shape=self.n)
+        self.gap_hi = ti.field(pos_real, shape=self.n)
         self.any_open = False  # some gap is open: kernels get it as params.any_gap
         self._origins = origins
 
@@ -72,7 +73,7 @@ class Walls:
     def move(self, dt):
         """Advance every wall by its velocity over one step (``moving`` only; one thread, at
         the end of a step, where no disk reads the walls)."""
-        for w in ti.static(range(N_WALLS)):
+        for w in ti.static(range(self.n)):
             if ti.static(self.present[w]):
                 self.origin[w] = self.origin[w] + ti.cast(self.velocity[w] * dt, self.pos_real)
 
@@ -102,7 +103,7 @@ class Walls:
         read here cost 3 % of the serial step)."""
         out = False
         if any_open:
-            for w in ti.static(range(N_WALLS)):
+            for w in ti.static(range(self.n)):
                 if ti.static(self.present[w]):
                     if (self.origin[w] - x).dot(self.normal(w)) < 0:
                         if self._in_gap(w, x):

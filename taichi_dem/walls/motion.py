@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SimulationError
-from . import WALL_NAMES, box_planes
+from . import WALL_NAMES, WALL_TOP, box_planes
 
 
 class ServoWalls:
@@ -30,8 +30,12 @@ class ServoWalls:
         self.specs = tuple(specs)
         self.walls = walls
         self.box = (float(box[0]), float(box[1]))
-        self.normals = box_planes(self.box[0])[1]
-        self.servos = tuple(s for s in self.specs if s.motion == "servo")
+        self.home, self.normals = box_planes(self.box[0], walls.top)
+        # The live control of each servo wall, {wall id: target force}, N: a study may retarget
+        # a wall (a confining stress times the sample's changing length) or hand it over to a
+        # prescribed velocity (:meth:`set_target`, :meth:`set_velocity`).
+        self.targets = {s.wall_id: s.target_force for s in self.specs if s.motion == "servo"}
+        self.control = {s.wall_id: s for s in self.specs if s.motion == "servo"}
 
     def start(self) -> None:
         """The prescribed velocities (servo walls start at rest)."""
@@ -51,32 +55,49 @@ class ServoWalls:
                 self.walls.origin[w] = list(o + np.asarray(s.velocity) * dt)
 
     def forces(self, table) -> np.ndarray:
-        """(N_WALLS,) the normal force of each wall on the disks (> 0: pushing), N."""
+        """(walls,) the normal force of each wall on the disks (> 0: pushing), N."""
         f = table.wall_f.to_numpy().astype(np.float64).sum(axis=0)  # on the disks
         return -np.sum(f * self.normals, axis=1)
 
+    def set_target(self, wall: int, force: float) -> None:
+        """The servo wall ``wall``'s new target normal force, N."""
+        if wall not in self.control:
+            raise ValueError(f"wall {WALL_NAMES[wall]!r} is not a servo wall")
+        self.targets[wall] = float(force)
+
+    def set_velocity(self, wall: int, velocity) -> None:
+        """Drive ``wall`` at ``velocity`` (m/s) from now on (a servo wall stops servoing).
+        Only a wall the kernels move (the scene's [[walls]] has moving walls) can move."""
+        if not self.walls.moving:
+            raise ValueError("this scene compiled no moving walls")
+        self.control.pop(wall, None)
+        self.targets.pop(wall, None)
+        self.walls.velocity[wall] = [float(v) for v in velocity]
+
     def update(self, sim) -> None:
         """Set each servo wall's velocity from its force error; refuse a wall that left."""
-        if not self.servos:
+        if not self.control:
             return
         force = self.forces(sim.table)
-        for s in self.servos:
-            w = s.wall_id
-            speed = float(np.clip(s.gain * (force[w] - s.target_force), -s.max_speed,
-                                  s.max_speed))
+        for w, s in self.control.items():
+            target = self.targets[w]
+            speed = float(np.clip(s.gain * (force[w] - target), -s.max_speed, s.max_speed))
             self.walls.velocity[w] = list(speed * self.normals[w])
-            self._inside(sim, s, force[w])
+            self._inside(sim, s, force[w], target)
 
-    def _inside(self, sim, spec, force: float) -> None:
+    def _inside(self, sim, spec, force: float, target: float) -> None:
         w = spec.wall_id
         o = self.walls.origin[w].to_numpy().astype(np.float64)
         n = self.normals[w]
         # the plane's offset along its outward normal from the box's own wall: > 0 outside
-        out = float(np.dot(o - box_planes(self.box[0])[0][w], n))
-        axis = self.box[0] if abs(n[0]) > 0 else self.box[1]
-        if out > 0.0 or -out > axis:
+        if w == WALL_TOP:  # the lid: within the gridded domain, above the floor
+            out, across = float(o[1] - self.box[1]), float(o[1]) < 0.0
+        else:
+            out = float(np.dot(o - self.home[w], n))
+            across = -out > (self.box[0] if abs(n[0]) > 0 else self.box[1])
+        if out > 0.0 or across:
             raise SimulationError(
                 f"step {sim.step}: servo wall {WALL_NAMES[w]!r} cannot reach its target force "
-                f"{spec.target_force:g} N (it pushes {force:.4g} N): it has moved "
+                f"{target:g} N (it pushes {force:.4g} N): it has moved "
                 f"{abs(out):.4g} m {'out of' if out > 0 else 'across'} the box; lower "
                 f"target_force, give it disks to push, or lower its gain")

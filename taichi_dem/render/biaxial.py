@@ -1,0 +1,34 @@
+"""The biaxial test's curves (:mod:`taichi_dem.study.biaxial`): the mobilised friction
+angle and the volumetric strain against the axial strain, one line per sample."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def curves(runs: dict[str, list[dict]], path: str | Path, title: str = "") -> Path:
+    """``runs``: {label: rows of study.biaxial.shear}; writes a two-panel PNG."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for label, rows in runs.items():
+        e = 100 * np.array([r["strain_axial"] for r in rows])
+        a.plot(e, [r["phi_deg"] for r in rows], label=label)
+        b.plot(e, 100 * np.array([r["strain_volumetric"] for r in rows]), label=label)
+    a.set(xlabel="axial strain (%)", ylabel="mobilised friction angle (deg)",
+          title="sin phi = (s1 - s3) / (s1 + s3)")
+    b.set(xlabel="axial strain (%)", ylabel="volumetric strain (%, compression > 0)",
+          title="dilatancy")
+    b.axhline(0.0, color="0.6", lw=0.8)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

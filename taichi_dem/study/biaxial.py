@@ -1,0 +1,153 @@
+"""The biaxial test (docs/GALLERY.md, "Biaxial compression"): a sample of disks in a box
+closed by a lid, consolidated isotropically by three servo walls, then sheared by the lid
+driven down at a constant strain rate while the side walls hold the confining stress.
+
+Stresses are 2D (N/m): sigma_1 = F_lid / W, sigma_3 = (F_left + F_right) / (2 H), with W and H
+the sample's width and height between the walls' planes; the axial strain is
+eps_1 = (H_0 - H) / H_0 and the volumetric (areal) strain eps_v = 1 - W H / (W_0 H_0),
+positive in compression (a dilating sample goes negative). The mobilised friction angle is
+sin(phi) = (sigma_1 - sigma_3) / (sigma_1 + sigma_3). The walls are frictionless (smooth
+platens). A dense sample is consolidated without friction (the disks slide into a dense
+packing) and sheared with it; a loose one is consolidated with friction already on.
+
+Quasi-static: the inertial number I = eps_dot d sqrt(rho_2D / sigma_3) is reported (it
+should stay below ~1e-3). The controller: docs/MODEL.md, 3.9 (:mod:`taichi_dem.walls.motion`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import SceneConfig, preset
+from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
+
+
+@dataclass(frozen=True)
+class Biaxial:
+    """The test's settings: a ``n_columns`` x ``n_rows`` lattice of the paper's disks,
+    friction ``mu`` (disk-disk) in the shear, confining stress ``confining`` (N/m), axial
+    strain rate ``strain_rate`` (1/s) up to ``strain``; ``dense``: consolidated without
+    friction."""
+
+    n_columns: int = 20
+    n_rows: int = 20
+    mu: float = 0.5
+    confining: float = 1.0e4  # N/m: contact forces ~ sigma d, overlaps ~ sigma / k_n = 1e-3 d
+    strain_rate: float = 1.0  # 1/s
+    strain: float = 0.15
+    dense: bool = True
+    seed: int = 0
+    gain: float = 2.0e-5  # m/s per N: a time constant 1 / (k_n gain) = 5 ms = 20 calls
+    steps_per_call: int = 50
+    record_every: int = 500  # steps between rows of the shear curve
+    max_consolidation_steps: int = 600_000
+
+
+def scene(b: Biaxial) -> SceneConfig:
+    """The lattice in a box closed by a lid just above it, no gravity, smooth walls."""
+    base = preset("small")
+    pitch = base.packing.pitch_factor * base.packing.d_large
+    top = b.n_rows * pitch + 0.2 * pitch
+    servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.1}
+    return base.replace(
+        name="biaxial",
+        material={"mu": 0.0 if b.dense else b.mu, "mu_wall": 0.0},
+        packing={"n_columns": b.n_columns, "n_rows": b.n_rows, "max_initial_speed": 0.0,
+                 "box_height": 1.5 * top},
+        run={"gravity": 0.0, "seed": b.seed, "frames": 0},
+        numerics={"steps_per_call": b.steps_per_call, "mode": "serial"},
+        walls=[{"wall": "left", **servo}, {"wall": "right", **servo},
+               {"wall": "top", "position": top, **servo}])
+
+
+def _geometry(sim) -> tuple[float, float]:
+    o = sim.walls.origin.to_numpy().astype(np.float64)
+    return o[WALL_RIGHT, 0] - o[WALL_LEFT, 0], o[WALL_TOP, 1] - o[WALL_BOTTOM, 1]
+
+
+def _retarget(sim, b: Biaxial, walls) -> tuple[np.ndarray, float, float]:
+    """Targets of the servo walls for the confining stress over the sample's lengths now."""
+    w, h = _geometry(sim)
+    for wall in walls:
+        sim.servo.set_target(wall, b.confining * (w if wall == WALL_TOP else h))
+    return sim.servo.forces(sim.table), w, h
+
+
+# Drag while consolidating (1/s): the frictionless sample would rattle for 1e5 steps more.
+CONSOLIDATION_DAMPING = 10.0
+
+
+def consolidate(sim, b: Biaxial, log=print) -> int:
+    """Servo the three walls to the confining stress until the forces are within 1 % of it
+    and the disks at rest (kinetic energy per disk below 1e-8 J, 1e-5 of the elastic energy
+    a contact holds at this stress) three checks running. A strong global drag
+    (:data:`CONSOLIDATION_DAMPING`) speeds the rest up; the shear runs with the scene's."""
+    good, steps = 0, 0
+    walls = (WALL_LEFT, WALL_RIGHT, WALL_TOP)
+    material = sim.material
+    sim.set_material(gamma_t=CONSOLIDATION_DAMPING, gamma_r=CONSOLIDATION_DAMPING)
+    while steps < b.max_consolidation_steps:
+        f, w, h = _retarget(sim, b, walls)
+        sim.advance(2000)
+        steps += 2000
+        err = max(abs(f[WALL_TOP] / w - b.confining), abs(f[WALL_LEFT] / h - b.confining),
+                  abs(f[WALL_RIGHT] / h - b.confining)) / b.confining
+        ke = sim.kinetic_energy() / sim.n
+        good = good + 1 if err < 0.01 and ke < 1e-8 else 0
+        if steps % 20_000 == 0:
+            log(f"consolidation: step {steps}, stress error {err:.3g}, KE/disk {ke:.3g} J")
+        if good >= 3:
+            sim.set_material(gamma_t=material.gamma_t, gamma_r=material.gamma_r)
+            return steps
+    raise RuntimeError(f"the sample did not consolidate in {steps} steps (stress error "
+                       f"{err:.3g}, kinetic energy per disk {ke:.3g} J)")
+
+
+def shear(sim, b: Biaxial, log=print) -> list[dict]:
+    """Drive the lid down at the strain rate, the side walls servoed to the confining
+    stress; one row every ``record_every`` steps up to ``strain``."""
+    sim.set_material(mu=b.mu)
+    w0, h0 = _geometry(sim)
+    sim.servo.set_velocity(WALL_TOP, [0.0, -b.strain_rate * h0])
+    rows, strain = [], 0.0
+    while strain < b.strain:
+        _retarget(sim, b, (WALL_LEFT, WALL_RIGHT))
+        sim.advance(b.record_every)
+        f = sim.servo.forces(sim.table)
+        w, h = _geometry(sim)
+        s1, s3 = f[WALL_TOP] / w, 0.5 * (f[WALL_LEFT] + f[WALL_RIGHT]) / h
+        strain = (h0 - h) / h0
+        rows.append({"step": sim.step, "strain_axial": strain,
+                     "strain_volumetric": 1.0 - w * h / (w0 * h0), "sigma_1": s1,
+                     "sigma_3": s3, "phi_deg": math.degrees(math.asin(
+                         max(-1.0, min(1.0, (s1 - s3) / (s1 + s3)))))})
+        if len(rows) % 20 == 0:
+            r = rows[-1]
+            log(f"shear: strain {strain:.4f}, sigma_1/sigma_3 {s1 / s3:.3f}, phi "
+                f"{r['phi_deg']:.1f} deg, eps_v {r['strain_volumetric']:+.4f}")
+    return rows
+
+
+def friction_angles(rows: list[dict]) -> dict:
+    """Peak (the largest) and residual (the mean over the last quarter of the strain, with
+    its standard deviation) mobilised friction angles, degrees, and the volumetric strain
+    at the end and at its largest (compaction)."""
+    e = np.array([r["strain_axial"] for r in rows])
+    phi = np.array([r["phi_deg"] for r in rows])
+    ev = np.array([r["strain_volumetric"] for r in rows])
+    late = e >= 0.75 * e[-1]
+    return {"phi_peak_deg": float(phi.max()), "strain_at_peak": float(e[int(phi.argmax())]),
+            "phi_residual_deg": float(phi[late].mean()),
+            "phi_residual_std_deg": float(phi[late].std()),
+            "strain_volumetric_end": float(ev[-1]), "strain_volumetric_max": float(ev.max())}
+
+
+def inertial_number(b: Biaxial, sim) -> float:
+    """I = eps_dot d sqrt(rho_2D / sigma_3), rho_2D the disks' mass per unit area."""
+    w, h = _geometry(sim)
+    m = float(np.sum(sim.props.mass.to_numpy()))
+    d = 2.0 * float(np.mean(sim.props.radius.to_numpy()))
+    return b.strain_rate * d * math.sqrt(m / (w * h) / b.confining)
