@@ -27,7 +27,7 @@ from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
 
 @dataclass(frozen=True)
 class Biaxial:
-    """The test's settings: a ``n_columns`` x ``n_rows`` lattice of the paper's disks,
+    """The test's settings: ``n_columns`` x ``n_rows`` of the paper's disks,
     friction ``mu`` (disk-disk) in the shear, confining stress ``confining`` (N/m), axial
     strain rate ``strain_rate`` (1/s) up to ``strain``; ``dense``: consolidated without
     friction."""
@@ -47,8 +47,9 @@ class Biaxial:
 
 
 def scene(b: Biaxial) -> SceneConfig:
-    """The lattice in a box closed by a lid just above it, no gravity, smooth walls."""
-    base = preset("small")
+    """The paper's disks placed at random (a random start, no lattice to inherit) in a box
+    closed by a lid just above them, no gravity, smooth walls."""
+    base = preset("small").replace(packing={"placement": "random", "pitch_factor": 1.25})
     pitch = base.packing.pitch_factor * base.packing.d_large
     top = b.n_rows * pitch + 0.2 * pitch
     servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.1}
