@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, planes_of
+from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP, planes_of
 
 COLUMNS = ("step", "time", "n_disks", "ke_trans", "ke_rot", "ke_trimmed_per_disk",
            "n_contacts", "n_wall_contacts", "floor_fx", "floor_fy", "left_fx", "left_fy",
-           "right_fx", "right_fy", "max_overlap_ratio")
+           "right_fx", "right_fy", "top_fx", "top_fy", "max_overlap_ratio")
 HEADER = ",".join(COLUMNS)
 
 
@@ -53,12 +53,14 @@ def thermo_row(snap: dict, inertia: np.ndarray, trim: float) -> dict[str, float]
         return wf[wid == w].sum(axis=0) if len(wf) else np.zeros(2)
 
     floor, left, right = wall(WALL_BOTTOM), wall(WALL_LEFT), wall(WALL_RIGHT)
+    top = wall(WALL_TOP)  # zero without a lid
     return {"step": int(snap["step"]), "time": float(snap["time"]), "n_disks": len(mass),
             "ke_trans": float(ke_t.sum()), "ke_rot": float(ke_r.sum()),
             "ke_trimmed_per_disk": trimmed_mean(ke_t + ke_r, trim),
             "n_contacts": len(snap["contact_i"]), "n_wall_contacts": len(wid),
             "floor_fx": floor[0], "floor_fy": floor[1], "left_fx": left[0],
             "left_fy": left[1], "right_fx": right[0], "right_fy": right[1],
+            "top_fx": top[0], "top_fy": top[1],
             "max_overlap_ratio": max_overlap_ratio(snap)}
 
 
