@@ -84,3 +84,24 @@ def test_servo_wall_that_cannot_reach_its_target_stops_the_run(rt):
     with pytest.raises(SimulationError, match="servo wall 'bottom' cannot reach its target"):
         sim.run(steps=200_000)
     assert float(sim.walls.origin[WALL_BOTTOM][1]) < 0.0
+
+
+def test_the_lid_is_a_wall_like_the_floor(rt):
+    """A disk flying up into a fixed lid rebounds as one flying down onto the floor does (the
+    same law, the mirrored normal): the same restitution to round-off, and the lid's force
+    is reported as the fourth wall's."""
+    v, gap, box = 0.5, 2e-4, (0.2, 0.2)
+    cfg = scene(material={"mu_wall": 0.0})
+    down = Simulation(cfg, rt, disks([[0.1, R + gap]], [[0.0, -v]], radius=R, box=box))
+    down.advance(600)
+    lid = cfg.replace(walls=[{"wall": "top", "motion": "fixed", "position": 0.1}])
+    up = Simulation(lid, rt, disks([[0.1, 0.1 - R - gap]], [[0.0, v]], radius=R, box=box))
+    assert up.walls.n == 4
+    peak = 0.0
+    for _ in range(60):
+        up.advance(10)
+        peak = max(peak, float(up.servo.forces(up.table)[3]))
+    e_floor = float(down.state.vel.to_numpy()[0, 1]) / v
+    e_lid = -float(up.state.vel.to_numpy()[0, 1]) / v
+    assert e_lid == pytest.approx(e_floor, rel=1e-9)
+    assert 0.3 < e_floor < 1.0 and peak > 1.0  # it bounced, and the lid felt it (N)
