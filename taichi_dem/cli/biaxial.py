@@ -29,7 +29,7 @@ def configure(p) -> None:
     p.add_argument("--mu", type=float, default=0.5, help="disk-disk friction in the shear")
     p.add_argument("--n", type=int, default=20, help="disks per side of the lattice")
     p.add_argument("--strain", type=float, default=0.15, help="final axial strain")
-    p.add_argument("--strain-rate", type=float, default=1.0, help="axial strain rate, 1/s")
+    p.add_argument("--strain-rate", type=float, default=0.05, help="axial strain rate, 1/s")
     p.add_argument("--confining", type=float, default=1.0e4, help="confining stress, N/m")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--dense-only", action="store_true")

@@ -36,13 +36,15 @@ class Biaxial:
     n_rows: int = 20
     mu: float = 0.5
     confining: float = 1.0e4  # N/m: contact forces ~ sigma d, overlaps ~ sigma / k_n = 1e-3 d
-    strain_rate: float = 1.0  # 1/s
+    strain_rate: float = 0.05  # 1/s: the side walls follow at ~0.01 m/s, within ~2 % of sigma_3
     strain: float = 0.15
     dense: bool = True
     seed: int = 0
-    gain: float = 2.0e-5  # m/s per N: a time constant 1 / (k_n gain) = 5 ms = 20 calls
-    steps_per_call: int = 50
-    record_every: int = 500  # steps between rows of the shear curve
+    # m/s per N: the loop's time constant 1 / (k_n gain) = 1 ms = 200 steps = 20 calls; a
+    # servo wall moving at v lags its target by v / gain (a proportional controller)
+    gain: float = 1.0e-4
+    steps_per_call: int = 10
+    record_every: int = 4000  # steps between rows of the shear curve
     max_consolidation_steps: int = 600_000
 
 
@@ -52,7 +54,7 @@ def scene(b: Biaxial) -> SceneConfig:
     base = preset("small").replace(packing={"placement": "random", "pitch_factor": 1.25})
     pitch = base.packing.pitch_factor * base.packing.d_large
     top = b.n_rows * pitch + 0.2 * pitch
-    servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.1}
+    servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.2}
     return base.replace(
         name="biaxial",
         material={"mu": 0.0 if b.dense else b.mu, "mu_wall": 0.0},
@@ -134,13 +136,17 @@ def shear(sim, b: Biaxial, log=print) -> list[dict]:
 
 def friction_angles(rows: list[dict]) -> dict:
     """Peak (the largest) and residual (the mean over the last quarter of the strain, with
-    its standard deviation) mobilised friction angles, degrees, and the volumetric strain
-    at the end and at its largest (compaction)."""
+    its standard deviation) mobilised friction angles, degrees, the volumetric strain at the
+    end and at its largest (compaction), and how well the side walls held the confining
+    stress: sigma_3's range over its mean from 1 % strain on."""
     e = np.array([r["strain_axial"] for r in rows])
     phi = np.array([r["phi_deg"] for r in rows])
     ev = np.array([r["strain_volumetric"] for r in rows])
     late = e >= 0.75 * e[-1]
+    s3 = np.array([r["sigma_3"] for r in rows])
     return {"phi_peak_deg": float(phi.max()), "strain_at_peak": float(e[int(phi.argmax())]),
+            "sigma_3_spread": float(np.ptp(s3[e >= 0.01]) / np.mean(s3[e >= 0.01]))
+            if np.any(e >= 0.01) else float("nan"),
             "phi_residual_deg": float(phi[late].mean()),
             "phi_residual_std_deg": float(phi[late].std()),
             "strain_volumetric_end": float(ev[-1]), "strain_volumetric_max": float(ev.max())}
