@@ -9,7 +9,7 @@ A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls
 kernel call (at most ``numerics.steps_per_call`` steps) its normal force on the disks, F, is
 summed from the contact table, and its velocity along its outward normal n is set to ``gain (F
 - target_force)``, capped at ``max_speed``: it backs off when it pushes too hard and closes in
-when too softly. A servo wall that leaves the box (it cannot reach its target: nothing in
+when too softly; while nothing touches it, it closes in at ``max_speed`` (the approach). A servo wall that leaves the box (it cannot reach its target: nothing in
 front of it, or a pile that yields without end) stops the run with a
 :class:`~taichi_dem.errors.SimulationError`.
 """
@@ -82,6 +82,8 @@ class ServoWalls:
         for w, s in self.control.items():
             target = self.targets[w]
             speed = float(np.clip(s.gain * (force[w] - target), -s.max_speed, s.max_speed))
+            if force[w] <= 0.0:  # nothing touches it yet: approach at full speed
+                speed = -s.max_speed
             self.walls.velocity[w] = list(speed * self.normals[w])
             self._inside(sim, s, force[w], target)
 
