@@ -6,7 +6,9 @@ A scene is a few groups of settings, each its own table in a TOML file:
 - ``[packing]``: the initial condition and the box (docs/MODEL.md, section 1);
 - ``[run]``: time step, integrator, step count, stop criterion, seed, frames;
 - ``[numerics]``: capacities and how the steps are driven (no physics);
-- ``[output]``: trajectory dumps and the thermo log of a deposition (docs/FORMATS.md).
+- ``[output]``: trajectory dumps and the thermo log of a deposition (docs/FORMATS.md);
+- ``[[stages]]``: optional, the run as stages in sequence (fill, then open the orifice, ...),
+  each with its own step budget, settle test and orifice (:class:`Stage`; docs/FORMATS.md).
 
 Every value is checked when the dataclass is built, before any kernel compiles, and a bad value
 raises :class:`~taichi_dem.errors.ConfigError` naming the key, the value and the accepted range.
@@ -337,6 +339,63 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Stage:
+    """One stage of a run, a ``[[stages]]`` table (docs/FORMATS.md, "Stages").
+
+    At its start the floor's orifice is opened (or closed) as asked, then it runs up to
+    ``steps`` steps and ends early once settled (``settle_ke`` > 0, J, as ``run.settle_ke``)
+    or once ``stop_fraction_out`` of the disks present at its start have left through the
+    orifice. The orifice is given either as ``orifice = [x0, x1]`` (m along the floor;
+    ``[x, x]`` closes it; ``[]`` leaves it as it is) or as ``orifice_diameters = D``: a gap
+    centred on the floor, D mean disk diameters wide (the number mean of the scene's
+    diameters). A stage with an open orifice records its discharge (disks and mass out over
+    time)."""
+
+    name: str
+    steps: int
+    settle_ke: float = 0.0  # J; 0: no settle test
+    orifice: tuple[float, ...] = ()  # (x0, x1) m; (): unchanged; x0 == x1: closed
+    orifice_diameters: float = 0.0  # centred gap this many mean diameters wide; 0: not used
+    stop_fraction_out: float = 0.0  # end once this fraction of the disks has left; 0: off
+
+    def __post_init__(self):
+        _check_text("stages[].name", self.name, "a string")
+        if not self.name.strip():
+            _fail("stages[].name", self.name, "must not be empty", 'e.g. name = "fill"')
+        key = f"stages[{self.name}]"
+        _positive(f"{key}.steps", self.steps, integer=True)
+        _check_number(f"{key}.settle_ke", self.settle_ke)
+        if self.settle_ke < 0:
+            _fail(f"{key}.settle_ke", self.settle_ke, "must be >= 0 J (0 turns the test off)")
+        o = self.orifice
+        if isinstance(o, str) or not isinstance(o, (list, tuple)) or len(o) not in (0, 2):
+            _fail(f"{key}.orifice", o, "must be [x0, x1] in m, or [] to leave it unchanged")
+        for x in o:
+            _check_number(f"{key}.orifice", x)
+        o = tuple(float(x) for x in o)
+        if o and (o[0] < 0 or o[1] < o[0]):
+            _fail(f"{key}.orifice", list(o), "needs 0 <= x0 <= x1 (m along the floor; "
+                  "x0 == x1 closes it)")
+        object.__setattr__(self, "orifice", o)  # TOML gives a list
+        _check_number(f"{key}.orifice_diameters", self.orifice_diameters)
+        if self.orifice_diameters < 0:
+            _fail(f"{key}.orifice_diameters", self.orifice_diameters,
+                  "must be >= 0 mean diameters (0: not used)")
+        if o and self.orifice_diameters:
+            _fail(f"{key}.orifice_diameters", self.orifice_diameters,
+                  f"and orifice = {list(o)} both given", "give one of them")
+        _in_range(f"{key}.stop_fraction_out", self.stop_fraction_out, 0.0, 1.0,
+                  unit="(a fraction of the disks; 0: off)")
+
+    def orifice_in_metres(self, box_width: float, d_mean: float) -> tuple[float, float] | None:
+        """(x0, x1) m to open at the stage's start, or None to leave the floor as it is."""
+        if self.orifice_diameters:
+            half = 0.5 * self.orifice_diameters * d_mean
+            return 0.5 * box_width - half, 0.5 * box_width + half
+        return self.orifice or None  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
 class SceneConfig:
     """A whole scene. Build with a preset (:func:`preset`) or :func:`load_toml`."""
 
@@ -347,13 +406,27 @@ class SceneConfig:
     numerics: Numerics = field(default_factory=Numerics)
     model: Model = field(default_factory=Model)
     output: Output = field(default_factory=Output)
+    stages: tuple[Stage, ...] = ()  # none: one stage of run.steps with run.settle_ke
 
     def __post_init__(self):
         _check_text("name", self.name, "a string")
         for key, cls in _GROUPS.items():
             if not isinstance(getattr(self, key), cls):
                 _fail(key, getattr(self, key), f"must be a {cls.__name__} ([{key}] in TOML)")
+        if isinstance(self.stages, (str, dict)) or not isinstance(self.stages, (list, tuple)) \
+                or not all(isinstance(s, Stage) for s in self.stages):
+            _fail("stages", self.stages, "must be a list of Stage ([[stages]] tables in TOML)")
+        object.__setattr__(self, "stages", tuple(self.stages))
+        names = [s.name for s in self.stages]
+        for n in names:
+            if names.count(n) > 1:
+                _fail("stages[].name", n, "names two stages", "give each stage its own name")
         _check_cross(self)
+
+    @property
+    def max_steps(self) -> int:
+        """Steps of the whole run at most: the stages' budgets summed, or run.steps."""
+        return sum(s.steps for s in self.stages) if self.stages else self.run.steps
 
     def replace(self, **groups: dict[str, Any]) -> SceneConfig:
         """A copy with some keys changed: ``cfg.replace(run={"steps": 10})``."""
@@ -417,10 +490,11 @@ def from_dict(doc: dict[str, Any], name: str = "custom") -> SceneConfig:
     name = doc.pop("name", name if name != "custom" else base.name)
     if not isinstance(name, str):
         raise ConfigError(f"name = {name!r}: must be a string")
+    stages = _stages_of(doc.pop("stages")) if "stages" in doc else base.stages
     groups = {}
     for key, value in doc.items():
         if key not in _GROUPS:
-            raise _unknown(key, list(_GROUPS) + ["name", "preset"])
+            raise _unknown(key, list(_GROUPS) + ["name", "preset", "stages"])
         if not isinstance(value, dict):
             raise ConfigError(f"{key} = {value!r}: must be a table ([{key}] in TOML)")
         cls = _GROUPS[key]
@@ -438,7 +512,40 @@ def from_dict(doc: dict[str, Any], name: str = "custom") -> SceneConfig:
         values = {k: (_as_float(f"{key}.{k}", v) if k in floats else v)
                   for k, v in values.items()}
         kwargs[key] = cls(**values)
-    return SceneConfig(name=name, **kwargs)
+    return SceneConfig(name=name, stages=stages, **kwargs)
+
+
+_STAGE_KEYS = {f.name for f in fields(Stage)}
+_STAGE_FLOATS = ("settle_ke", "orifice_diameters", "stop_fraction_out")
+
+
+def _stages_of(value: Any) -> tuple[Stage, ...]:
+    """The ``[[stages]]`` array of tables as Stages: each table's keys known, name and steps
+    given, integers for floats accepted."""
+    if isinstance(value, (str, dict)) or not isinstance(value, (list, tuple)):
+        raise ConfigError(f"stages = {_show(value)}: must be an array of tables "
+                          "([[stages]] in TOML)")
+    out = []
+    for i, table in enumerate(value, start=1):
+        where = f"stages[{i}]"
+        if isinstance(table, Stage):  # cfg.replace(stages=[Stage(...)])
+            out.append(table)
+            continue
+        if not isinstance(table, dict):
+            raise ConfigError(f"{where} = {_show(table)}: must be a table ([[stages]] in TOML)")
+        for sub in table:
+            if sub not in _STAGE_KEYS:
+                raise ConfigError(f"[[stages]] {i}: {_unknown(sub, _STAGE_KEYS)}")
+        for required in ("name", "steps"):
+            if required not in table:
+                raise ConfigError(f"{where}: {required} is required (e.g. name = \"fill\", "
+                                  "steps = 200000)")
+        values = {k: (_as_float(f"{where}.{k}", v) if k in _STAGE_FLOATS else v)
+                  for k, v in table.items()}
+        if isinstance(values.get("orifice"), (list, tuple)):
+            values["orifice"] = [_as_float(f"{where}.orifice", x) for x in values["orifice"]]
+        out.append(Stage(**values))
+    return tuple(out)
 
 
 def _as_float(key: str, v: Any) -> Any:
@@ -452,7 +559,8 @@ def _as_float(key: str, v: Any) -> Any:
 
 
 def to_dict(cfg: SceneConfig) -> dict[str, Any]:
-    return {"name": cfg.name, **{k: dataclasses.asdict(getattr(cfg, k)) for k in _GROUPS}}
+    return {"name": cfg.name, **{k: dataclasses.asdict(getattr(cfg, k)) for k in _GROUPS},
+            "stages": [dataclasses.asdict(s) for s in cfg.stages]}
 
 
 def to_toml(cfg: SceneConfig) -> str:
@@ -461,6 +569,10 @@ def to_toml(cfg: SceneConfig) -> str:
     for key in _GROUPS:
         lines.append(f"\n[{key}]")
         for k, v in dataclasses.asdict(getattr(cfg, key)).items():
+            lines.append(f"{k} = {_toml_value(v)}")
+    for stage in cfg.stages:  # none: the text is what it was before stages existed
+        lines.append("\n[[stages]]")
+        for k, v in dataclasses.asdict(stage).items():
             lines.append(f"{k} = {_toml_value(v)}")
     return "\n".join(lines) + "\n"
 

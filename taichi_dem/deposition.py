@@ -9,8 +9,11 @@ checkpoints; interrupts stop cleanly and ``resume`` continues a run.
    critical step of the stiffest contact;
 2. Taichi starts (an arch that is not available here is an error, never a silent CPU run);
 3. a checkpoint is written at step 0, then every ``checkpoint_every`` steps and every
-   ``checkpoint_every_s`` seconds of wall time, at the end and on SIGINT/SIGTERM, so a run
-   that fails always names a last good checkpoint.
+   ``checkpoint_every_s`` seconds of wall time, at each stage's end, at the end and on
+   SIGINT/SIGTERM, so a run that fails always names a last good checkpoint;
+4. the scene's stages run in order (:mod:`taichi_dem.stages`; none: one stage of
+   ``run.steps``), each logged as it starts and ends, each with its results in
+   summary.json, a stage with an open orifice with its rows in discharge.csv.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io
+from . import io, stages
 from .config import PRECISIONS, SceneConfig, loads_toml
 from .errors import ConfigError, SimulationError
 from .runtime import ARCHS
@@ -34,7 +37,8 @@ from .runtime import init as init_runtime
 
 OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force_pdf.png",
            "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
-           "energy.png")
+           "energy.png", stages.DISCHARGE_CSV)
+STAGE_FIGURES = "stage_*.png"  # the state at each stage's end, stage_<k>_<name>.png
 CHECKPOINT = "checkpoint.npz"
 RENDERERS = ("mpl", "ggui")
 COLOUR_BY = ("size", "speed")
@@ -95,6 +99,7 @@ def preflight(cfg: SceneConfig, opts: Options):
     check_options(opts)
     disks = initial_disks(cfg)
     check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0])
+    stages.plan(cfg, disks.radius, disks.box[0])  # every stage's orifice on the floor
     return disks
 
 
@@ -212,6 +217,8 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     if ck is None:  # --overwrite: no output of the earlier run survives beside the new one's
         for name in OUTPUTS:
             (out / name).unlink(missing_ok=True)
+        for stale in out.glob(STAGE_FIGURES):
+            stale.unlink()
     sim = Simulation(cfg, rt, disks)
     if ck is not None:
         io.restore(sim, ck)
@@ -223,7 +230,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
                 + (f" on {ck_threads} threads" if ck_threads else "")
                 + f", this run in {sim.mode} mode" + (f" on {threads}" if threads else "")
                 + ": the continuation will differ from an uninterrupted run by round-off")
-        log(f"resuming {cfg.name!r} at step {sim.step} of {cfg.run.steps}")
+        log(f"resuming {cfg.name!r} at step {sim.step} of {cfg.max_steps}")
     else:
         from .render import figures
 
@@ -243,10 +250,10 @@ def _resume_checkpoint(out: Path) -> dict:
     extra = io.extra_of(ck)
     cfg = loads_toml(ck["config_toml"])
     step = int(ck["step"])
-    if extra.get("finished") or step >= cfg.run.steps:
+    if extra.get("finished") or step >= cfg.max_steps:
         why = "settled" if extra.get("settled") else "done"
         raise ConfigError(f"--resume {str(out)!r}: the run is complete ({why} at step {step} "
-                          f"of {cfg.run.steps}); nothing to resume")
+                          f"of {cfg.max_steps}); nothing to resume")
     return ck
 
 
@@ -275,11 +282,24 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
     wall_before = float(extra.get("wall_time_s", 0.0))
     start = time.perf_counter()
 
+    runner = stages.StageRunner(sim, cfg, log, extra)
+    step_at_launch = sim.step
+
     def checkpoint(s, **more):
         io.save_checkpoint(ck_path, s, extra={
             "frames_written": movie.n_frames if movie is not None else 0,
-            "wall_time_s": wall_before + time.perf_counter() - start, **more})
+            "wall_time_s": wall_before + time.perf_counter() - start, **runner.extra(),
+            **more})
+        if runner.rows:  # beside its checkpoint: a resume rewrites it from there
+            io.atomic_write_text(out / stages.DISCHARGE_CSV, runner.csv_text())
         last_ck.update(step=s.step, t=time.perf_counter())
+
+    def stage_end(planned, res):
+        figures.save_disks(sim.snapshot(), out / f"stage_{planned.index + 1}_"
+                           f"{_file_safe(planned.stage.name)}.png",
+                           f"{cfg.name}: end of stage {planned.stage.name!r} (step {sim.step}, "
+                           f"t = {sim.time:.3f} s, {res.disks_out} disks out)")
+        checkpoint(sim)
 
     with _StopOnSignal(sim, log) as stop:
         if frame_every:
@@ -316,13 +336,10 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                 recorder.on_step(sim)
                 checkpoint(sim)  # step 0: a run that fails at once still has a good checkpoint
             log(_describe(sim, cfg, sim.rt))
-            from .simulation import RunResult
-
-            result = RunResult(0, 0.0, False, True)
             if not stop.requested:
-                result = sim.run(cfg.run.steps - sim.step, callback=on_chunk,
-                                 callback_every=callback_every,
-                                 progress=opts.progress)
+                runner.run(on_chunk, callback_every, opts.progress,
+                           signalled=lambda: stop.requested,
+                           on_stage_end=stage_end if cfg.stages else None)
             stop.flush()
         except SimulationError as exc:
             error = exc
@@ -335,7 +352,11 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         if error is not None:
             raise SimulationError(f"{error}; {_last_good(ck_path, last_ck)}") from None
         wall = time.perf_counter() - start
-        interrupted = bool(result.stopped and not result.settled and sim.step < cfg.run.steps)
+        from .simulation import RunResult
+
+        interrupted = not runner.complete
+        settled = bool(runner.complete and runner.results[-1]["ended_by"] == "settled")
+        result = RunResult(sim.step - step_at_launch, wall, settled, interrupted)
         recorder.finish(sim, finished=not interrupted)
         checkpoint(sim, finished=not interrupted, settled=result.settled)
         snap = sim.snapshot()
@@ -351,6 +372,9 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
                        wall_time_total_s=wall_before + wall, checkpoint=CHECKPOINT,
                        movie_frames=movie.n_frames if movie is not None else 0,
                        trajectory_frames=recorder.frames, thermo_rows=recorder.rows)
+        if cfg.stages:
+            summary.update(stages=io.jsonable(runner.results),
+                           discharge_table=stages.DISCHARGE_CSV if runner.rows else None)
         io.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     log(("interrupted" if interrupted else "settled" if result.settled else "done")
         + f" at step {sim.step} after {wall:.1f} s: {out}"
@@ -370,20 +394,24 @@ def cadence(cfg: SceneConfig) -> tuple[int, int]:
     callback comes at their gcd with the rest (docs/FORMATS.md says to pick divisors)."""
     frame_every, every = _movie_cadence(cfg)
     o = cfg.output
-    return frame_every, math.gcd(every, o.dump_every, o.thermo_cadence(cfg.run.steps, every))
+    return frame_every, math.gcd(every, o.dump_every, o.thermo_cadence(cfg.max_steps, every))
 
 
 def _movie_cadence(cfg: SceneConfig) -> tuple[int, int]:
     check = cfg.numerics.check_every
     if not cfg.run.frames:
         return 0, check
-    frame_every = max(1, cfg.run.steps // cfg.run.frames)
+    frame_every = max(1, cfg.max_steps // cfg.run.frames)
     if frame_every <= check:
         return frame_every, frame_every
     g = math.gcd(frame_every, check)
     if 4 * g >= check:
         return frame_every, g
     return max(1, round(frame_every / check)) * check, check
+
+
+def _file_safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40]
 
 
 def _last_good(ck_path: Path, last_ck: dict) -> str:

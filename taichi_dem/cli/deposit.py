@@ -6,7 +6,9 @@
     taichi-dem deposit --resume out/mine        # continue a run stopped by Ctrl-C
 
 Writes into --out: movie.mp4, initial.png, settled.png, force_chains.png, force_pdf.png,
-bottom_forces.png, final.npz, summary.json, checkpoint.npz (docs/FORMATS.md) and run.log.
+bottom_forces.png, final.npz, summary.json, checkpoint.npz (docs/FORMATS.md) and run.log;
+a scene with ``[[stages]]`` also stage_<k>_<name>.png at each stage's end and, when an
+orifice was open, discharge.csv (disks and mass out over time).
 
 Exit status: 0 done (or settled); 2 bad input (the message says which value and why);
 3 a run-time guard stopped the run (the message names the likely cause and the last good
@@ -66,6 +68,11 @@ def _run(args, log) -> dict:
         runlog.use_folder(args.resume)
         return deposit(None, args.resume, opts, resume=True, log=log)
     cfg = load_scene(args.scene or "small")
+    per_stage = [f"--{k.replace('_', '-')}" for k in ("steps", "settle_ke")
+                 if getattr(args, k) is not None]
+    if cfg.stages and per_stage:
+        raise ConfigError(f"{', '.join(per_stage)}: the scene {cfg.name!r} has [[stages]], "
+                          "each with its own steps and settle_ke; change them in the scene file")
     run = {k: v for k, v in (("steps", args.steps), ("dt", args.dt), ("seed", args.seed),
                              ("integrator", args.integrator), ("frames", args.frames),
                              ("settle_ke", args.settle_ke)) if v is not None}

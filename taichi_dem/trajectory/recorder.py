@@ -36,7 +36,7 @@ class Recorder:
         o = cfg.output
         self.cfg, self.log = cfg, log
         self.dump_every = o.dump_every
-        self.thermo_every = o.thermo_cadence(cfg.run.steps, callback_every)
+        self.thermo_every = o.thermo_cadence(cfg.max_steps, callback_every)
         self.formats = o.formats if o.dump_every else ()
         self.folder = Path(out) / FOLDER
         self.thermo_path = Path(out) / THERMO
