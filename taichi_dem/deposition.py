@@ -219,7 +219,8 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
             (out / name).unlink(missing_ok=True)
         for stale in out.glob(STAGE_FIGURES):
             stale.unlink()
-    sim = Simulation(cfg, rt, disks)
+    sim = Simulation(cfg, rt, disks,
+                     parked=io.parked_of_checkpoint(ck) if ck is not None else None)
     if ck is not None:
         io.restore(sim, ck)
         ck_lo = ck.get(io.FIELD_PREFIX + "team.lo")

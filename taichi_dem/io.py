@@ -248,6 +248,13 @@ def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:
             if k.startswith("extra.")}
 
 
+def parked_of_checkpoint(ck: dict[str, np.ndarray]) -> np.ndarray:
+    """Indices of the checkpoint's parked disks (left through an orifice), for
+    ``Simulation(..., parked=...)``: they lie outside the grid and must not be binned."""
+    active = ck.get(FIELD_PREFIX + "state.active")
+    return np.zeros(0, np.int64) if active is None else np.flatnonzero(active == 0)
+
+
 def disks_of_checkpoint(ck: dict[str, np.ndarray]):
     from .scene import Disks
 

@@ -55,9 +55,11 @@ class Simulation:
     ``stable`` (the integrator's stability limit)."""
 
     def __init__(self, cfg: SceneConfig, rt: Runtime, disks: "Disks | None" = None,
-                 spare: int = 0):
+                 spare: int = 0, parked=None):
         """``spare`` parked slots are allocated beyond the scene's disks, for :meth:`activate`
-        to pour new disks into (no radius larger than the scene's largest)."""
+        to pour new disks into (no radius larger than the scene's largest). ``parked``: the
+        indices of ``disks`` that are parked from the start (a checkpoint's disks that left
+        through an orifice: below the floor, outside the grid, never binned)."""
         self.cfg, self.rt = cfg, rt
         d = disks if disks is not None else initial_disks(cfg)
         self.n_scene = d.n
@@ -76,7 +78,10 @@ class Simulation:
         self.state, self.props, self.gear = state.allocate(n, rt, cfg.run.integrator == "gear5")
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
-        slots = slots_needed(d.pos[:self.n_scene], d.radius[:self.n_scene],
+        in_play = np.ones(self.n_scene, dtype=bool)
+        if parked is not None:
+            in_play[np.asarray(parked, dtype=np.int64)] = False
+        slots = slots_needed(d.pos[:self.n_scene][in_play], d.radius[:self.n_scene][in_play],
                              self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
                              cfg.numerics.contact_slots)
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
@@ -100,6 +105,8 @@ class Simulation:
                    inertia)
         if spare:
             state.set_rows(self.state.active, 0, np.arange(self.n_scene, n))
+        if parked is not None and len(parked):
+            state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))

@@ -26,6 +26,7 @@ OPTIONS = {
     "compare": ["--state", "--out", "--scene", "--arch", "--seed", "--fringes"],
     "speed-accuracy": ["--quick", "--smoke", "--out", "--jobs", "--replot", "--verbose"],
     "bench": ["--quick", "--full", "--threads", "--precision", "--ranks", "--repeats", "--out"],
+    "beverloo": ["--scene", "--widths", "--clog-seconds", "--out", "--precision", "--threads"],
 }
 
 

@@ -23,7 +23,7 @@ import numpy as np
 # time WINDOW[0] of them have left (the start-up transient is over: the flow has developed
 # over the orifice) to the time WINDOW[1] have (the pile is still tall enough that the rate
 # does not depend on its height).
-WINDOW = (0.05, 0.30)
+WINDOW = (0.05, 0.25)
 BLOCKS = 5  # independent sub-windows whose spread gives the rate's uncertainty
 
 

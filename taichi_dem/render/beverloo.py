@@ -1,0 +1,92 @@
+"""The Beverloo figure: the silo draining through its slot, the flow rates against the slot
+width with both fits, and log W against log (D - k d) (docs/GALLERY.md, "Silo discharge").
+
+Draws what :mod:`taichi_dem.study.beverloo` measured (its result dict) and one snapshot; the
+numbers come from :mod:`taichi_dem.analysis.discharge`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from taichi_dem.render.frames import WALL_COLOUR, add_disks
+
+DPI = 110
+_FILL = ("#a6cee3", "#fdbf6f")
+
+
+def _law(a: float, k: float, n: float, width, d: float) -> np.ndarray:
+    x = np.asarray(width, dtype=float) - k * d
+    return a * np.where(x > 0, np.abs(x), 0.0) ** n
+
+
+def _silo(ax, snap, slot_m: float) -> None:
+    pos, radius = np.asarray(snap["pos"]), np.asarray(snap["radius"])
+    width = float(np.asarray(snap["box"])[0])
+    top = float(np.max(pos[:, 1] + radius)) if radius.size else 1.0
+    big = radius > 0.5 * (radius.min() + radius.max()) if radius.size else radius
+    add_disks(ax, pos, radius, facecolors=np.array(_FILL)[big.astype(int)], edgecolors="0.2",
+              linewidth=0.2)
+    lo, hi = 0.5 * (width - slot_m), 0.5 * (width + slot_m)
+    for xs, ys in (([0, 0, lo], [top, 0, 0]), ([hi, width, width], [0, 0, top])):
+        ax.plot(xs, ys, color=WALL_COLOUR, linewidth=1.5, solid_joinstyle="miter", zorder=4)
+    ax.set_xlim(-0.01 * width, 1.01 * width)
+    ax.set_ylim(-0.03 * width, top * 1.02)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"slot D = {slot_m * 1e3:.0f} mm, t = {float(snap['time']):.2f} s", fontsize=9)
+
+
+def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
+    """Three panels: ``snap`` (a state dict, after a discharge through a slot ``slot_m`` m
+    wide), W(D) with the fits, and the log-log plot. ``result``: the study's dict."""
+    fig = Figure(figsize=(13.0, 4.4), facecolor="white")
+    FigureCanvasAgg(fig)
+    ax0, ax1, ax2 = (fig.add_subplot(1, 3, i) for i in (1, 2, 3))
+    _silo(ax0, snap, slot_m)
+    d = result["d_mean_m"]
+    rows = result["discharges"]
+    used = np.array([r["used_in_fit"] for r in rows], dtype=bool)
+    wd = np.array([r["width_d"] for r in rows])
+    w = np.array([r["rate_kg_s"] for r in rows], dtype=float)
+    e = np.array([r["rate_err_kg_s"] for r in rows], dtype=float)
+    ax1.errorbar(wd[used], w[used], yerr=e[used], fmt="o", color="k", ms=4, capsize=2,
+                 label="measured")
+    if np.any(~used):
+        ax1.plot(wd[~used], w[~used], "x", color="0.5", label="not used (clogged/short)")
+    grid = np.linspace(0.0, wd.max() * 1.05, 300)
+    fixed, free = result.get("fit_fixed"), result.get("fit_free")
+    for fit, style, label in ((fixed, "-", "n = 3/2: C = {C:.3f}, k = {k:.2f}"),
+                              (free, "--", "free n = {n:.2f}, k = {k:.2f}")):
+        if fit:
+            ax1.plot(grid, _law(fit["a"], fit["k"], fit["n"], grid * d, d), style,
+                     label=label.format(**fit))
+    ax1.set_xlabel("slot width D / d")
+    ax1.set_ylabel("mass flow rate W (kg/s)")
+    ax1.set_xlim(0, grid[-1])
+    ax1.set_ylim(0, None)
+    ax1.legend(fontsize=8, frameon=False)
+    ax1.set_title(r"$W = C\,\rho_{2D}\sqrt{g}\,(D - k d)^{3/2}$", fontsize=10)
+    if fixed:
+        x = wd[used] - fixed["k"]
+        ax2.errorbar(x, w[used], yerr=e[used], fmt="o", color="k", ms=4, capsize=2)
+        xs = np.geomspace(x.min() * 0.9, x.max() * 1.1, 50)
+        ax2.plot(xs, fixed["a"] * (xs * d) ** 1.5, "-", label="slope 3/2 (fit, n fixed)")
+        ax2.set_xscale("log")
+        ax2.set_yscale("log")
+        ax2.legend(fontsize=8, frameon=False)
+    ax2.set_xlabel(f"(D - k d) / d, k = {fixed['k']:.2f}" if fixed else "(D - k d) / d")
+    ax2.set_ylabel("W (kg/s)")
+    if free:
+        ax2.set_title(f"free exponent n = {free['n']:.2f} $\\pm$ {free['n_err']:.2f}",
+                      fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, facecolor="white")
+    return path

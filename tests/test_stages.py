@@ -1,0 +1,164 @@
+"""Stages: the [[stages]] tables (validation, round trip, fuzz), and a tiny silo run in two
+stages, interrupted inside its discharge stage and resumed: the discharge table is complete
+and monotone, and the disks counted out are the disks parked below the floor."""
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+import taichi as ti
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from taichi_dem import config, io
+from taichi_dem.config import Stage, from_dict, loads_toml, preset, to_toml
+from taichi_dem.errors import ConfigError
+
+FILL = {"name": "fill", "steps": 40_000}
+DRAIN = {"name": "discharge", "steps": 30_000, "orifice_diameters": 8}
+
+
+def test_stages_round_trip_and_budget():
+    cfg = from_dict({"preset": "small", "stages": [
+        {**FILL, "settle_ke": 1e-12}, {**DRAIN, "stop_fraction_out": 0.3},
+        {"name": "close", "steps": 5, "orifice": [0, 0]}]})
+    assert [s.name for s in cfg.stages] == ["fill", "discharge", "close"]
+    assert cfg.stages[2].orifice == (0.0, 0.0) and cfg.max_steps == 70_005
+    assert loads_toml(to_toml(cfg)) == cfg
+    assert cfg.replace(run={"dt": 4e-6}).stages == cfg.stages
+    assert cfg.stages[1].orifice_in_metres(1.0, 0.02) == pytest.approx((0.42, 0.58))
+    assert cfg.stages[0].orifice_in_metres(1.0, 0.02) is None
+
+
+def test_no_stages_leaves_the_scene_file_as_it_was():
+    cfg = preset("paper")
+    assert cfg.stages == () and cfg.max_steps == cfg.run.steps
+    assert "stages" not in to_toml(cfg)
+
+
+@pytest.mark.parametrize("stages, words", [
+    (3, ["stages = 3", "array of tables"]),
+    ([3], ["stages[1] = 3", "must be a table"]),
+    ([{"name": "a", "step": 3}], ["unknown key 'step'", "did you mean 'steps'"]),
+    ([{"name": "a"}], ["stages[1]", "steps is required"]),
+    ([{"steps": 3}], ["stages[1]", "name is required"]),
+    ([{"name": "", "steps": 3}], ["stages[].name", "must not be empty"]),
+    ([{"name": "a", "steps": 0}], ["stages[a].steps", "> 0"]),
+    ([{"name": "a", "steps": 2.5}], ["stages[a].steps", "integer"]),
+    ([{"name": "a", "steps": 3, "settle_ke": -1.0}], ["stages[a].settle_ke", ">= 0 J"]),
+    ([{"name": "a", "steps": 3, "orifice": [0.1]}], ["stages[a].orifice", "[x0, x1]"]),
+    ([{"name": "a", "steps": 3, "orifice": [0.3, 0.2]}], ["stages[a].orifice", "x0 <= x1"]),
+    ([{"name": "a", "steps": 3, "orifice": ["x", 1]}], ["stages[a].orifice", "a number"]),
+    ([{"name": "a", "steps": 3, "orifice": [0.1, 0.2], "orifice_diameters": 4}],
+     ["stages[a].orifice_diameters", "both given"]),
+    ([{"name": "a", "steps": 3, "orifice_diameters": -4}], ["orifice_diameters", ">= 0"]),
+    ([{"name": "a", "steps": 3, "stop_fraction_out": 1.5}], ["stop_fraction_out", "[0.0, 1.0]"]),
+    ([{"name": "a", "steps": 3}, {"name": "a", "steps": 4}], ["names two stages"]),
+])
+def test_bad_stages_name_key_and_range(stages, words):
+    with pytest.raises(ConfigError) as err:
+        from_dict({"stages": stages})
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_an_orifice_off_the_floor_is_refused_before_taichi_starts():
+    from taichi_dem.deposition import Options, preflight
+
+    cfg = from_dict({"preset": "small", "stages": [{"name": "a", "steps": 3,
+                                                    "orifice_diameters": 40.0}]})
+    with pytest.raises(ConfigError, match=r"stages\[a\].orifice_diameters.*on the floor"):
+        preflight(cfg, Options())
+
+
+_stage_values = st.one_of(st.integers(-3, 10**6), st.floats(allow_nan=True), st.text(max_size=4),
+                          st.booleans(), st.lists(st.floats(-1, 2), max_size=3), st.none())
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.dictionaries(st.sampled_from(sorted(config._STAGE_KEYS) + ["stepz"]),
+                                _stage_values, max_size=5), max_size=3))
+def test_fuzz_stage_tables(tables):
+    """Any [[stages]] document: a valid config that round-trips, or ConfigError."""
+    try:
+        cfg = from_dict({"stages": tables})
+    except ConfigError:
+        return
+    assert all(isinstance(s, Stage) for s in cfg.stages)
+    assert loads_toml(to_toml(cfg)) == cfg
+
+
+# -- a tiny silo in two stages --------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def silo(tmp_path_factory):
+    """The small preset's disks (no new kernel shapes), 40,000 steps of fill, then 30,000
+    through a slot 8 mean diameters wide; SIGINT at the first checkpoint inside the
+    discharge, then --resume."""
+    from taichi_dem.deposition import Options, deposit
+
+    out = tmp_path_factory.mktemp("silo")
+    cfg = preset("small").replace(run={"frames": 0}, stages=[FILL, DRAIN],
+                                  numerics={"mode": "serial"})
+    messages = []
+
+    def log(msg):
+        messages.append(msg)
+        if msg.startswith("checkpoint at step 50000"):  # 10,000 steps into the discharge
+            os.kill(os.getpid(), signal.SIGINT)
+
+    opts = Options(threads=2, progress=False, checkpoint_every=10_000)
+    try:
+        first = deposit(cfg, out, opts, log=log)
+        ck = io.load_checkpoint(out / "checkpoint.npz")
+        second = deposit(None, out, opts, resume=True, log=log)
+        end = io.load_checkpoint(out / "checkpoint.npz")
+    finally:
+        ti.reset()
+    return {"first": first, "second": second, "stopped": io.extra_of(ck), "end": end,
+            "messages": messages, "out": out, "n": cfg.packing.n_columns * cfg.packing.n_rows}
+
+
+def test_the_run_stopped_inside_the_discharge_and_resumed_there(silo):
+    assert silo["first"]["interrupted"] and silo["first"]["steps"] == 50_000
+    stopped = silo["stopped"]
+    assert stopped["stage_index"] == 1 and stopped["stage_started"]
+    assert stopped["stage_start_step"] == 40_000
+    second = silo["second"]
+    assert not second["interrupted"] and second["steps"] == 70_000
+    assert [s["name"] for s in second["stages"]] == ["fill", "discharge"]
+    assert [s["ended_by"] for s in second["stages"]] == ["steps", "steps"]
+    log = "\n".join(silo["messages"])
+    for name in ("fill", "discharge"):
+        assert f"'{name}' starts" in log and f"'{name}' ends" in log
+    assert log.count("'discharge' starts") == 1  # the resume did not start it again
+    assert json.loads((silo["out"] / "summary.json").read_text())["stages"] == second["stages"]
+
+
+def test_discharge_table_is_monotone_and_counts_the_parked_disks(silo):
+    rows = np.genfromtxt(silo["out"] / "discharge.csv", delimiter=",", names=True,
+                         dtype=None, encoding="utf-8")
+    assert set(rows["stage"]) == {"discharge"}
+    np.testing.assert_array_equal(rows["step"], np.arange(40_000, 70_001, 1_000))
+    assert rows["disks_out"][0] == 0 and np.all(np.diff(rows["disks_out"]) >= 0)
+    assert np.all(np.diff(rows["mass_out_kg"]) >= 0)
+    end = silo["end"]
+    active = end[io.FIELD_PREFIX + "state.active"]
+    parked = np.flatnonzero(active == 0)
+    out = int(rows["disks_out"][-1])
+    assert out > 10 and out == len(parked) == silo["second"]["stages"][1]["disks_out"]
+    # Each parked disk left through the slot: its centre below the floor, inside the gap.
+    box_w = float(end["box"][0])
+    lo, hi = end[io.FIELD_PREFIX + "walls.gap_lo"][2], end[io.FIELD_PREFIX + "walls.gap_hi"][2]
+    assert hi - lo == pytest.approx(8 * 2 * np.mean(end["radius"]))
+    assert 0.5 * (lo + hi) == pytest.approx(0.5 * box_w)
+    x, y = end["pos"][parked].T
+    assert np.all(y < 0) and np.all((x > lo) & (x < hi))
+    assert np.count_nonzero(end["pos"][active == 1, 1] < 0) == 0
+    mass = end[io.FIELD_PREFIX + "props.mass"]
+    assert rows["mass_out_kg"][-1] == pytest.approx(mass[parked].sum(), rel=1e-8)  # 9 digits
+    final = io.load_state(silo["out"] / "final.npz")
+    assert len(final["pos"]) == silo["n"] - out
