@@ -5,6 +5,7 @@ and monotone, and the disks counted out are the disks parked below the floor."""
 import json
 import os
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ from hypothesis import strategies as st
 from taichi_dem import config, io
 from taichi_dem.config import Stage, from_dict, loads_toml, preset, to_toml
 from taichi_dem.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
 
 FILL = {"name": "fill", "steps": 40_000}
 DRAIN = {"name": "discharge", "steps": 30_000, "orifice_diameters": 8}
@@ -162,3 +165,28 @@ def test_discharge_table_is_monotone_and_counts_the_parked_disks(silo):
     assert rows["mass_out_kg"][-1] == pytest.approx(mass[parked].sum(), rel=1e-8)  # 9 digits
     final = io.load_state(silo["out"] / "final.npz")
     assert len(final["pos"]) == silo["n"] - out
+
+
+def test_deposit_refuses_run_overrides_of_a_staged_scene(tmp_path, capsys):
+    from taichi_dem.cli import main
+
+    scene = tmp_path / "staged.toml"
+    scene.write_text('preset = "small"\n[[stages]]\nname = "fill"\nsteps = 10\n')
+    code = main.main(["deposit", "--scene", str(scene), "--steps", "5", "--out",
+                      str(tmp_path / "run"), "-q"])
+    assert code == 2 and "has [[stages]]" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+def test_beverloo_study_needs_a_fill_and_a_discharge_stage():
+    from taichi_dem.study.beverloo import stages_of
+
+    with pytest.raises(ConfigError, match="needs \\[\\[stages\\]\\]"):
+        stages_of(preset("small"))
+    closed = preset("small").replace(stages=[FILL, {"name": "wait", "steps": 5}])
+    with pytest.raises(ConfigError, match="no stage after the first opens an orifice"):
+        stages_of(closed)
+    fill, drain = stages_of(preset("small").replace(stages=[FILL, DRAIN]))
+    assert (fill.name, drain.orifice_diameters) == ("fill", 8.0)
+    example = config.load_toml(ROOT / "examples" / "silo.toml")
+    assert [s.name for s in stages_of(example)] == ["fill", "discharge"]

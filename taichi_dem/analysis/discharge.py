@@ -1,6 +1,6 @@
 """Silo discharge: the steady mass flow rate of a discharge table, and Beverloo's law.
 
-NumPy in, NumPy out (docs/ANALYSIS.md, section 6). A discharge table is the mass out
+NumPy in, NumPy out (docs/ANALYSIS.md, section 7). A discharge table is the mass out
 (kg) and disks out against time (s) since the orifice opened (:mod:`taichi_dem.stages`).
 In 2D, the mass per unit time through a slot of width D is Beverloo's law
 

@@ -1,7 +1,7 @@
 """Beverloo's law in a 2D silo: fill once, discharge through slots of several widths, fit.
 
     taichi-dem beverloo                                   # examples/silo.toml, out/beverloo
-    taichi-dem beverloo --scene my_silo.toml --widths 4,5,6,8,10 --out out/mine
+    taichi-dem beverloo --scene my_silo.toml --widths 5,6,8,10,12 --out out/mine
 
 The scene's first stage fills and settles the silo (saved as settled.npz); then, for each
 slot width (mean disk diameters, centred in the floor), the settled state is loaded back,
@@ -28,9 +28,9 @@ DEFAULT_SCENE = "examples/silo.toml"
 
 def configure(p) -> None:
     """Own options (--scene, --arch, --precision, --threads, --no-progress: cli.main)."""
-    p.add_argument("--widths", default="4,5,6,7,8,10",
+    p.add_argument("--widths", default="4,5,6,7,8,10,12,15",
                    help="slot widths in mean disk diameters, comma-separated "
-                        "(default 4,5,6,7,8,10)")
+                        "(default 4,5,6,7,8,10,12,15)")
     p.add_argument("--clog-seconds", type=float, default=0.3,
                    help="a discharge with no disk out for this long (s) is clogged and left "
                         "out of the fits (default 0.3)")

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from taichi_dem.render.frames import WALL_COLOUR, add_disks
 
 DPI = 110
-_FILL = ("#a6cee3", "#fdbf6f")
 
 
 def _law(a: float, k: float, n: float, width, d: float) -> np.ndarray:
@@ -24,13 +24,18 @@ def _law(a: float, k: float, n: float, width, d: float) -> np.ndarray:
     return a * np.where(x > 0, np.abs(x), 0.0) ** n
 
 
-def _silo(ax, snap, slot_m: float) -> None:
+def _silo(fig, ax, snap, slot_m: float) -> None:
+    """The disks coloured by speed (the flowing zone over the slot stands out), the floor
+    drawn with its gap."""
     pos, radius = np.asarray(snap["pos"]), np.asarray(snap["radius"])
     width = float(np.asarray(snap["box"])[0])
     top = float(np.max(pos[:, 1] + radius)) if radius.size else 1.0
-    big = radius > 0.5 * (radius.min() + radius.max()) if radius.size else radius
-    add_disks(ax, pos, radius, facecolors=np.array(_FILL)[big.astype(int)], edgecolors="0.2",
-              linewidth=0.2)
+    speed = np.linalg.norm(np.asarray(snap["vel"]).reshape(-1, 2), axis=1)
+    vmax = max(0.05, float(np.percentile(speed, 99))) if speed.size else 1.0
+    disks = add_disks(ax, pos, radius, edgecolors="0.3", linewidth=0.15, cmap="viridis")
+    disks.set_array(speed)
+    disks.set_clim(0.0, vmax)
+    fig.colorbar(disks, ax=ax, shrink=0.8, label="speed (m/s)")
     lo, hi = 0.5 * (width - slot_m), 0.5 * (width + slot_m)
     for xs, ys in (([0, 0, lo], [top, 0, 0]), ([hi, width, width], [0, 0, top])):
         ax.plot(xs, ys, color=WALL_COLOUR, linewidth=1.5, solid_joinstyle="miter", zorder=4)
@@ -48,7 +53,7 @@ def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
     fig = Figure(figsize=(13.0, 4.4), facecolor="white")
     FigureCanvasAgg(fig)
     ax0, ax1, ax2 = (fig.add_subplot(1, 3, i) for i in (1, 2, 3))
-    _silo(ax0, snap, slot_m)
+    _silo(fig, ax0, snap, slot_m)
     d = result["d_mean_m"]
     rows = result["discharges"]
     used = np.array([r["used_in_fit"] for r in rows], dtype=bool)
@@ -57,8 +62,9 @@ def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
     e = np.array([r["rate_err_kg_s"] for r in rows], dtype=float)
     ax1.errorbar(wd[used], w[used], yerr=e[used], fmt="o", color="k", ms=4, capsize=2,
                  label="measured")
-    if np.any(~used):
-        ax1.plot(wd[~used], w[~used], "x", color="0.5", label="not used (clogged/short)")
+    if np.any(~used):  # a clogged slot has no steady rate: marked on the axis
+        ax1.plot(wd[~used], np.where(np.isfinite(w[~used]), w[~used], 0.0), "x", color="r",
+                 ms=7, clip_on=False, label="clogged or too short: not fitted")
     grid = np.linspace(0.0, wd.max() * 1.05, 300)
     fixed, free = result.get("fit_fixed"), result.get("fit_free")
     for fit, style, label in ((fixed, "-", "n = 3/2: C = {C:.3f}, k = {k:.2f}"),
@@ -79,6 +85,12 @@ def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
         ax2.plot(xs, fixed["a"] * (xs * d) ** 1.5, "-", label="slope 3/2 (fit, n fixed)")
         ax2.set_xscale("log")
         ax2.set_yscale("log")
+        nice = np.array([0.1, 0.2, 0.3, 0.5, 1, 2, 3, 4, 5, 6, 8, 10, 15, 20, 30, 50])
+        for axis, lo, hi in ((ax2.xaxis, xs[0], xs[-1]),
+                             (ax2.yaxis, *ax2.get_ylim())):
+            axis.set_minor_formatter(NullFormatter())
+            axis.set_ticks(nice[(nice >= lo) & (nice <= hi)])
+            axis.set_major_formatter(ScalarFormatter())
         ax2.legend(fontsize=8, frameon=False)
     ax2.set_xlabel(f"(D - k d) / d, k = {fixed['k']:.2f}" if fixed else "(D - k d) / d")
     ax2.set_ylabel("W (kg/s)")

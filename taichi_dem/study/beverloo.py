@@ -1,6 +1,6 @@
 """Beverloo's law in a 2D silo: fill and settle once, then discharge the same settled pile
 through slots of several widths, measure each steady mass flow rate and fit the law
-(docs/ANALYSIS.md, section 6; docs/GALLERY.md, "Silo discharge").
+(docs/ANALYSIS.md, section 7; docs/GALLERY.md, "Silo discharge").
 
 The scene's first stage fills the silo; its first stage with an orifice gives the
 discharge's step budget (the widths replace its orifice). One Taichi runtime and one
@@ -30,7 +30,7 @@ from ..config import SceneConfig, Stage
 from ..errors import ConfigError
 from ..stages import StageRunner, mean_diameter
 
-WIDTHS = (4.0, 5.0, 6.0, 7.0, 8.0, 10.0)  # slot widths, mean diameters
+WIDTHS = (4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0)  # slot widths, mean diameters
 CLOG_S = 0.3  # s without a disk out: the slot is clogged
 FIGURE = "beverloo.png"
 
