@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .analysis.discharge import flow_rate
 from .config import SceneConfig, Stage
 from .errors import ConfigError
 
@@ -54,7 +55,7 @@ def plan(cfg: SceneConfig, radius: np.ndarray, box_width: float) -> tuple[Planne
             what = (f"orifice_diameters = {s.orifice_diameters} ({o[1] - o[0]:.4g} m)"
                     if s.orifice_diameters else f"orifice = {list(s.orifice)}")
             raise ConfigError(f"stages[{s.name}].{what}: the gap must lie on the floor "
-                              f"[0, {box_width:.4g}] m", )
+                              f"[0, {box_width:.4g}] m")
         out.append(Planned(i, s, o))
     return tuple(out)
 
@@ -222,8 +223,6 @@ class StageRunner:
                           m_out)
         rows = self.table(planned.index)
         if len(rows) > 1:
-            from .analysis.discharge import flow_rate
-
             rate = flow_rate(rows[:, 2], rows[:, 4], rows[:, 3], p.n0)
             res.extra = {"mass_flow_rate_kg_s": rate.rate, "mass_flow_rate_err_kg_s": rate.err,
                          "flow_window_s": [rate.t0, rate.t1],

@@ -6,7 +6,8 @@ maximum likelihood, bootstrap intervals, exponential against stretched exponenti
 ``network`` (force-network segments and their box-counting dimension), ``fractal`` (the
 dimension's fit-range sensitivity, null models, the correlation dimension), ``structure``
 (coordination, packing fraction, floor profile),
-``summary`` (all scalar results of a state in one dict).
+``summary`` (all scalar results of a state in one dict), ``discharge`` (a silo's steady flow
+rate from its discharge table, Beverloo's law fitted).
 """
 
 from taichi_dem.analysis.forces import (
