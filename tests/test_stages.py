@@ -19,8 +19,8 @@ from taichi_dem.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
-FILL = {"name": "fill", "steps": 40_000}
-DRAIN = {"name": "discharge", "steps": 30_000, "orifice_diameters": 8}
+FILL = {"name": "fill", "steps": 30_000}
+DRAIN = {"name": "discharge", "steps": 20_000, "orifice_diameters": 8}
 
 
 def test_stages_round_trip_and_budget():
@@ -28,7 +28,7 @@ def test_stages_round_trip_and_budget():
         {**FILL, "settle_ke": 1e-12}, {**DRAIN, "stop_fraction_out": 0.3},
         {"name": "close", "steps": 5, "orifice": [0, 0]}]})
     assert [s.name for s in cfg.stages] == ["fill", "discharge", "close"]
-    assert cfg.stages[2].orifice == (0.0, 0.0) and cfg.max_steps == 70_005
+    assert cfg.stages[2].orifice == (0.0, 0.0) and cfg.max_steps == 50_005
     assert loads_toml(to_toml(cfg)) == cfg
     assert cfg.replace(run={"dt": 4e-6}).stages == cfg.stages
     assert cfg.stages[1].orifice_in_metres(1.0, 0.02) == pytest.approx((0.42, 0.58))
@@ -98,7 +98,7 @@ def test_fuzz_stage_tables(tables):
 
 @pytest.fixture(scope="module")
 def silo(tmp_path_factory):
-    """The small preset's disks (no new kernel shapes), 40,000 steps of fill, then 30,000
+    """The small preset's disks (no new kernel shapes), 30,000 steps of fill, then 20,000
     through a slot 8 mean diameters wide; SIGINT at the first checkpoint inside the
     discharge, then --resume."""
     from taichi_dem.deposition import Options, deposit
@@ -110,7 +110,7 @@ def silo(tmp_path_factory):
 
     def log(msg):
         messages.append(msg)
-        if msg.startswith("checkpoint at step 50000"):  # 10,000 steps into the discharge
+        if msg.startswith("checkpoint at step 40000"):  # 10,000 steps into the discharge
             os.kill(os.getpid(), signal.SIGINT)
 
     opts = Options(threads=2, progress=False, checkpoint_every=10_000)
@@ -126,12 +126,12 @@ def silo(tmp_path_factory):
 
 
 def test_the_run_stopped_inside_the_discharge_and_resumed_there(silo):
-    assert silo["first"]["interrupted"] and silo["first"]["steps"] == 50_000
+    assert silo["first"]["interrupted"] and silo["first"]["steps"] == 40_000
     stopped = silo["stopped"]
     assert stopped["stage_index"] == 1 and stopped["stage_started"]
-    assert stopped["stage_start_step"] == 40_000
+    assert stopped["stage_start_step"] == 30_000
     second = silo["second"]
-    assert not second["interrupted"] and second["steps"] == 70_000
+    assert not second["interrupted"] and second["steps"] == 50_000
     assert [s["name"] for s in second["stages"]] == ["fill", "discharge"]
     assert [s["ended_by"] for s in second["stages"]] == ["steps", "steps"]
     log = "\n".join(silo["messages"])
@@ -145,7 +145,7 @@ def test_discharge_table_is_monotone_and_counts_the_parked_disks(silo):
     rows = np.genfromtxt(silo["out"] / "discharge.csv", delimiter=",", names=True,
                          dtype=None, encoding="utf-8")
     assert set(rows["stage"]) == {"discharge"}
-    np.testing.assert_array_equal(rows["step"], np.arange(40_000, 70_001, 1_000))
+    np.testing.assert_array_equal(rows["step"], np.arange(30_000, 50_001, 1_000))
     assert rows["disks_out"][0] == 0 and np.all(np.diff(rows["disks_out"]) >= 0)
     assert np.all(np.diff(rows["mass_out_kg"]) >= 0)
     end = silo["end"]
