@@ -59,7 +59,8 @@ values = st.recursive(scalars, lambda inner: st.one_of(
 @st.composite
 def scene_docs(draw):
     doc = {}
-    for group in draw(st.lists(st.sampled_from(list(KEYS) + ["preset", "name", "matrial", 7]),
+    for group in draw(st.lists(st.sampled_from(list(KEYS) + ["preset", "name", "matrial", 7,
+                                                            "stages"]),
                                max_size=5, unique=True)):
         if group == "preset":
             doc[group] = draw(st.one_of(st.sampled_from(["paper", "small", "smal"]), values))

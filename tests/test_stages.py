@@ -1,6 +1,7 @@
-"""Stages: the [[stages]] tables (validation, round trip, fuzz), and a tiny silo run in two
-stages, interrupted inside its discharge stage and resumed: the discharge table is complete
-and monotone, and the disks counted out are the disks parked below the floor."""
+"""Stages (their tables are checked in test_config.py): an orifice off the floor refused
+before Taichi starts, and a tiny silo run in two stages, interrupted inside its discharge
+stage and resumed: the discharge table is complete and monotone, and the disks counted out
+are the disks parked below the floor."""
 
 import json
 import os
@@ -10,61 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import taichi as ti
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from taichi_dem import config, io
-from taichi_dem.config import Stage, from_dict, loads_toml, preset, to_toml
+from taichi_dem.config import from_dict, preset
 from taichi_dem.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
 FILL = {"name": "fill", "steps": 30_000}
 DRAIN = {"name": "discharge", "steps": 20_000, "orifice_diameters": 8}
-
-
-def test_stages_round_trip_and_budget():
-    cfg = from_dict({"preset": "small", "stages": [
-        {**FILL, "settle_ke": 1e-12}, {**DRAIN, "stop_fraction_out": 0.3},
-        {"name": "close", "steps": 5, "orifice": [0, 0]}]})
-    assert [s.name for s in cfg.stages] == ["fill", "discharge", "close"]
-    assert cfg.stages[2].orifice == (0.0, 0.0) and cfg.max_steps == 50_005
-    assert loads_toml(to_toml(cfg)) == cfg
-    assert cfg.replace(run={"dt": 4e-6}).stages == cfg.stages
-    assert cfg.stages[1].orifice_in_metres(1.0, 0.02) == pytest.approx((0.42, 0.58))
-    assert cfg.stages[0].orifice_in_metres(1.0, 0.02) is None
-
-
-def test_no_stages_leaves_the_scene_file_as_it_was():
-    cfg = preset("paper")
-    assert cfg.stages == () and cfg.max_steps == cfg.run.steps
-    assert "stages" not in to_toml(cfg)
-
-
-@pytest.mark.parametrize("stages, words", [
-    (3, ["stages = 3", "array of tables"]),
-    ([3], ["stages[1] = 3", "must be a table"]),
-    ([{"name": "a", "step": 3}], ["unknown key 'step'", "did you mean 'steps'"]),
-    ([{"name": "a"}], ["stages[1]", "steps is required"]),
-    ([{"steps": 3}], ["stages[1]", "name is required"]),
-    ([{"name": "", "steps": 3}], ["stages[].name", "must not be empty"]),
-    ([{"name": "a", "steps": 0}], ["stages[a].steps", "> 0"]),
-    ([{"name": "a", "steps": 2.5}], ["stages[a].steps", "integer"]),
-    ([{"name": "a", "steps": 3, "settle_ke": -1.0}], ["stages[a].settle_ke", ">= 0 J"]),
-    ([{"name": "a", "steps": 3, "orifice": [0.1]}], ["stages[a].orifice", "[x0, x1]"]),
-    ([{"name": "a", "steps": 3, "orifice": [0.3, 0.2]}], ["stages[a].orifice", "x0 <= x1"]),
-    ([{"name": "a", "steps": 3, "orifice": ["x", 1]}], ["stages[a].orifice", "a number"]),
-    ([{"name": "a", "steps": 3, "orifice": [0.1, 0.2], "orifice_diameters": 4}],
-     ["stages[a].orifice_diameters", "both given"]),
-    ([{"name": "a", "steps": 3, "orifice_diameters": -4}], ["orifice_diameters", ">= 0"]),
-    ([{"name": "a", "steps": 3, "stop_fraction_out": 1.5}], ["stop_fraction_out", "[0.0, 1.0]"]),
-    ([{"name": "a", "steps": 3}, {"name": "a", "steps": 4}], ["names two stages"]),
-])
-def test_bad_stages_name_key_and_range(stages, words):
-    with pytest.raises(ConfigError) as err:
-        from_dict({"stages": stages})
-    for w in words:
-        assert w in str(err.value)
 
 
 def test_an_orifice_off_the_floor_is_refused_before_taichi_starts():
@@ -74,24 +29,6 @@ def test_an_orifice_off_the_floor_is_refused_before_taichi_starts():
                                                     "orifice_diameters": 40.0}]})
     with pytest.raises(ConfigError, match=r"stages\[a\].orifice_diameters.*on the floor"):
         preflight(cfg, Options())
-
-
-_stage_values = st.one_of(st.integers(-3, 10**6), st.floats(allow_nan=True), st.text(max_size=4),
-                          st.booleans(), st.lists(st.floats(-1, 2), max_size=3), st.none())
-
-
-@settings(max_examples=300, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.dictionaries(st.sampled_from(sorted(config._STAGE_KEYS) + ["stepz"]),
-                                _stage_values, max_size=5), max_size=3))
-def test_fuzz_stage_tables(tables):
-    """Any [[stages]] document: a valid config that round-trips, or ConfigError."""
-    try:
-        cfg = from_dict({"stages": tables})
-    except ConfigError:
-        return
-    assert all(isinstance(s, Stage) for s in cfg.stages)
-    assert loads_toml(to_toml(cfg)) == cfg
 
 
 # -- a tiny silo in two stages --------------------------------------------------------------
