@@ -296,10 +296,16 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         last_ck.update(step=s.step, t=time.perf_counter())
 
     def stage_end(planned, res):
-        figures.save_disks(sim.snapshot(), out / f"stage_{planned.index + 1}_"
-                           f"{_file_safe(planned.stage.name)}.png",
-                           f"{cfg.name}: end of stage {planned.stage.name!r} (step {sim.step}, "
-                           f"t = {sim.time:.3f} s, {res.disks_out} disks out)")
+        path = out / f"stage_{planned.index + 1}_{_file_safe(planned.stage.name)}.png"
+        title = (f"{cfg.name}: end of stage {planned.stage.name!r} (step {sim.step}, "
+                 f"t = {sim.time:.3f} s, {res.disks_out} disks out)")
+        lo, hi = sim.orifice
+        if hi > lo:  # the floor with its gap, the disks coloured by speed
+            from .render.beverloo import save_silo
+
+            save_silo(sim.snapshot(), (lo, hi), path, title)
+        else:
+            figures.save_disks(sim.snapshot(), path, title)
         checkpoint(sim)
 
     with _StopOnSignal(sim, log) as stop:

@@ -1,5 +1,6 @@
 """The Beverloo figure: the silo draining through its slot, the flow rates against the slot
-width with both fits, and log W against log (D - k d) (docs/GALLERY.md, "Silo discharge").
+width with both fits, and log W against log (D - k d) (docs/GALLERY.md, "Silo discharge");
+and :func:`save_silo`, the silo alone (a stage's end in a deposition).
 
 Draws what :mod:`taichi_dem.study.beverloo` measured (its result dict) and one snapshot; the
 numbers come from :mod:`taichi_dem.analysis.discharge`.
@@ -24,9 +25,9 @@ def _law(a: float, k: float, n: float, width, d: float) -> np.ndarray:
     return a * np.where(x > 0, np.abs(x), 0.0) ** n
 
 
-def _silo(fig, ax, snap, slot_m: float) -> None:
+def _silo(fig, ax, snap, gap: tuple[float, float]) -> None:
     """The disks coloured by speed (the flowing zone over the slot stands out), the floor
-    drawn with its gap."""
+    drawn with its gap [lo, hi] (m)."""
     pos, radius = np.asarray(snap["pos"]), np.asarray(snap["radius"])
     width = float(np.asarray(snap["box"])[0])
     top = float(np.max(pos[:, 1] + radius)) if radius.size else 1.0
@@ -36,7 +37,7 @@ def _silo(fig, ax, snap, slot_m: float) -> None:
     disks.set_array(speed)
     disks.set_clim(0.0, vmax)
     fig.colorbar(disks, ax=ax, shrink=0.8, label="speed (m/s)")
-    lo, hi = 0.5 * (width - slot_m), 0.5 * (width + slot_m)
+    lo, hi = gap
     for xs, ys in (([0, 0, lo], [top, 0, 0]), ([hi, width, width], [0, 0, top])):
         ax.plot(xs, ys, color=WALL_COLOUR, linewidth=1.5, solid_joinstyle="miter", zorder=4)
     ax.set_xlim(-0.01 * width, 1.01 * width)
@@ -44,7 +45,27 @@ def _silo(fig, ax, snap, slot_m: float) -> None:
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"slot D = {slot_m * 1e3:.0f} mm, t = {float(snap['time']):.2f} s", fontsize=9)
+    ax.set_title(f"slot D = {(hi - lo) * 1e3:.0f} mm, t = {float(snap['time']):.2f} s",
+                 fontsize=9)
+
+
+def save_silo(snap, gap: tuple[float, float], path, title: str) -> Path:
+    """One panel: the disks of ``snap`` coloured by speed over a floor with the gap
+    [lo, hi] (m); a deposition draws it at the end of a stage with an open orifice."""
+    fig = Figure(figsize=(6.4, 5.2), facecolor="white")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    _silo(fig, ax, snap, gap)
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
+def _save(fig, path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, facecolor="white")
+    return path
 
 
 def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
@@ -53,7 +74,8 @@ def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
     fig = Figure(figsize=(13.0, 4.4), facecolor="white")
     FigureCanvasAgg(fig)
     ax0, ax1, ax2 = (fig.add_subplot(1, 3, i) for i in (1, 2, 3))
-    _silo(fig, ax0, snap, slot_m)
+    width = float(np.asarray(snap["box"])[0])
+    _silo(fig, ax0, snap, (0.5 * (width - slot_m), 0.5 * (width + slot_m)))
     d = result["d_mean_m"]
     rows = result["discharges"]
     used = np.array([r["used_in_fit"] for r in rows], dtype=bool)
@@ -97,8 +119,4 @@ def save_beverloo(snap, slot_m: float, result: dict, path) -> Path:
     if free:
         ax2.set_title(f"free exponent n = {free['n']:.2f} $\\pm$ {free['n_err']:.2f}",
                       fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, facecolor="white")
-    return path
+    return _save(fig, path)
