@@ -127,3 +127,21 @@ def test_beverloo_study_needs_a_fill_and_a_discharge_stage():
     assert (fill.name, drain.orifice_diameters) == ("fill", 8.0)
     example = config.load_toml(ROOT / "examples" / "silo.toml")
     assert [s.name for s in stages_of(example)] == ["fill", "discharge"]
+
+
+def test_rates_of_several_fills_combine_by_inverse_variance():
+    from taichi_dem.analysis.discharge import FlowRate
+    from taichi_dem.study.beverloo import Discharge, combine
+
+    def run(rate, err, clogged=False):
+        ok = not clogged
+        return Discharge(6.0, 0.1, FlowRate(rate, err, 0.1, 1.0, ok, 400 if ok else 40),
+                         clogged, 500, 2.0, 10.0)
+
+    both = combine([run(0.50, 0.01), run(0.52, 0.02)])
+    assert both.rate.rate == pytest.approx((0.50 / 1e-4 + 0.52 / 4e-4) / (1e4 + 2.5e3))
+    assert both.rate.err == pytest.approx((1e4 + 2.5e3) ** -0.5)  # consistent: not widened
+    far = combine([run(0.50, 0.01), run(0.60, 0.01)])  # 7 sigma apart: widened by the scatter
+    assert far.rate.err == pytest.approx(0.01 / 2**0.5 * (0.05**2 * 2 / 1e-4) ** 0.5)
+    assert combine([run(0.5, 0.01), run(float("nan"), float("nan"), True)]).rate.rate == 0.5
+    assert combine([run(float("nan"), float("nan"), True)] * 2).clogged

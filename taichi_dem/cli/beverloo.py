@@ -2,6 +2,7 @@
 
     taichi-dem beverloo                                   # examples/silo.toml, out/beverloo
     taichi-dem beverloo --scene my_silo.toml --widths 5,6,8,10,12 --out out/mine
+    taichi-dem beverloo --widths 5,6,7,8,10,12,15 --seeds 0,1    # two fills, rates combined
 
 The scene's first stage fills and settles the silo (saved as settled.npz); then, for each
 slot width (mean disk diameters, centred in the floor), the settled state is loaded back,
@@ -34,6 +35,9 @@ def configure(p) -> None:
     p.add_argument("--clog-seconds", type=float, default=0.3,
                    help="a discharge with no disk out for this long (s) is clogged and left "
                         "out of the fits (default 0.3)")
+    p.add_argument("--seeds", default=None,
+                   help="one fill per seed (run.seed: another initial lattice), the rates "
+                        "combined per width, e.g. 0,1 (default: the scene's run.seed)")
     p.add_argument("--out", default="out/beverloo", help="output folder (default out/beverloo)")
 
 
@@ -46,6 +50,17 @@ def _widths(text: str) -> tuple[float, ...]:
     if not widths:
         raise ConfigError(f"--widths {text!r}: no widths")
     return widths
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"--seeds {text!r}: give integers separated by commas, e.g. 0,1"
+                          ) from None
+    if not seeds or min(seeds) < 0:
+        raise ConfigError(f"--seeds {text!r}: give one or more seeds >= 0")
+    return seeds
 
 
 def main(args) -> int:
@@ -64,6 +79,7 @@ def main(args) -> int:
     runlog.use_folder(out)
     log = runlog.log_function()
     rt = init(args.arch, args.precision, args.threads)
+    seeds = None if args.seeds is None else _ints(args.seeds)
     beverloo.run(cfg, rt, out, widths, clog_s=args.clog_seconds,
-                 progress=not (args.quiet or args.no_progress), log=log)
+                 progress=not (args.quiet or args.no_progress), log=log, seeds=seeds)
     return EXIT_OK

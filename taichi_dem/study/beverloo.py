@@ -10,13 +10,15 @@ each discharge starts from the same disks and no kernel compiles twice. Each dis
 runs until :data:`~taichi_dem.analysis.discharge.WINDOW`\\[1] of the disks have left (the end
 of the steady window), until an arch clogs the slot (no disk out for ``clog_s``), or until
 the stage's steps are spent. The numbers come from :mod:`taichi_dem.analysis.discharge`,
-the figure from :mod:`taichi_dem.render.beverloo`.
+the figure from :mod:`taichi_dem.render.beverloo`. With several ``seeds`` the fill is repeated
+from other initial lattices and each width's rates are combined over the fills.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,20 +69,57 @@ def _with_stage(cfg: SceneConfig, stage: Stage) -> SceneConfig:
 
 
 def run(cfg: SceneConfig, rt, out: Path, widths=WIDTHS, clog_s: float = CLOG_S,
-        progress: bool = False, log=print) -> dict:
-    """The whole study into ``out`` (settled.npz, flow_rates.csv, beverloo.json, the
-    figures); returns what beverloo.json holds."""
+        progress: bool = False, log=print, seeds=None) -> dict:
+    """The whole study into ``out`` (settled*.npz, discharge_D*.csv, flow_rates.csv,
+    beverloo.json, the figures); returns what beverloo.json holds. ``seeds``: one fill per
+    seed (``run.seed``: another initial lattice; default the scene's own); the rates of the
+    fills are combined per width (:func:`combine`) before the fits."""
     from ..render import beverloo as figure
-    from ..render.figures import save_disks
-    from ..simulation import Simulation
 
-    fill, template = stages_of(cfg)
+    stages_of(cfg)
     widths = tuple(float(w) for w in widths)
     if len(widths) < 2 or min(widths) <= 0:
         raise ConfigError(f"--widths {list(widths)}: give at least two widths > 0 (mean "
                           "diameters); the fits need 3 (exponent fixed) and 4 (free)")
+    seeds = (cfg.run.seed,) if seeds is None else tuple(int(x) for x in seeds)
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"--seeds {list(seeds)}: give one or more different seeds")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+    fills = []
+    for seed in seeds:
+        tag = "" if len(seeds) == 1 else f"_seed{seed}"
+        fills.append(_one_fill(cfg.replace(run={"seed": seed}), rt, out, widths, clog_s,
+                               progress, log, tag))
+    runs = [combine([f["runs"][i] for f in fills]) for i in range(len(widths))]
+    first = fills[0]
+    rho_2d = float(np.mean([f["rho_2d"] for f in fills]))
+    phi = float(np.mean([f["phi"] for f in fills]))
+    result = _fit_and_report(runs, first["d"], rho_2d, phi, cfg, log)
+    result.update(seeds=list(seeds), per_seed=[{
+        "seed": seed, "packing_fraction": f["phi"], "rho_2d_kg_m2": f["rho_2d"],
+        "fill_wall_time_s": f["fill_wall"], "fill_sim_time_s": f["fill_time"],
+        "discharges": [_row(r) for r in f["runs"]]}
+        for seed, f in zip(seeds, fills, strict=True)],
+        fill_wall_time_s=sum(f["fill_wall"] for f in fills),
+        total_wall_time_s=time.perf_counter() - started, fill_sim_time_s=first["fill_time"],
+        n_disks=first["n"], box_width_m=first["box_w"], dt=cfg.run.dt,
+        precision=rt.precision, mode=first["mode"])
+    (out / "beverloo.json").write_text(json.dumps(io.jsonable(result), indent=2) + "\n")
+    _write_table(out / "flow_rates.csv", runs, fills, seeds)
+    show = widths[len(widths) // 2]
+    figure.save_beverloo(first["snaps"][show], show * first["d"], result, out / FIGURE)
+    log(f"study done in {result['total_wall_time_s']:.0f} s: {out}")
+    return result
+
+
+def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
+    """Fill and settle once (``settled<tag>.npz``), then one discharge per width from it."""
+    from ..render.figures import save_disks
+    from ..simulation import Simulation
+
+    fill, template = stages_of(cfg)
+    t_start = time.perf_counter()
     sim = Simulation(cfg, rt)
     d = mean_diameter(sim.disks.radius[:sim.n_scene])
     box_w = float(sim.disks.box[0])
@@ -89,17 +128,18 @@ def run(cfg: SceneConfig, rt, out: Path, widths=WIDTHS, clog_s: float = CLOG_S,
             raise ConfigError(f"--widths: {w:g} mean diameters = {w * d:.3g} m is wider than "
                               f"the silo ({box_w:.3g} m)")
     every = cfg.numerics.check_every
+    log(f"fill with run.seed = {cfg.run.seed}")
     StageRunner(sim, _with_stage(cfg, fill), log).run(callback_every=every, progress=progress)
-    io.save_checkpoint(out / "settled.npz", sim)
+    io.save_checkpoint(out / f"settled{tag}.npz", sim)
     settled = sim.snapshot()
-    save_disks(settled, out / "settled.png", f"{cfg.name}: settled, {sim.n} disks "
-               f"(t = {sim.time:.3f} s)")
+    save_disks(settled, out / f"settled{tag}.png", f"{cfg.name}: settled, {sim.n} disks "
+               f"(t = {sim.time:.3f} s, seed {cfg.run.seed})")
     phi = packing_fraction(settled["pos"], settled["radius"], box_w)
     rho_2d = discharge.areal_density(phi, settled["mass"], settled["radius"])
-    fill_wall = time.perf_counter() - started
+    fill_wall = time.perf_counter() - t_start
     log(f"filled in {fill_wall:.0f} s: packing fraction {phi:.4f}, rho_2D = {rho_2d:.4g} "
         f"kg/m^2 (material.mass_model = {cfg.material.mass_model!r}), d = {d * 1e3:.4g} mm")
-    ck = io.load_checkpoint(out / "settled.npz")
+    ck = io.load_checkpoint(out / f"settled{tag}.npz")
 
     runs, snaps = [], {}
     for w in widths:
@@ -121,23 +161,42 @@ def run(cfg: SceneConfig, rt, out: Path, widths=WIDTHS, clog_s: float = CLOG_S,
         runs.append(Discharge(w, w * d, rate, res["ended_by"] == "stop_when",
                               res["disks_out"], res["end_time"] - res["start_time"],
                               time.perf_counter() - t0))
-        np.savetxt(out / f"discharge_D{w:g}.csv", rows[:, 1:], delimiter=",",
+        np.savetxt(out / f"discharge_D{w:g}{tag}.csv", rows[:, 1:], delimiter=",",
                    header="step,time_s,disks_out,mass_out_kg", comments="")
         snaps[w] = sim.snapshot()
         log(f"D = {w:g} d: W = {rate.rate:.4g} +- {rate.err:.2g} kg/s over t = "
             f"[{rate.t0:.3f}, {rate.t1:.3f}] s ({rate.disks} disks)"
             + (", CLOGGED" if runs[-1].clogged else "")
             + ("" if rate.complete else ", window not complete"))
-    result = _fit_and_report(runs, d, rho_2d, phi, cfg, log)
-    result.update(fill_wall_time_s=fill_wall, total_wall_time_s=time.perf_counter() - started,
-                  fill_sim_time_s=float(ck["time"]), n_disks=sim.n, box_width_m=box_w,
-                  dt=cfg.run.dt, precision=rt.precision, mode=sim.mode)
-    (out / "beverloo.json").write_text(json.dumps(io.jsonable(result), indent=2) + "\n")
-    _write_table(out / "flow_rates.csv", runs)
-    show = widths[len(widths) // 2]
-    figure.save_beverloo(snaps[show], show * d, result, out / FIGURE)
-    log(f"study done in {result['total_wall_time_s']:.0f} s: {out}")
-    return result
+    return {"runs": runs, "snaps": snaps, "d": d, "box_w": box_w, "phi": phi,
+            "rho_2d": rho_2d, "fill_wall": fill_wall, "fill_time": float(ck["time"]),
+            "n": sim.n, "mode": sim.mode}
+
+
+def combine(runs: list[Discharge]) -> Discharge:
+    """One width's discharges from several fills as one: the inverse-variance mean of the
+    usable rates, its error widened by sqrt(chi2/dof) of their scatter where that exceeds 1
+    (the fits' convention). Clogged if no fill gave a usable rate and one clogged."""
+    if len(runs) == 1:
+        return runs[0]
+    good = [r for r in runs if _usable(r)]
+    r0 = runs[0]
+    total = sum(r.disks_out for r in runs), sum(r.sim_time_s for r in runs), \
+        sum(r.wall_time_s for r in runs)
+    if not good:
+        nan = float("nan")
+        rate = discharge.FlowRate(nan, nan, nan, nan, False, sum(r.rate.disks for r in runs))
+        return Discharge(r0.width_d, r0.width_m, rate, any(r.clogged for r in runs), *total)
+    w = np.array([1.0 / r.rate.err**2 for r in good])
+    x = np.array([r.rate.rate for r in good])
+    mean = float(np.sum(w * x) / w.sum())
+    err = 1.0 / math.sqrt(w.sum())
+    if len(good) > 1:
+        err *= math.sqrt(max(1.0, float(np.sum(w * (x - mean) ** 2)) / (len(good) - 1)))
+    rate = discharge.FlowRate(mean, err, min(r.rate.t0 for r in good),
+                              max(r.rate.t1 for r in good), True,
+                              sum(r.rate.disks for r in good))
+    return Discharge(r0.width_d, r0.width_m, rate, False, *total)
 
 
 def _usable(r: Discharge) -> bool:
@@ -145,14 +204,18 @@ def _usable(r: Discharge) -> bool:
             and np.isfinite(r.rate.err) and r.rate.err > 0)
 
 
+def _row(r: Discharge) -> dict:
+    return {"width_d": r.width_d, "width_m": r.width_m, "rate_kg_s": r.rate.rate,
+            "rate_err_kg_s": r.rate.err, "window_s": [r.rate.t0, r.rate.t1],
+            "window_disks": r.rate.disks, "window_complete": r.rate.complete,
+            "clogged": r.clogged, "disks_out": r.disks_out, "sim_time_s": r.sim_time_s,
+            "wall_time_s": r.wall_time_s, "used_in_fit": _usable(r)}
+
+
 def _fit_and_report(runs, d, rho_2d, phi, cfg, log) -> dict:
     g = cfg.run.gravity
     good = [r for r in runs if _usable(r)]
-    table = [{"width_d": r.width_d, "width_m": r.width_m, "rate_kg_s": r.rate.rate,
-              "rate_err_kg_s": r.rate.err, "window_s": [r.rate.t0, r.rate.t1],
-              "window_disks": r.rate.disks, "window_complete": r.rate.complete,
-              "clogged": r.clogged, "disks_out": r.disks_out, "sim_time_s": r.sim_time_s,
-              "wall_time_s": r.wall_time_s, "used_in_fit": _usable(r)} for r in runs]
+    table = [_row(r) for r in runs]
     out = {"d_mean_m": d, "packing_fraction": phi, "rho_2d_kg_m2": rho_2d, "g": g,
            "mass_model": cfg.material.mass_model, "window_fraction": list(discharge.WINDOW),
            "clog_s": CLOG_S, "discharges": table}
@@ -173,11 +236,17 @@ def _fit_and_report(runs, d, rho_2d, phi, cfg, log) -> dict:
     return out
 
 
-def _write_table(path: Path, runs) -> None:
-    lines = ["width_d,width_m,rate_kg_s,rate_err_kg_s,t0_s,t1_s,window_disks,complete,"
+def _write_table(path: Path, runs, fills, seeds) -> None:
+    """One row per width and fill, then (with several fills) the combined rows, seed "all"."""
+    lines = ["seed,width_d,width_m,rate_kg_s,rate_err_kg_s,t0_s,t1_s,window_disks,complete,"
              "clogged,disks_out,sim_time_s,wall_time_s"]
-    for r in runs:
-        lines.append(f"{r.width_d:g},{r.width_m:.6g},{r.rate.rate:.6g},{r.rate.err:.3g},"
-                     f"{r.rate.t0:.4f},{r.rate.t1:.4f},{r.rate.disks},{int(r.rate.complete)},"
-                     f"{int(r.clogged)},{r.disks_out},{r.sim_time_s:.4f},{r.wall_time_s:.1f}")
+    groups = [(str(seed), f["runs"]) for seed, f in zip(seeds, fills, strict=True)]
+    if len(seeds) > 1:
+        groups.append(("all", runs))
+    for seed, rows in groups:
+        for r in rows:
+            lines.append(f"{seed},{r.width_d:g},{r.width_m:.6g},{r.rate.rate:.6g},"
+                         f"{r.rate.err:.3g},{r.rate.t0:.4f},{r.rate.t1:.4f},{r.rate.disks},"
+                         f"{int(r.rate.complete)},{int(r.clogged)},{r.disks_out},"
+                         f"{r.sim_time_s:.4f},{r.wall_time_s:.1f}")
     path.write_text("\n".join(lines) + "\n")
