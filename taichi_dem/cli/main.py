@@ -48,6 +48,7 @@ SUBCOMMANDS = {
     "biaxial": "taichi_dem.cli.biaxial",
     "stress": "taichi_dem.cli.stress",
     "janssen": "taichi_dem.cli.janssen",
+    "beverloo": "taichi_dem.cli.beverloo",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -62,6 +63,7 @@ SHARED = {
     "stress": (),
     "janssen": (),  # its scene and precision come from the checkpoint it continues
     "biaxial": (),  # the study builds its own scene
+    "beverloo": ("scene", "runtime"),  # one runtime for the fill and every discharge
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -80,6 +82,8 @@ SUMMARY = {
     "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
                "law",
     "biaxial": "the biaxial test: servo walls consolidate a sample, the lid shears it",
+    "beverloo": "Beverloo's law: a 2D silo discharged through slots of several widths, flow "
+                "rates, fit",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "

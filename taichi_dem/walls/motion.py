@@ -9,9 +9,9 @@ A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls
 kernel call (at most ``numerics.steps_per_call`` steps) its normal force on the disks, F, is
 summed from the contact table, and its velocity along its outward normal n is set to ``gain (F
 - target_force)``, capped at ``max_speed``: it backs off when it pushes too hard and closes in
-when too softly; while nothing touches it, it closes in at ``max_speed`` (the approach). A servo wall that leaves the box (it cannot reach its target: nothing in
-front of it, or a pile that yields without end) stops the run with a
-:class:`~taichi_dem.errors.SimulationError`.
+when too softly; while nothing touches it, it closes in at ``max_speed`` (the approach). A
+servo wall that leaves the box (it cannot reach its target: nothing in front of it, or a pile
+that yields without end) stops the run with a :class:`~taichi_dem.errors.SimulationError`.
 """
 
 from __future__ import annotations
