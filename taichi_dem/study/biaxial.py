@@ -135,7 +135,7 @@ def shear(sim, b: Biaxial, log=print) -> list[dict]:
 
 
 def friction_angles(rows: list[dict]) -> dict:
-    """Peak (the largest) and residual (the mean over the last quarter of the strain, with
+    """Peak (the largest from 1 % strain on) and residual (the mean over the last quarter of the strain, with
     its standard deviation) mobilised friction angles, degrees, the volumetric strain at the
     end and at its largest (compaction), and how well the side walls held the confining
     stress: sigma_3's range over its mean from 1 % strain on."""
@@ -144,7 +144,11 @@ def friction_angles(rows: list[dict]) -> dict:
     ev = np.array([r["strain_volumetric"] for r in rows])
     late = e >= 0.75 * e[-1]
     s3 = np.array([r["sigma_3"] for r in rows])
-    return {"phi_peak_deg": float(phi.max()), "strain_at_peak": float(e[int(phi.argmax())]),
+    # the peak from 1 % strain on: the lid's start (the sample's inertia, the servo's lag)
+    # gives a spike in the first rows that is no strength of the sample
+    body = np.flatnonzero(e >= 0.01) if np.any(e >= 0.01) else np.arange(len(e))
+    k = int(body[np.argmax(phi[body])])
+    return {"phi_peak_deg": float(phi[k]), "strain_at_peak": float(e[k]),
             "sigma_3_spread": float(np.ptp(s3[e >= 0.01]) / np.mean(s3[e >= 0.01]))
             if np.any(e >= 0.01) else float("nan"),
             "phi_residual_deg": float(phi[late].mean()),
