@@ -135,10 +135,10 @@ def shear(sim, b: Biaxial, log=print) -> list[dict]:
 
 
 def friction_angles(rows: list[dict]) -> dict:
-    """Peak (the largest from 1 % strain on) and residual (the mean over the last quarter of the strain, with
-    its standard deviation) mobilised friction angles, degrees, the volumetric strain at the
-    end and at its largest (compaction), and how well the side walls held the confining
-    stress: sigma_3's range over its mean from 1 % strain on."""
+    """Peak (the largest from 1 % strain on) and residual (the mean over the last quarter of the
+    strain, with its standard deviation) mobilised friction angles, degrees, the volumetric
+    strain at the end and at its largest (compaction), and how well the side walls held the
+    confining stress: sigma_3's range over its mean from 1 % strain on."""
     e = np.array([r["strain_axial"] for r in rows])
     phi = np.array([r["phi_deg"] for r in rows])
     ev = np.array([r["strain_volumetric"] for r in rows])
