@@ -45,10 +45,10 @@ SUBCOMMANDS = {
     "bench": "taichi_dem.cli.bench",
     "export": "taichi_dem.cli.export",
     "import": "taichi_dem.cli.import_run",
-    "biaxial": "taichi_dem.cli.biaxial",
     "stress": "taichi_dem.cli.stress",
     "janssen": "taichi_dem.cli.janssen",
     "beverloo": "taichi_dem.cli.beverloo",
+    "biaxial": "taichi_dem.cli.biaxial",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
