@@ -47,6 +47,7 @@ SUBCOMMANDS = {
     "import": "taichi_dem.cli.import_run",
     "stress": "taichi_dem.cli.stress",
     "janssen": "taichi_dem.cli.janssen",
+    "repose": "taichi_dem.cli.repose",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -60,6 +61,7 @@ SHARED = {
     "import": (),
     "stress": (),
     "janssen": (),  # its scene and precision come from the checkpoint it continues
+    "repose": ("scene", "runtime"),
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -77,6 +79,8 @@ SUMMARY = {
     "stress": "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)",
     "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
                "law",
+    "repose": "angle of repose: heaps of collapsed columns swept over mu and mu_roll, flanks "
+              "fitted",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "

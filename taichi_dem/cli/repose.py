@@ -1,0 +1,79 @@
+"""Angle of repose: columns of disks collapse into heaps, swept over mu and mu_roll.
+
+    taichi-dem repose --scene examples/repose.toml --out out/repose
+    taichi-dem repose --scene examples/repose.toml --out out/quick --mu 0.3 --mu-roll 0 0.1
+
+The scene's lattice block is moved to the middle of its box (taichi_dem.study.repose),
+collapses and settles (the scene's run.steps at most, its run.settle_ke), once for every
+(mu, mu_roll): mu on the disks and the walls alike, mu_roll the EPSD rolling resistance
+(docs/MODEL.md 3.8; 0: none compiled in). Each flank's free surface is fitted by a line
+(taichi_dem.analysis.repose: strips one mean diameter wide, heights between 20 % and 80 % of
+the heap's). Writes into --out: one folder per heap (final.npz, heap.png with the fitted
+flanks), repose.json (the table, rewritten after each heap) and repose_angles.png (angle
+against mu_roll, one line per mu). Exit status: 0 done, 2 bad input, 3 a run-time guard
+stopped a run (cli.main maps the exceptions).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import ConfigError
+from . import EXIT_OK, runlog
+
+HELP = "angle of repose: heaps of collapsed columns swept over mu and mu_roll, flanks fitted"
+
+
+def configure(p) -> None:
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--mu", type=float, nargs="+", default=None,
+                   help="friction coefficients, disks and walls (default 0.1 0.3 0.5)")
+    p.add_argument("--mu-roll", type=float, nargs="+", default=None,
+                   help="rolling-resistance coefficients (default 0 0.05 0.1)")
+    p.add_argument("--steps", type=int, default=None, help="override run.steps (a cap)")
+    p.add_argument("--overwrite", action="store_true", help="replace results in --out")
+
+
+def main(args) -> int:
+    import dataclasses
+
+    from .. import io
+    from ..config import load_scene
+    from ..render.repose import save_angles, save_heap
+    from ..runtime import init
+    from ..study import repose
+
+    if args.scene is None:
+        raise ConfigError("--scene: give the heap's scene, e.g. --scene examples/repose.toml")
+    cfg = load_scene(args.scene)
+    if args.steps is not None:
+        if args.steps < 1:
+            raise ConfigError(f"--steps {args.steps}: must be a positive number of steps")
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, steps=args.steps))
+    mus = tuple(args.mu or repose.MUS)
+    rolls = tuple(repose.MU_ROLLS if args.mu_roll is None else args.mu_roll)
+    if any(m < 0 for m in mus) or any(r < 0 for r in rolls):
+        raise ConfigError(f"--mu {list(mus)} --mu-roll {list(rolls)}: coefficients must be "
+                          ">= 0")
+    try:
+        repose.centred_block(cfg)
+    except ValueError as exc:
+        raise ConfigError(f"--scene {args.scene}: {exc}") from None
+    out = Path(args.out)
+    if (out / "repose.json").exists() and not args.overwrite:
+        raise ConfigError(f"--out {out}: holds a sweep already (repose.json); pass "
+                          "--overwrite or another folder")
+    out.mkdir(parents=True, exist_ok=True)
+    runlog.use_folder(out)
+    log = runlog.log_function()
+    rt = init(args.arch, args.precision, args.threads)
+    runs = repose.sweep(cfg, rt, out, mus, rolls, log=log)
+    for run in runs:
+        name = repose.with_friction(cfg, run.mu, run.mu_roll).name
+        state = io.load_state(out / name / "final.npz")
+        save_heap(state, run.angle, out / name / "heap.png",
+                  f"mu = {run.mu:g}, mu_roll = {run.mu_roll:g}: {run.angle.angle_deg:.1f} "
+                  f"+- {run.angle.spread_deg:.1f} deg")
+    save_angles([r.row() for r in runs], out / "repose_angles.png")
+    log(f"wrote {out / 'repose.json'} and {out / 'repose_angles.png'}")
+    return EXIT_OK

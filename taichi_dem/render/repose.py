@@ -1,0 +1,75 @@
+"""Pictures of the angle-of-repose sweep (docs/GALLERY.md, "Angle of repose"): one heap with
+its fitted flanks, and the sweep's angles against the rolling resistance. The numbers come
+from :mod:`taichi_dem.analysis.repose`; this module only draws."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from taichi_dem.analysis.repose import ReposeAngle
+from taichi_dem.render.frames import add_disks
+
+DPI = 150
+_FACE, _EDGE, _FIT = "#a6cee3", "0.2", "#d62728"
+
+
+def _save(fig: Figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight", facecolor="white")
+    return path
+
+
+def save_heap(state, angle: ReposeAngle, path, title: str = "") -> Path:
+    """The heap's disks to scale, the fitted strips' surface points, each flank's line over
+    its band, and the band's limits (dotted)."""
+    pos, radius = np.asarray(state["pos"]), np.asarray(state["radius"])
+    lo, hi = pos[:, 0].min() - 2 * radius.max(), pos[:, 0].max() + 2 * radius.max()
+    top = angle.height * 1.15
+    fig = Figure(figsize=(10.0, max(2.0, 10.0 * top / (hi - lo) + 0.8)), facecolor="white")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    add_disks(ax, pos, radius, facecolors=_FACE, edgecolors=_EDGE, linewidth=0.3)
+    ax.plot([lo, hi], [0.0, 0.0], color="0.3", linewidth=1.5)
+    for y in angle.band:
+        ax.axhline(y, color="0.5", linewidth=0.6, linestyle=":")
+    for side, flank in (("left", angle.left), ("right", angle.right)):
+        x = np.array([flank.x.min(), flank.x.max()])
+        ax.plot(flank.x, flank.h, "o", color=_FIT, markersize=2.5, zorder=5)
+        ax.plot(x, flank.intercept + flank.slope * x, color=_FIT, linewidth=1.5, zorder=6,
+                label=f"{side}: {flank.angle_deg:.1f} deg")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(-0.01, top)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="upper right", frameon=False, fontsize=8)
+    ax.set_title(title or f"angle {angle.angle_deg:.1f} +- {angle.spread_deg:.1f} deg")
+    return _save(fig, path)
+
+
+def save_angles(rows: list[dict], path) -> Path:
+    """Angle against mu_roll, one line per mu, error bars the flanks' spread; unsettled runs
+    drawn hollow."""
+    fig = Figure(figsize=(5.5, 4.0), facecolor="white")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for mu in sorted({r["mu"] for r in rows}):
+        mine = sorted((r for r in rows if r["mu"] == mu), key=lambda r: r["mu_roll"])
+        x = [r["mu_roll"] for r in mine]
+        y = [r["angle_deg"] for r in mine]
+        bars = ax.errorbar(x, y, yerr=[r["spread_deg"] for r in mine], marker="o",
+                           capsize=3, label=f"mu = {mu:g}")
+        hollow = [r for r in mine if not r["settled"]]
+        if hollow:
+            ax.plot([r["mu_roll"] for r in hollow], [r["angle_deg"] for r in hollow], "o",
+                    markerfacecolor="white", color=bars.lines[0].get_color())
+    ax.set_xlabel("rolling resistance mu_roll")
+    ax.set_ylabel("angle of repose (deg)")
+    ax.legend(frameon=False)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)

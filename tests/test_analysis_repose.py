@@ -1,0 +1,95 @@
+"""The angle-of-repose measurement on synthetic heaps of known angle (NumPy only), and the
+sweep's scene helpers (no Taichi)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_dem.analysis.repose import repose_angle, surface_profile
+from taichi_dem.config import load_toml, preset
+from taichi_dem.study import repose
+
+D = 0.017  # m, about the paper's mean diameter
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def synthetic_heap(left_deg: float, right_deg: float, height: float = 30 * D,
+                   seed: int = 0, jitter: float = 0.0):
+    """Disks of the paper's two sizes on a hexagonal lattice of pitch D, every site kept
+    whose disk lies wholly under the surface h(x) = height - tan(angle) |x| of its flank."""
+    rng = np.random.default_rng(seed)
+    radius_of = rng.choice([0.008, 0.009], size=200_000, p=[0.75, 0.25])
+    span = height / math.tan(math.radians(min(left_deg, right_deg)))
+    xs = np.arange(-span - D, span + D, D)
+    pos, radius = [], []
+    for row, y in enumerate(np.arange(0.5 * D, height, D * math.sqrt(3) / 2)):
+        for x in xs + (0.5 * D if row % 2 else 0.0):
+            r = radius_of[len(radius)]
+            px, py = x + jitter * D * rng.uniform(-1, 1), y + jitter * D * rng.uniform(-1, 1)
+            slope = math.tan(math.radians(left_deg if px < 0 else right_deg))
+            if py + r <= height - slope * abs(px):
+                pos.append((px, py))
+                radius.append(r)
+    return np.array(pos), np.array(radius)
+
+
+@pytest.mark.parametrize("angle", [12.0, 25.0, 38.0])
+def test_repose_angle_of_a_symmetric_heap(angle):
+    pos, radius = synthetic_heap(angle, angle)
+    fit = repose_angle(pos, radius)
+    # The surface is a staircase of disks under the line: 0.5 deg covers its slope error.
+    assert fit.angle_deg == pytest.approx(angle, abs=0.5)
+    assert fit.spread_deg < 0.5
+    assert abs(fit.peak_x) < 2 * D
+
+
+def test_repose_angle_of_a_lopsided_heap_reports_both_flanks():
+    pos, radius = synthetic_heap(20.0, 30.0, jitter=0.1, seed=3)
+    fit = repose_angle(pos, radius)
+    assert fit.left.angle_deg == pytest.approx(20.0, abs=0.7)
+    assert fit.right.angle_deg == pytest.approx(30.0, abs=0.7)
+    assert fit.angle_deg == pytest.approx(25.0, abs=0.5)
+    assert fit.spread_deg == pytest.approx(5.0, abs=0.5)
+    # The band: only strips between 20 % and 80 % of the height are fitted.
+    for flank in (fit.left, fit.right):
+        assert np.all((flank.h >= 0.2 * fit.height) & (flank.h <= 0.8 * fit.height))
+
+
+def test_surface_profile_is_the_highest_disk_top_per_strip():
+    pos = np.array([[0.0, 0.01], [0.001, 0.05], [0.02, 0.01], [0.06, 0.02]])
+    radius = np.full(4, 0.005)
+    x, h = surface_profile(pos, radius, strip_diameters=2.0)  # strips 0.02 m wide
+    assert x == pytest.approx([0.01, 0.03, 0.05, 0.07])
+    assert h[0] == pytest.approx(0.055) and np.isnan(h[2])
+    assert h[1] == pytest.approx(0.015) and h[3] == pytest.approx(0.025)
+
+
+def test_repose_angle_refuses_a_flat_layer():
+    x = np.arange(0.0, 1.0, D)
+    pos = np.stack([x, np.full_like(x, D / 2)], axis=1)
+    with pytest.raises(ValueError, match="flank has"):
+        repose_angle(pos, np.full(x.size, D / 2))
+    with pytest.raises(ValueError, match="low"):
+        repose_angle(pos, np.full(x.size, D / 2), low=0.8, high=0.2)
+
+
+def test_centred_block_stands_in_the_middle_and_friction_is_swept():
+    cfg = load_toml(EXAMPLES / "repose.toml")
+    d = repose.centred_block(cfg)
+    assert d.n == cfg.packing.n_columns * cfg.packing.n_rows
+    left, right = (d.pos[:, 0] - d.radius).min(), (d.pos[:, 0] + d.radius).max()
+    assert left == pytest.approx(d.box[0] - right, abs=0.1 * D)  # the same room each side
+    one = repose.with_friction(cfg, 0.5, 0.1)
+    assert (one.material.mu, one.material.mu_wall, one.material.mu_roll) == (0.5, 0.5, 0.1)
+    assert one.material.rolling == "epsd"
+    assert repose.with_friction(cfg, 0.1, 0.0).material.rolling == "none"
+    with pytest.raises(ValueError, match="box_width"):
+        repose.centred_block(preset("small"))
+
+
+@pytest.mark.parametrize("name", ["paper_rolling", "periodic_layer", "repose"])
+def test_example_scene_loads(name):
+    cfg = load_toml(EXAMPLES / f"{name}.toml")
+    assert cfg.name == name
