@@ -10,6 +10,7 @@ import pytest
 from taichi_dem.analysis.repose import repose_angle, surface_profile
 from taichi_dem.config import load_toml, preset
 from taichi_dem.study import repose
+from taichi_dem.study.repose import pour_sizes
 
 D = 0.017  # m, about the paper's mean diameter
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -75,18 +76,20 @@ def test_repose_angle_refuses_a_flat_layer():
         repose_angle(pos, np.full(x.size, D / 2), low=0.8, high=0.2)
 
 
-def test_centred_block_stands_in_the_middle_and_friction_is_swept():
+def test_pour_sizes_and_swept_friction_of_the_repose_scene():
     cfg = load_toml(EXAMPLES / "repose.toml")
-    d = repose.centred_block(cfg)
-    assert d.n == cfg.packing.n_columns * cfg.packing.n_rows
-    left, right = (d.pos[:, 0] - d.radius).min(), (d.pos[:, 0] + d.radius).max()
-    assert left == pytest.approx(d.box[0] - right, abs=0.1 * D)  # the same room each side
+    r = pour_sizes(cfg)
+    p = cfg.packing
+    assert r.size == p.n_columns * p.n_rows
+    assert np.sum(r == p.d_large / 2) == round(p.large_fraction * r.size)  # MODEL.md 1.1
+    assert r[0] == p.d_small / 2 and r[1] == p.d_large / 2  # the first batch holds both
+    repose.check_box(cfg)
     one = repose.with_friction(cfg, 0.5, 0.1)
     assert (one.material.mu, one.material.mu_wall, one.material.mu_roll) == (0.5, 0.5, 0.1)
     assert one.material.rolling == "epsd"
     assert repose.with_friction(cfg, 0.1, 0.0).material.rolling == "none"
     with pytest.raises(ValueError, match="box_width"):
-        repose.centred_block(preset("small"))
+        repose.check_box(preset("small"))
 
 
 @pytest.mark.parametrize("name", ["paper_rolling", "periodic_layer", "repose"])

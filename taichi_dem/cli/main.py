@@ -79,7 +79,7 @@ SUMMARY = {
     "stress": "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)",
     "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
                "law",
-    "repose": "angle of repose: heaps of collapsed columns swept over mu and mu_roll, flanks "
+    "repose": "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks "
               "fitted",
 }
 

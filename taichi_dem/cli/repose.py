@@ -1,10 +1,11 @@
-"""Angle of repose: columns of disks collapse into heaps, swept over mu and mu_roll.
+"""Angle of repose: disks poured into heaps on a floor, swept over mu and mu_roll.
 
     taichi-dem repose --scene examples/repose.toml --out out/repose
     taichi-dem repose --scene examples/repose.toml --out out/quick --mu 0.3 --mu-roll 0 0.1
 
-The scene's lattice block is moved to the middle of its box (taichi_dem.study.repose),
-collapses and settles (the scene's run.steps at most, its run.settle_ke), once for every
+The scene's disks (its lattice's sizes) are poured in batches of 8 x 2 onto the middle of
+its floor from just above the heap (taichi_dem.study.repose) and settle (the scene's
+run.steps at most for pour and settling, its run.settle_ke), once for every
 (mu, mu_roll): mu on the disks and the walls alike, mu_roll the EPSD rolling resistance
 (docs/MODEL.md 3.8; 0: none compiled in). Each flank's free surface is fitted by a line
 (taichi_dem.analysis.repose: strips one mean diameter wide, heights between 20 % and 80 % of
@@ -21,7 +22,7 @@ from pathlib import Path
 from ..errors import ConfigError
 from . import EXIT_OK, runlog
 
-HELP = "angle of repose: heaps of collapsed columns swept over mu and mu_roll, flanks fitted"
+HELP = "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks fitted"
 
 
 def configure(p) -> None:
@@ -56,7 +57,7 @@ def main(args) -> int:
         raise ConfigError(f"--mu {list(mus)} --mu-roll {list(rolls)}: coefficients must be "
                           ">= 0")
     try:
-        repose.centred_block(cfg)
+        repose.check_box(cfg)
     except ValueError as exc:
         raise ConfigError(f"--scene {args.scene}: {exc}") from None
     out = Path(args.out)

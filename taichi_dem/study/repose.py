@@ -1,8 +1,9 @@
-"""Angle of repose: a column of disks collapses into a heap on the floor of a wide box.
+"""Angle of repose: disks poured onto the floor of a wide box from a narrow stream form a heap.
 
-The scene (examples/repose.toml) is a narrow lattice block, tall against its width; this
-module moves it to the middle of the box, away from the side walls, lets it collapse and
-settle, and measures the heap's flanks (:func:`taichi_dem.analysis.repose.repose_angle`).
+The scene (examples/repose.toml) gives the disks (its lattice's sizes, docs/MODEL.md 1.1)
+and the box; this module pours them in small batches onto the middle of the floor, away
+from the side walls, lets the heap settle, and measures its flanks
+(:func:`taichi_dem.analysis.repose.repose_angle`).
 :func:`sweep` repeats that over the friction coefficient (disks and walls alike) and the
 rolling-resistance coefficient (docs/MODEL.md, sections 3.3 and 3.8; mu_roll = 0 runs the
 paper's law, with no rolling term compiled in). docs/GALLERY.md, "Angle of repose".
@@ -26,16 +27,89 @@ MUS = (0.1, 0.3, 0.5)
 MU_ROLLS = (0.0, 0.05, 0.1)
 
 
-def centred_block(cfg: SceneConfig) -> Disks:
-    """The scene's lattice (docs/MODEL.md, 1.2) moved right so that it stands in the middle
-    of the box: ``packing.box_width`` must leave room on both sides."""
-    d = lattice(cfg)
-    block = cfg.packing.n_columns * cfg.packing.pitch
-    if cfg.packing.box_width < 3.0 * block:
-        raise ValueError(f"packing.box_width = {cfg.packing.box_width} m: a heap needs room to "
-                         f"spread; set it to at least 3 block widths ({3.0 * block:.3g} m)")
-    pos = d.pos + np.array([0.5 * (d.box[0] - block), 0.0])
-    return dataclasses.replace(d, pos=pos)
+# The pour: batches of BATCH_COLUMNS x BATCH_ROWS disks on the scene's lattice pitch, started
+# POUR_SPEED downward with their bottom POUR_GAP mean diameters above the heap's top, each
+# once the one before has fallen clear: a gentle stream onto the apex, as from a hopper.
+BATCH_COLUMNS, BATCH_ROWS = 8, 2
+POUR_SPEED = 1.0  # m/s
+POUR_GAP = 4.0  # mean diameters
+# Disks slower than this count for the heap's top (the falling stream is faster), m/s.
+RESTING_SPEED = 0.3
+POLL_STEPS = 500  # steps between looks for room to pour
+
+
+def pour_sizes(cfg: SceneConfig) -> np.ndarray:
+    """Radii of the disks to pour: the scene's lattice's (exactly round(large_fraction N)
+    large, seeded shuffle, docs/MODEL.md 1.1), a small and a large one first (the first
+    batch fixes the radii that later batches may have)."""
+    r = lattice(cfg).radius
+    first = [int(np.argmin(r)), int(np.argmax(r))]
+    return np.concatenate([r[first], np.delete(r, first)])
+
+
+def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng) -> tuple:
+    """Positions and velocities of one batch centred on the box's middle (m, m/s)."""
+    k = np.arange(len(radius))
+    pitch = cfg.packing.pitch
+    x = 0.5 * cfg.packing.box_width + (k % BATCH_COLUMNS - 0.5 * (BATCH_COLUMNS - 1)) * pitch
+    y = y_bottom + (k // BATCH_COLUMNS + 0.5) * pitch
+    noise = cfg.packing.max_initial_speed * rng.uniform(-1.0, 1.0, (len(k), 2))
+    return np.stack([x, y], axis=1), noise + np.array([0.0, -POUR_SPEED])
+
+
+def _stream_top(sim, x_mid: float, half_width: float) -> tuple[float, float]:
+    """(top of the resting heap under the pour, top of anything in the pour's column), m."""
+    on = sim.state.active.to_numpy().astype(bool)
+    pos = sim.state.pos.to_numpy()[on]
+    top = pos[:, 1] + sim.props.radius.to_numpy()[on]
+    under = np.abs(pos[:, 0] - x_mid) < half_width
+    slow = np.linalg.norm(sim.state.vel.to_numpy()[on], axis=1) < RESTING_SPEED
+    heap = top[under & slow]
+    return (float(heap.max()) if heap.size else 0.0,
+            float(top[under].max()) if under.any() else 0.0)
+
+
+def check_box(cfg: SceneConfig) -> None:
+    """Refuse a box with no room for a heap (ValueError naming the keys)."""
+    p = cfg.packing
+    if p.box_width < 2 * (BATCH_COLUMNS + 2) * p.pitch or not p.box_height > 0:
+        raise ValueError(f"packing.box_width = {p.box_width} m, box_height = {p.box_height} m:"
+                         " a heap needs a wide box (say 3 m) and a set height (say 1 m)")
+
+
+def pour_heap(cfg: SceneConfig, rt, log=print):
+    """Pour the scene's disks in batches (module constants) into the middle of the box,
+    then let the heap settle. Returns ``(sim, settled)``; ``run.steps`` caps pour and
+    settling together, ``run.settle_ke`` (trimmed) ends the settling."""
+    from taichi_dem.simulation import Simulation
+
+    p = cfg.packing
+    radius = pour_sizes(cfg)
+    n, per = len(radius), BATCH_COLUMNS * BATCH_ROWS
+    check_box(cfg)
+    rng = np.random.default_rng(cfg.run.seed)
+    d_mean = 2.0 * float(radius.mean())
+    half = 0.5 * BATCH_COLUMNS * p.pitch + d_mean
+    pos, vel = _batch(cfg, radius[:per], POUR_GAP * d_mean, rng)
+    first = Disks(pos, vel, np.zeros(per), radius[:per], (p.box_width, p.box_height))
+    sim = Simulation(cfg, rt, first, spare=n - per)
+    poured = per
+    while poured < n and sim.step < cfg.run.steps:
+        sim.advance(POLL_STEPS)
+        heap_top, column_top = _stream_top(sim, 0.5 * p.box_width, half)
+        y_bottom = heap_top + POUR_GAP * d_mean
+        if y_bottom + BATCH_ROWS * p.pitch > p.box_height:
+            raise ValueError(f"packing.box_height = {p.box_height} m: the heap ({heap_top:.3g}"
+                             " m) leaves no room above it to pour; raise box_height")
+        if column_top < y_bottom - 0.2 * d_mean:  # the last batch has fallen clear
+            k = min(per, n - poured)
+            pos, vel = _batch(cfg, radius[poured:poured + k], y_bottom, rng)
+            sim.activate(np.arange(poured, poured + k), pos, vel, radius[poured:poured + k])
+            poured += k
+    log(f"poured {poured} of {n} disks by step {sim.step}")
+    left = cfg.run.steps - sim.step
+    settled = poured == n and left > 0 and sim.run(left).settled
+    return sim, settled
 
 
 def with_friction(cfg: SceneConfig, mu: float, mu_roll: float) -> SceneConfig:
@@ -73,14 +147,12 @@ class HeapRun:
 
 
 def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print) -> HeapRun:
-    """Collapse and settle one heap (``run.steps`` at most, ``run.settle_ke`` trimmed), measure
-    it; with ``out``, write its ``final.npz`` there."""
+    """Pour and settle one heap (:func:`pour_heap`), measure it; with ``out``, write its
+    ``final.npz`` there."""
     from taichi_dem import io
-    from taichi_dem.simulation import Simulation
 
-    sim = Simulation(cfg, rt, centred_block(cfg))
     start = time.perf_counter()
-    result = sim.run()
+    sim, settled = pour_heap(cfg, rt, log)
     wall = time.perf_counter() - start
     snap = sim.snapshot()
     if out is not None:
@@ -90,7 +162,7 @@ def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print) -> Hea
     # Disks within one diameter of a side wall: the heap was not free to spread.
     near_wall = bool(np.any((pos[:, 0] < 3 * radius) | (pos[:, 0] > width - 3 * radius)))
     run = HeapRun(cfg.material.mu, cfg.material.mu_roll, repose_angle(pos, radius), sim.step,
-                  result.settled, sim.trimmed_ke_per_disk(), wall, near_wall)
+                  settled, sim.trimmed_ke_per_disk(), wall, near_wall)
     log(f"mu = {run.mu:g}, mu_roll = {run.mu_roll:g}: {run.angle.angle_deg:.2f} +- "
         f"{run.angle.spread_deg:.2f} deg after {run.steps} steps "
         f"({'settled' if run.settled else 'NOT settled'}, {wall:.0f} s)")
