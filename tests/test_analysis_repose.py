@@ -96,3 +96,8 @@ def test_pour_sizes_and_swept_friction_of_the_repose_scene():
 def test_example_scene_loads(name):
     cfg = load_toml(EXAMPLES / f"{name}.toml")
     assert cfg.name == name
+
+
+def test_pour_refuses_a_gap_smaller_than_a_disk():
+    with pytest.raises(ValueError, match="gap"):
+        repose.Pour(speed=0.5, gap=0.5)

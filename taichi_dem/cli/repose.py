@@ -31,6 +31,10 @@ def configure(p) -> None:
                    help="friction coefficients, disks and walls (default 0.1 0.3 0.5)")
     p.add_argument("--mu-roll", type=float, nargs="+", default=None,
                    help="rolling-resistance coefficients (default 0 0.05 0.1)")
+    p.add_argument("--pour-speed", type=float, default=1.0,
+                   help="downward speed of each poured batch, m/s (default 1)")
+    p.add_argument("--pour-gap", type=float, default=4.0,
+                   help="batches start this many mean diameters above the heap (default 4)")
     p.add_argument("--steps", type=int, default=None, help="override run.steps (a cap)")
     p.add_argument("--overwrite", action="store_true", help="replace results in --out")
 
@@ -60,6 +64,10 @@ def main(args) -> int:
         repose.check_box(cfg)
     except ValueError as exc:
         raise ConfigError(f"--scene {args.scene}: {exc}") from None
+    try:
+        pour = repose.Pour(args.pour_speed, args.pour_gap)
+    except ValueError as exc:
+        raise ConfigError(f"--pour-speed / --pour-gap: {exc}") from None
     out = Path(args.out)
     if (out / "repose.json").exists() and not args.overwrite:
         raise ConfigError(f"--out {out}: holds a sweep already (repose.json); pass "
@@ -68,7 +76,7 @@ def main(args) -> int:
     runlog.use_folder(out)
     log = runlog.log_function()
     rt = init(args.arch, args.precision, args.threads)
-    runs = repose.sweep(cfg, rt, out, mus, rolls, log=log)
+    runs = repose.sweep(cfg, rt, out, mus, rolls, log=log, pour=pour)
     for run in runs:
         name = repose.with_friction(cfg, run.mu, run.mu_roll).name
         state = io.load_state(out / name / "final.npz")

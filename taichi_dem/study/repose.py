@@ -28,11 +28,9 @@ MU_ROLLS = (0.0, 0.05, 0.1)
 
 
 # The pour: batches of BATCH_COLUMNS x BATCH_ROWS disks on the scene's lattice pitch, started
-# POUR_SPEED downward with their bottom POUR_GAP mean diameters above the heap's top, each
-# once the one before has fallen clear: a gentle stream onto the apex, as from a hopper.
+# Pour.speed downward with their bottom Pour.gap mean diameters above the heap's top, each
+# once the one before has fallen clear: a stream onto the apex, as from a hopper.
 BATCH_COLUMNS, BATCH_ROWS = 8, 2
-POUR_SPEED = 1.0  # m/s
-POUR_GAP = 4.0  # mean diameters
 # Disks slower than this count for the heap's top (the falling stream is faster), m/s.
 RESTING_SPEED = 0.3
 POLL_STEPS = 500  # steps between looks for room to pour
@@ -47,14 +45,28 @@ def pour_sizes(cfg: SceneConfig) -> np.ndarray:
     return np.concatenate([r[first], np.delete(r, first)])
 
 
-def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng) -> tuple:
+@dataclass(frozen=True)
+class Pour:
+    """How the batches start: ``speed`` downward (m/s), ``gap`` (mean diameters) between
+    their bottom and the resting heap's top."""
+
+    speed: float = 1.0
+    gap: float = 4.0
+
+    def __post_init__(self):
+        if not (self.speed >= 0 and self.gap >= 1):
+            raise ValueError(f"pour speed {self.speed} m/s, gap {self.gap} diameters: need a "
+                             "speed >= 0 and a gap >= 1 diameter")
+
+
+def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng, speed: float) -> tuple:
     """Positions and velocities of one batch centred on the box's middle (m, m/s)."""
     k = np.arange(len(radius))
     pitch = cfg.packing.pitch
     x = 0.5 * cfg.packing.box_width + (k % BATCH_COLUMNS - 0.5 * (BATCH_COLUMNS - 1)) * pitch
     y = y_bottom + (k // BATCH_COLUMNS + 0.5) * pitch
     noise = cfg.packing.max_initial_speed * rng.uniform(-1.0, 1.0, (len(k), 2))
-    return np.stack([x, y], axis=1), noise + np.array([0.0, -POUR_SPEED])
+    return np.stack([x, y], axis=1), noise + np.array([0.0, -speed])
 
 
 def _stream_top(sim, x_mid: float, half_width: float) -> tuple[float, float]:
@@ -77,7 +89,7 @@ def check_box(cfg: SceneConfig) -> None:
                          " a heap needs a wide box (say 3 m) and a set height (say 1 m)")
 
 
-def pour_heap(cfg: SceneConfig, rt, log=print):
+def pour_heap(cfg: SceneConfig, rt, log=print, pour: Pour = Pour()):
     """Pour the scene's disks in batches (module constants) into the middle of the box,
     then let the heap settle. Returns ``(sim, settled)``; ``run.steps`` caps pour and
     settling together, ``run.settle_ke`` (trimmed) ends the settling."""
@@ -90,20 +102,20 @@ def pour_heap(cfg: SceneConfig, rt, log=print):
     rng = np.random.default_rng(cfg.run.seed)
     d_mean = 2.0 * float(radius.mean())
     half = 0.5 * BATCH_COLUMNS * p.pitch + d_mean
-    pos, vel = _batch(cfg, radius[:per], POUR_GAP * d_mean, rng)
+    pos, vel = _batch(cfg, radius[:per], pour.gap * d_mean, rng, pour.speed)
     first = Disks(pos, vel, np.zeros(per), radius[:per], (p.box_width, p.box_height))
     sim = Simulation(cfg, rt, first, spare=n - per)
     poured = per
     while poured < n and sim.step < cfg.run.steps:
         sim.advance(POLL_STEPS)
         heap_top, column_top = _stream_top(sim, 0.5 * p.box_width, half)
-        y_bottom = heap_top + POUR_GAP * d_mean
+        y_bottom = heap_top + pour.gap * d_mean
         if y_bottom + BATCH_ROWS * p.pitch > p.box_height:
             raise ValueError(f"packing.box_height = {p.box_height} m: the heap ({heap_top:.3g}"
                              " m) leaves no room above it to pour; raise box_height")
         if column_top < y_bottom - 0.2 * d_mean:  # the last batch has fallen clear
             k = min(per, n - poured)
-            pos, vel = _batch(cfg, radius[poured:poured + k], y_bottom, rng)
+            pos, vel = _batch(cfg, radius[poured:poured + k], y_bottom, rng, pour.speed)
             sim.activate(np.arange(poured, poured + k), pos, vel, radius[poured:poured + k])
             poured += k
     log(f"poured {poured} of {n} disks by step {sim.step}")
@@ -146,13 +158,14 @@ class HeapRun:
                 "wall_time_s": self.wall_time_s, "touches_side_wall": self.touches_side_wall}
 
 
-def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print) -> HeapRun:
+def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print,
+                pour: Pour = Pour()) -> HeapRun:
     """Pour and settle one heap (:func:`pour_heap`), measure it; with ``out``, write its
     ``final.npz`` there."""
     from taichi_dem import io
 
     start = time.perf_counter()
-    sim, settled = pour_heap(cfg, rt, log)
+    sim, settled = pour_heap(cfg, rt, log, pour)
     wall = time.perf_counter() - start
     snap = sim.snapshot()
     if out is not None:
@@ -169,8 +182,8 @@ def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print) -> Hea
     return run
 
 
-def sweep(cfg: SceneConfig, rt, out: Path, mus=MUS, mu_rolls=MU_ROLLS, log=print
-          ) -> list[HeapRun]:
+def sweep(cfg: SceneConfig, rt, out: Path, mus=MUS, mu_rolls=MU_ROLLS, log=print,
+          pour: Pour = Pour()) -> list[HeapRun]:
     """Every (mu, mu_roll) heap of the scene, each written to ``out/<name>/final.npz``, the
     table to ``out/repose.json`` (rewritten after each heap, so a stopped sweep keeps its
     finished rows)."""
@@ -181,16 +194,18 @@ def sweep(cfg: SceneConfig, rt, out: Path, mus=MUS, mu_rolls=MU_ROLLS, log=print
             one = with_friction(cfg, mu, mu_roll)
             folder = out / one.name
             folder.mkdir(parents=True, exist_ok=True)
-            runs.append(settle_heap(one, rt, folder, log))
-            write_table(out / "repose.json", cfg, runs)
+            runs.append(settle_heap(one, rt, folder, log, pour))
+            write_table(out / "repose.json", cfg, runs, pour)
     return runs
 
 
-def write_table(path: Path, cfg: SceneConfig, runs: list[HeapRun]) -> Path:
+def write_table(path: Path, cfg: SceneConfig, runs: list[HeapRun], pour: Pour = Pour()
+                ) -> Path:
     """The sweep's rows as JSON, with the scene's size and the measuring band."""
     from taichi_dem.analysis import repose
 
     doc = {"scene": cfg.name, "n_disks": cfg.packing.n_columns * cfg.packing.n_rows,
+           "pour_speed": pour.speed, "pour_gap": pour.gap,
            "band": [repose.LOW, repose.HIGH], "strip_diameters": repose.STRIP_DIAMETERS,
            "runs": [r.row() for r in runs]}
     Path(path).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
