@@ -101,3 +101,16 @@ def test_example_scene_loads(name):
 def test_pour_refuses_a_gap_smaller_than_a_disk():
     with pytest.raises(ValueError, match="gap"):
         repose.Pour(speed=0.5, gap=0.5)
+
+
+def test_repose_pictures_are_written(tmp_path):
+    from taichi_dem.render.repose import save_heap, save_summary
+
+    pos, radius = synthetic_heap(25.0, 25.0, height=12 * D)
+    fit = repose_angle(pos, radius)
+    state = {"pos": pos, "radius": radius}
+    rows = [{"mu": mu, "mu_roll": r, "angle_deg": 10 * mu + 50 * r, "spread_deg": 1.0,
+             "settled": r > 0} for mu in (0.1, 0.3) for r in (0.0, 0.1)]
+    for path in (save_heap(state, fit, tmp_path / "heap.png"),
+                 save_summary(rows, state, fit, tmp_path / "summary.png")):
+        assert path.stat().st_size > 10_000

@@ -10,8 +10,9 @@ run.steps at most for pour and settling, its run.settle_ke), once for every
 (docs/MODEL.md 3.8; 0: none compiled in). Each flank's free surface is fitted by a line
 (taichi_dem.analysis.repose: strips one mean diameter wide, heights between 20 % and 80 % of
 the heap's). Writes into --out: one folder per heap (final.npz, heap.png with the fitted
-flanks), repose.json (the table, rewritten after each heap) and repose_angles.png (angle
-against mu_roll, one line per mu). Exit status: 0 done, 2 bad input, 3 a run-time guard
+flanks), repose.json (the table, rewritten after each heap), repose_angles.png (angle
+against mu_roll, one line per mu) and repose_summary.png (the steepest heap above the
+angles). Exit status: 0 done, 2 bad input, 3 a run-time guard
 stopped a run (cli.main maps the exceptions).
 """
 
@@ -44,7 +45,7 @@ def main(args) -> int:
 
     from .. import io
     from ..config import load_scene
-    from ..render.repose import save_angles, save_heap
+    from ..render.repose import save_angles, save_heap, save_summary
     from ..runtime import init
     from ..study import repose
 
@@ -83,6 +84,13 @@ def main(args) -> int:
         save_heap(state, run.angle, out / name / "heap.png",
                   f"mu = {run.mu:g}, mu_roll = {run.mu_roll:g}: {run.angle.angle_deg:.1f} "
                   f"+- {run.angle.spread_deg:.1f} deg")
-    save_angles([r.row() for r in runs], out / "repose_angles.png")
-    log(f"wrote {out / 'repose.json'} and {out / 'repose_angles.png'}")
+    rows = [r.row() for r in runs]
+    save_angles(rows, out / "repose_angles.png")
+    steepest = max(runs, key=lambda r: r.angle.angle_deg)
+    name = repose.with_friction(cfg, steepest.mu, steepest.mu_roll).name
+    save_summary(rows, io.load_state(out / name / "final.npz"), steepest.angle,
+                 out / "repose_summary.png", f"the steepest heap: mu = {steepest.mu:g}, "
+                 f"mu_roll = {steepest.mu_roll:g}")
+    log(f"wrote {out / 'repose.json'}, {out / 'repose_angles.png'} and "
+        f"{out / 'repose_summary.png'}")
     return EXIT_OK

@@ -24,15 +24,26 @@ def _save(fig: Figure, path) -> Path:
     return path
 
 
+def _extent(state, angle: ReposeAngle) -> tuple[float, float, float]:
+    pos, radius = np.asarray(state["pos"]), np.asarray(state["radius"])
+    lo, hi = pos[:, 0].min() - 2 * radius.max(), pos[:, 0].max() + 2 * radius.max()
+    return lo, hi, angle.height * 1.15
+
+
 def save_heap(state, angle: ReposeAngle, path, title: str = "") -> Path:
     """The heap's disks to scale, the fitted strips' surface points, each flank's line over
     its band, and the band's limits (dotted)."""
-    pos, radius = np.asarray(state["pos"]), np.asarray(state["radius"])
-    lo, hi = pos[:, 0].min() - 2 * radius.max(), pos[:, 0].max() + 2 * radius.max()
-    top = angle.height * 1.15
+    lo, hi, top = _extent(state, angle)
     fig = Figure(figsize=(10.0, max(2.0, 10.0 * top / (hi - lo) + 0.8)), facecolor="white")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    draw_heap(fig.add_subplot(1, 1, 1), state, angle, title)
+    return _save(fig, path)
+
+
+def draw_heap(ax, state, angle: ReposeAngle, title: str = "") -> None:
+    """:func:`save_heap`'s drawing on ``ax``."""
+    pos, radius = np.asarray(state["pos"]), np.asarray(state["radius"])
+    lo, hi, top = _extent(state, angle)
     add_disks(ax, pos, radius, facecolors=_FACE, edgecolors=_EDGE, linewidth=0.3)
     ax.plot([lo, hi], [0.0, 0.0], color="0.3", linewidth=1.5)
     for y in angle.band:
@@ -49,7 +60,6 @@ def save_heap(state, angle: ReposeAngle, path, title: str = "") -> Path:
     ax.set_ylabel("y (m)")
     ax.legend(loc="upper right", frameon=False, fontsize=8)
     ax.set_title(title or f"angle {angle.angle_deg:.1f} +- {angle.spread_deg:.1f} deg")
-    return _save(fig, path)
 
 
 def save_angles(rows: list[dict], path) -> Path:
@@ -57,7 +67,22 @@ def save_angles(rows: list[dict], path) -> Path:
     drawn hollow."""
     fig = Figure(figsize=(5.5, 4.0), facecolor="white")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    draw_angles(fig.add_subplot(1, 1, 1), rows)
+    return _save(fig, path)
+
+
+def save_summary(rows: list[dict], state, angle: ReposeAngle, path, title: str = "") -> Path:
+    """One picture of a sweep: a heap with its fitted flanks above the sweep's angles."""
+    fig = Figure(figsize=(9.0, 6.5), facecolor="white")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2, 1, height_ratios=(1.0, 1.6))
+    draw_heap(fig.add_subplot(grid[0]), state, angle, title)
+    draw_angles(fig.add_subplot(grid[1]), rows)
+    return _save(fig, path)
+
+
+def draw_angles(ax, rows: list[dict]) -> None:
+    """:func:`save_angles`'s drawing on ``ax``."""
     for mu in sorted({r["mu"] for r in rows}):
         mine = sorted((r for r in rows if r["mu"] == mu), key=lambda r: r["mu_roll"])
         x = [r["mu_roll"] for r in mine]
@@ -72,4 +97,3 @@ def save_angles(rows: list[dict], path) -> Path:
     ax.set_ylabel("angle of repose (deg)")
     ax.legend(frameon=False)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
