@@ -98,9 +98,14 @@ def test_example_scene_loads(name):
     assert cfg.name == name
 
 
-def test_pour_refuses_a_gap_smaller_than_a_disk():
+def test_pour_refuses_a_gap_smaller_than_a_disk_and_a_standing_stream():
     with pytest.raises(ValueError, match="gap"):
         repose.Pour(speed=0.5, gap=0.5)
+    with pytest.raises(ValueError, match="speed"):
+        repose.Pour(speed=0.0, gap=2.0)
+    # A batch must be faster than what counts as resting heap.
+    assert repose.Pour(speed=0.2).resting_speed < 0.2
+    assert repose.Pour(speed=1.0).resting_speed == repose.RESTING_SPEED
 
 
 def test_repose_pictures_are_written(tmp_path):

@@ -77,7 +77,10 @@ def main(args) -> int:
     runlog.use_folder(out)
     log = runlog.log_function()
     rt = init(args.arch, args.precision, args.threads)
-    runs = repose.sweep(cfg, rt, out, mus, rolls, log=log, pour=pour)
+    try:
+        runs = repose.sweep(cfg, rt, out, mus, rolls, log=log, pour=pour)
+    except ValueError as exc:  # a box the heap outgrew: the scene's to change
+        raise ConfigError(f"--scene {args.scene}: {exc}") from None
     for run in runs:
         name = repose.with_friction(cfg, run.mu, run.mu_roll).name
         state = io.load_state(out / name / "final.npz")

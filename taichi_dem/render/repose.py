@@ -92,8 +92,8 @@ def draw_angles(ax, rows: list[dict]) -> None:
         hollow = [r for r in mine if not r["settled"]]
         if hollow:
             ax.plot([r["mu_roll"] for r in hollow], [r["angle_deg"] for r in hollow], "o",
-                    markerfacecolor="white", color=bars.lines[0].get_color())
-    ax.set_xlabel("rolling resistance mu_roll")
+                    markerfacecolor="white", color=bars.lines[0].get_color(), zorder=5)
+    ax.set_xlabel("rolling resistance mu_roll (hollow: not settled at the step cap)")
     ax.set_ylabel("angle of repose (deg)")
     ax.legend(frameon=False)
     ax.grid(alpha=0.3)

@@ -31,7 +31,8 @@ MU_ROLLS = (0.0, 0.05, 0.1)
 # Pour.speed downward with their bottom Pour.gap mean diameters above the heap's top, each
 # once the one before has fallen clear: a stream onto the apex, as from a hopper.
 BATCH_COLUMNS, BATCH_ROWS = 8, 2
-# Disks slower than this count for the heap's top (the falling stream is faster), m/s.
+# Disks slower than this, and than half the pour speed, count for the heap's top (the
+# falling stream is faster), m/s.
 RESTING_SPEED = 0.3
 POLL_STEPS = 500  # steps between looks for room to pour
 
@@ -54,9 +55,15 @@ class Pour:
     gap: float = 4.0
 
     def __post_init__(self):
-        if not (self.speed >= 0 and self.gap >= 1):
+        if not (self.speed >= 0.1 and self.gap >= 1):
             raise ValueError(f"pour speed {self.speed} m/s, gap {self.gap} diameters: need a "
-                             "speed >= 0 and a gap >= 1 diameter")
+                             "speed >= 0.1 m/s (slower batches would pass for the resting "
+                             "heap) and a gap >= 1 diameter")
+
+    @property
+    def resting_speed(self) -> float:
+        """Disks slower than this count for the heap's top, m/s."""
+        return min(RESTING_SPEED, 0.5 * self.speed)
 
 
 def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng, speed: float) -> tuple:
@@ -69,13 +76,13 @@ def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng, speed: fl
     return np.stack([x, y], axis=1), noise + np.array([0.0, -speed])
 
 
-def _stream_top(sim, x_mid: float, half_width: float) -> tuple[float, float]:
+def _stream_top(sim, x_mid: float, half_width: float, resting: float) -> tuple[float, float]:
     """(top of the resting heap under the pour, top of anything in the pour's column), m."""
     on = sim.state.active.to_numpy().astype(bool)
     pos = sim.state.pos.to_numpy()[on]
     top = pos[:, 1] + sim.props.radius.to_numpy()[on]
     under = np.abs(pos[:, 0] - x_mid) < half_width
-    slow = np.linalg.norm(sim.state.vel.to_numpy()[on], axis=1) < RESTING_SPEED
+    slow = np.linalg.norm(sim.state.vel.to_numpy()[on], axis=1) < resting
     heap = top[under & slow]
     return (float(heap.max()) if heap.size else 0.0,
             float(top[under].max()) if under.any() else 0.0)
@@ -108,7 +115,7 @@ def pour_heap(cfg: SceneConfig, rt, log=print, pour: Pour = Pour()):
     poured = per
     while poured < n and sim.step < cfg.run.steps:
         sim.advance(POLL_STEPS)
-        heap_top, column_top = _stream_top(sim, 0.5 * p.box_width, half)
+        heap_top, column_top = _stream_top(sim, 0.5 * p.box_width, half, pour.resting_speed)
         y_bottom = heap_top + pour.gap * d_mean
         if y_bottom + BATCH_ROWS * p.pitch > p.box_height:
             raise ValueError(f"packing.box_height = {p.box_height} m: the heap ({heap_top:.3g}"
