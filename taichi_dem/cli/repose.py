@@ -37,6 +37,8 @@ def configure(p) -> None:
     p.add_argument("--pour-gap", type=float, default=4.0,
                    help="batches start this many mean diameters above the heap (default 4)")
     p.add_argument("--steps", type=int, default=None, help="override run.steps (a cap)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="override run.seed (the disks' sizes and the pour's noise)")
     p.add_argument("--overwrite", action="store_true", help="replace results in --out")
 
 
@@ -56,6 +58,10 @@ def main(args) -> int:
         if args.steps < 1:
             raise ConfigError(f"--steps {args.steps}: must be a positive number of steps")
         cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, steps=args.steps))
+    if args.seed is not None:
+        if args.seed < 0:
+            raise ConfigError(f"--seed {args.seed}: must be >= 0")
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, seed=args.seed))
     mus = tuple(args.mu or repose.MUS)
     rolls = tuple(repose.MU_ROLLS if args.mu_roll is None else args.mu_roll)
     if any(m < 0 for m in mus) or any(r < 0 for r in rolls):
