@@ -32,10 +32,10 @@ def configure(p) -> None:
                    help="friction coefficients, disks and walls (default 0.1 0.3 0.5)")
     p.add_argument("--mu-roll", type=float, nargs="+", default=None,
                    help="rolling-resistance coefficients (default 0 0.05 0.1)")
-    p.add_argument("--pour-speed", type=float, default=1.0,
-                   help="downward speed of each poured batch, m/s (default 1)")
-    p.add_argument("--pour-gap", type=float, default=4.0,
-                   help="batches start this many mean diameters above the heap (default 4)")
+    p.add_argument("--pour-speed", type=float, default=0.2,
+                   help="downward speed of each poured batch, m/s (default 0.2)")
+    p.add_argument("--pour-gap", type=float, default=1.5,
+                   help="batches start this many mean diameters above the heap (default 1.5)")
     p.add_argument("--steps", type=int, default=None, help="override run.steps (a cap)")
     p.add_argument("--seed", type=int, default=None,
                    help="override run.seed (the disks' sizes and the pour's noise)")

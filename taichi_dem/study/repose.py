@@ -49,10 +49,12 @@ def pour_sizes(cfg: SceneConfig) -> np.ndarray:
 @dataclass(frozen=True)
 class Pour:
     """How the batches start: ``speed`` downward (m/s), ``gap`` (mean diameters) between
-    their bottom and the resting heap's top."""
+    their bottom and the resting heap's top. The defaults land a batch at about 0.7 m/s; a
+    harder pour (1 m/s from 4 diameters, about 1.5 m/s at landing) spreads the heap into a
+    skirt and halves its angle (docs/GALLERY.md)."""
 
-    speed: float = 1.0
-    gap: float = 4.0
+    speed: float = 0.2
+    gap: float = 1.5
 
     def __post_init__(self):
         if not (self.speed >= 0.1 and self.gap >= 1):
