@@ -49,6 +49,7 @@ SUBCOMMANDS = {
     "janssen": "taichi_dem.cli.janssen",
     "beverloo": "taichi_dem.cli.beverloo",
     "biaxial": "taichi_dem.cli.biaxial",
+    "repose": "taichi_dem.cli.repose",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -64,6 +65,7 @@ SHARED = {
     "janssen": (),  # its scene and precision come from the checkpoint it continues
     "biaxial": (),  # the study builds its own scene
     "beverloo": ("scene", "runtime"),  # one runtime for the fill and every discharge
+    "repose": ("scene", "runtime"),
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -84,6 +86,8 @@ SUMMARY = {
     "biaxial": "the biaxial test: servo walls consolidate a sample, the lid shears it",
     "beverloo": "Beverloo's law: a 2D silo discharged through slots of several widths, flow "
                 "rates, fit",
+    "repose": "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks "
+              "fitted",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "
