@@ -21,7 +21,7 @@ import numpy as np
 
 from taichi_dem.analysis.repose import ReposeAngle, repose_angle
 from taichi_dem.config import SceneConfig
-from taichi_dem.scene import Disks, lattice
+from taichi_dem.scene import Disks, seeded
 
 MUS = (0.1, 0.3, 0.5)
 MU_ROLLS = (0.0, 0.05, 0.1)
@@ -38,10 +38,10 @@ POLL_STEPS = 500  # steps between looks for room to pour
 
 
 def pour_sizes(cfg: SceneConfig) -> np.ndarray:
-    """Radii of the disks to pour: the scene's lattice's (exactly round(large_fraction N)
+    """Radii of the disks to pour: the scene's seeded disks' (exactly round(large_fraction N)
     large, seeded shuffle, docs/MODEL.md 1.1), a small and a large one first (the first
     batch fixes the radii that later batches may have)."""
-    r = lattice(cfg).radius
+    r = seeded(cfg).radius
     first = [int(np.argmin(r)), int(np.argmax(r))]
     return np.concatenate([r[first], np.delete(r, first)])
 
