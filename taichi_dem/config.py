@@ -704,10 +704,13 @@ def _check_cross(cfg: SceneConfig) -> None:
 
 
 def _check_slots(p: Packing, numerics: Numerics) -> None:
-    """A seeded packing whose sizes allow more neighbours within the skin than the contact
-    table has slots would stop mid-run: refuse it now, naming the number (docs/MODEL.md 1.7)."""
+    """A seeded packing whose sizes allow more neighbours within the skin than the default
+    contact table has slots could stop mid-run: refuse it now, naming the number
+    (docs/MODEL.md 1.7). A ``contact_slots`` set below the bound on purpose (a smaller table
+    is faster, and the bound is 1.2 - 2 times what dense packings reach) is the user's
+    choice: the run-time guard names the setting if a disk ever overflows it."""
     bound, slots = scene_bound(p, numerics), numerics.contact_slots
-    if bound > slots:
+    if bound > slots and slots == Numerics.contact_slots:
         lo, hi = p.diameter_range
         most = 4096  # numerics.contact_slots' upper limit
         _fail("numerics.contact_slots", slots,

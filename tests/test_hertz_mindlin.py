@@ -101,3 +101,25 @@ def test_restitution_is_independent_of_impact_speed(rt, kind):
     print(kind, "e(0.2 m/s) =", slow, "e(2 m/s) =", fast)
     assert fast == pytest.approx(slow, rel=0.01)
     assert slow == pytest.approx(e_in, abs=0.06)
+
+
+def test_an_impact_too_fast_for_the_step_stops_with_the_reason(rt):
+    """The step limits are taken at the largest expected overlap (here: an impact at
+    packing.max_initial_speed = 0.2 m/s); a pair meeting at 20 m/s overlaps far more, where
+    the stiffer contact makes run.dt unstable: the guard stops the run and says so. (The
+    guard looks every numerics.check_every steps: 1 here, since this impact lasts two steps;
+    at the default 1000 a collision that short would pass unseen.)"""
+    from taichi_dem.errors import SimulationError
+    from taichi_dem.stability import check_time_step
+
+    cfg = scene(material={"law": "hertz_mindlin", "youngs_modulus": E, "poisson_ratio": NU,
+                          "restitution": 0.9}, packing={"max_initial_speed": 0.2})
+    m = mass_and_inertia(np.array([R, R]), cfg.material)[0]
+    stable = check_time_step(cfg, m, np.array([R, R]), 1.0)[1]
+    cfg = cfg.replace(run={"dt": 0.9 * stable.dt}, numerics={"check_every": 1})
+    d = disks([[0.5 - R - 1e-4, 0.5], [0.5 + R + 1e-4, 0.5]], [[10.0, 0.0], [-10.0, 0.0]],
+              radius=R)
+    sim = Simulation(cfg, rt, d)
+    assert sim.hertz_unstable_ratio < cfg.numerics.max_overlap_ratio
+    with pytest.raises(SimulationError, match="Hertz-Mindlin contact is so stiff"):
+        sim.run(steps=20_000)

@@ -181,6 +181,7 @@ def load_runs(path: Path):
             st = d.pop("setting")
             st["model"] = tuple(tuple(x) for x in st["model"])
             st["material"] = tuple(tuple(x) for x in st["material"])
+            st["packing"] = tuple(tuple(x) for x in st.get("packing", ()))
             d = {k: (math.nan if v is None else v) for k, v in d.items()}
             d["outcomes"] = {k: (math.nan if v is None else v)
                              for k, v in d["outcomes"].items()}
