@@ -36,6 +36,7 @@ class ServoWalls:
         # prescribed velocity (:meth:`set_target`, :meth:`set_velocity`).
         self.targets = {s.wall_id: s.target_force for s in self.specs if s.motion == "servo"}
         self.control = {s.wall_id: s for s in self.specs if s.motion == "servo"}
+        self._sum = None  # the device reduction of the walls' forces, built on first use
 
     def start(self) -> None:
         """The prescribed velocities (servo walls start at rest)."""
@@ -55,9 +56,11 @@ class ServoWalls:
                 self.walls.origin[w] = list(o + np.asarray(s.velocity) * dt)
 
     def forces(self, table) -> np.ndarray:
-        """(walls,) the normal force of each wall on the disks (> 0: pushing), N."""
-        f = table.wall_f.to_numpy().astype(np.float64).sum(axis=0)  # on the disks
-        return -np.sum(f * self.normals, axis=1)
+        """(walls,) the normal force of each wall on the disks (> 0: pushing), N. Summed on
+        the device (one small copy per call, not the whole (n, walls) table)."""
+        if self._sum is None:
+            self._sum = _wall_sums(table)
+        return -np.sum(self._sum() * self.normals, axis=1)
 
     def set_target(self, wall: int, force: float) -> None:
         """The servo wall ``wall``'s new target normal force, N."""
@@ -103,3 +106,28 @@ class ServoWalls:
                 f"{target:g} N (it pushes {force:.4g} N): it has moved "
                 f"{abs(out):.4g} m {'out of' if out > 0 else 'across'} the box; lower "
                 f"target_force, give it disks to push, or lower its gain")
+
+
+def _wall_sums(table):
+    """A callable: the walls' forces on the disks summed over the disks, (walls, 2) N, from
+    one kernel launch, in f64 and in one fixed order (a servo steered by sums in thread
+    order would not rerun bit for bit)."""
+    import taichi as ti
+
+    n, n_walls = table.n, table.n_walls
+    out = ti.Vector.field(2, ti.f64, shape=n_walls)
+
+    @ti.kernel
+    def reduce():
+        for w in range(n_walls):
+            out[w] = ti.Vector.zero(ti.f64, 2)
+        ti.loop_config(serialize=True)  # one order of the sums: a rerun steers the same
+        for i in range(n):
+            for w in ti.static(range(n_walls)):
+                out[w] = out[w] + ti.cast(table.wall_f[i, w], ti.f64)
+
+    def sums() -> np.ndarray:
+        reduce()
+        return out.to_numpy()
+
+    return sums
