@@ -324,8 +324,9 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
         def frame(s):
             if movie is not None:
-                st = s.state
-                movie.append(render(st.pos.to_numpy(), st.vel.to_numpy(), s.time))
+                st = s.state  # in the order of the ids, as the renderer's radii
+                movie.append(render(s.by_id(st.pos.to_numpy()), s.by_id(st.vel.to_numpy()),
+                                    s.time))
 
         def on_chunk(s):
             stop.flush()

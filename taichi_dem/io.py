@@ -23,9 +23,10 @@ from .errors import ConfigError
 STATE_FORMAT = "taichi_dem.state"
 CHECKPOINT_FORMAT = "taichi_dem.checkpoint"
 FORMAT_VERSION = 1  # of final.npz
-# 4: the contact table in one buffer, (n, slots); 3: fields named by Simulation.fields(), the
-# table kind (2: by attribute). Older checkpoints' fields differ: refused by registry.load.
-CHECKPOINT_VERSION = 4
+# 5: the slots' ids (order.ids: the disks sorted by cell); 4: the contact table in one
+# buffer, (n, slots); 3: fields named by Simulation.fields(), the table kind (2: by
+# attribute). Older checkpoints' fields differ: refused by registry.load.
+CHECKPOINT_VERSION = 5
 FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<part>.<name>
 TMP_SUFFIX = ".tmp"
 
@@ -188,22 +189,25 @@ def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
 def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
     """Everything a run needs to continue bit-identically on the same backend and mode.
 
-    Holds: ``pos, vel, omega, radius`` (f64 copies, for readers), ``box``, ``step``, ``time``,
-    ``gravity``, ``material_toml`` (the live material: set_material changes survive),
-    ``precision``, ``mode``, ``table_kind`` (``half`` or ``full``), ``seed``,
-    ``periodic_x`` (the box wraps in x), ``config_toml``, the format and version, every Taichi
-    field as ``field.<owner>.<name>``, and ``extra.<key>`` for the caller's own values
-    (the deposition stores its movie and settle state there).
+    Holds: ``pos, vel, omega, radius`` (f64 copies for readers, in the order of the disks'
+    ids; the fields are in memory order, ``field.order.ids`` naming each slot's disk),
+    ``box``, ``step``, ``time``, ``gravity``, ``material_toml`` (the live material:
+    set_material changes survive), ``precision``, ``mode``, ``table_kind`` (``half`` or
+    ``full``), ``seed``, ``periodic_x`` (the box wraps in x), ``config_toml``, the format and
+    version, every Taichi field as ``field.<owner>.<name>``, and ``extra.<key>`` for the
+    caller's own values (the deposition stores its movie and settle state there).
 
     RNG state: the run itself draws no random numbers; the only randomness is the seeded
     initial lattice (``run.seed``, stored as ``seed``), which a resume does not rebuild. So the
     seed is the whole RNG state.
     """
     s, rs = sim.state, sim.run_state()
+    by_id = sim.by_id
     arrays = {
-        "pos": s.pos.to_numpy().astype(np.float64), "vel": s.vel.to_numpy().astype(np.float64),
-        "omega": s.omega.to_numpy().astype(np.float64),
-        "radius": sim.props.radius.to_numpy().astype(np.float64),
+        "pos": by_id(s.pos.to_numpy().astype(np.float64)),
+        "vel": by_id(s.vel.to_numpy().astype(np.float64)),
+        "omega": by_id(s.omega.to_numpy().astype(np.float64)),
+        "radius": by_id(sim.props.radius.to_numpy().astype(np.float64)),
         "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(rs.step),
         "time": np.float64(rs.time), "gravity": np.asarray(rs.gravity, dtype=np.float64),
         "material_toml": np.asarray(to_toml(sim.cfg.replace(
@@ -279,11 +283,27 @@ def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:
             if k.startswith("extra.")}
 
 
+def field_by_id(ck: dict[str, np.ndarray], key: str) -> np.ndarray:
+    """The checkpoint's per-disk field ``key`` (``"<part>.<name>"``, e.g. ``"state.active"``)
+    in the order of the disks' ids, as ``pos`` beside it (the fields are in memory order)."""
+    rows = ck[FIELD_PREFIX + key]
+    ids = ck.get(FIELD_PREFIX + "order.ids")
+    if ids is None:
+        return rows
+    out = np.empty_like(rows)
+    out[ids] = rows
+    return out
+
+
 def parked_of_checkpoint(ck: dict[str, np.ndarray]) -> np.ndarray:
-    """Indices of the checkpoint's parked disks (left through an orifice), for
+    """Ids of the checkpoint's parked disks (left through an orifice), for
     ``Simulation(..., parked=...)``: they lie outside the grid and must not be binned."""
     active = ck.get(FIELD_PREFIX + "state.active")
-    return np.zeros(0, np.int64) if active is None else np.flatnonzero(active == 0)
+    if active is None:
+        return np.zeros(0, np.int64)
+    ids = ck.get(FIELD_PREFIX + "order.ids")  # the fields are in memory order
+    return np.sort(np.flatnonzero(active == 0) if ids is None else ids[active == 0]
+                   ).astype(np.int64)
 
 
 def disks_of_checkpoint(ck: dict[str, np.ndarray]):

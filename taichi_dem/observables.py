@@ -84,16 +84,40 @@ def contact_lists(table) -> dict[str, np.ndarray]:
     }
 
 
-def snapshot(state, props, table, extra: dict) -> dict[str, np.ndarray]:
+def snapshot(state, props, table, extra: dict, ids=None) -> dict[str, np.ndarray]:
     """NumPy copy of the active disks and of every contact with its force, plus ``extra``
-    (docs/FORMATS.md); parked disks are left out, indices renumbered densely."""
+    (docs/FORMATS.md), in the order of the disks' ids: ``ids[slot]`` is the id of the disk in
+    each slot (None: slot = id); parked disks are left out, indices renumbered densely."""
     snap = to_numpy(state, props)
     snap.update(contact_lists(table))
     active = state.active.to_numpy().astype(bool)
+    if ids is not None:
+        snap, active = by_id(snap, active, ids)
     if not active.all():
         snap = drop_parked(snap, active)
     snap.update(extra)
     return snap
+
+
+def by_id(snap: dict[str, np.ndarray], active: np.ndarray, ids: np.ndarray):
+    """(snapshot, active) of slot-ordered ones put in the order of the disks' ids: rows moved,
+    contacts renamed, each pair listed as (smaller id, larger id) with the force on the first,
+    in the order of (i, j)."""
+    slot_of = np.empty_like(ids)
+    slot_of[ids] = np.arange(len(ids), dtype=ids.dtype)
+    out = {k: (v[slot_of] if k in ("pos", "vel", "omega", "radius", "mass") else v)
+           for k, v in snap.items()}
+    i, j = ids[snap["contact_i"]].astype(np.int64), ids[snap["contact_j"]].astype(np.int64)
+    flip = i > j
+    i, j = np.where(flip, j, i), np.where(flip, i, j)
+    force = np.where(flip[:, None], -snap["contact_force"], snap["contact_force"])
+    first = np.lexsort((j, i))
+    out.update(contact_i=i[first], contact_j=j[first], contact_force=force[first])
+    wi = ids[snap["wall_contact_i"]].astype(np.int64)
+    first = np.lexsort((snap["wall_id"], wi))
+    out.update(wall_contact_i=wi[first], wall_id=snap["wall_id"][first],
+               wall_force=snap["wall_force"][first])
+    return out, active[slot_of]
 
 
 def drop_parked(snap: dict[str, np.ndarray], active: np.ndarray) -> dict[str, np.ndarray]:

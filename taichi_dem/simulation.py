@@ -13,7 +13,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 import taichi as ti
 
-from . import calibrate, guards, layout, observables, population, registry, schedules, state
+from . import (
+    calibrate,
+    guards,
+    layout,
+    observables,
+    population,
+    registry,
+    reorder,
+    schedules,
+    state,
+)
 from .config import Material, SceneConfig, lid_height
 from .contacts import ContactTable, slots_needed
 from .errors import ConfigError, SimulationError
@@ -81,6 +91,7 @@ class Simulation:
         self.mode = schedules.choose(cfg.numerics.mode, rt, n)  # team and serial: a half table
         self.state, self.props, self.gear = state.allocate(
             n, rt, cfg.run.integrator == "gear5", layout=layout.disk_layout(rt))
+        self.order = state.DiskOrder(n)
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         in_play = np.ones(self.n_scene, dtype=bool)
@@ -139,6 +150,8 @@ class Simulation:
             state.set_rows(self.state.active, 0, np.arange(self.n_scene, n))
         if parked is not None and len(parked):
             state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
+        self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
+        self._ids = None  # the slots' ids on the host; None while every slot holds its own id
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
@@ -177,13 +190,15 @@ class Simulation:
         return self.walls.gap(WALL_BOTTOM)
 
     def park(self, indices) -> None:
-        population.park(self, indices)
+        """Take the disks of ids ``indices`` out of play (docs/MODEL.md 1.7)."""
+        population.park(self, self.slots_of(indices))
 
     def free_slots(self) -> np.ndarray:
-        return population.free_slots(self)
+        """The ids of the parked disks, ascending (slots :meth:`activate` may reuse)."""
+        return np.sort(self.ids_of(population.free_slots(self)))
 
     def activate(self, indices, pos, vel=None, radius=None) -> None:
-        population.activate(self, indices, pos, vel, radius)
+        population.activate(self, self.slots_of(indices), pos, vel, radius)
 
     def hold(self, indices) -> None:
         """Fix disks in place for the rest of the run (a rough base, an obstacle), with no
@@ -197,9 +212,53 @@ class Simulation:
         if idx.size and (idx.min() < 0 or idx.max() >= self.n):
             raise ValueError(f"hold: disk indices must lie in [0, {self.n}), got "
                              f"{idx.min()}..{idx.max()}")
+        idx = self.slots_of(idx)
         for field in (self.props.inv_mass, self.props.inv_inertia, self.state.vel,
                       self.state.omega):
             state.set_rows(field, 0.0, idx)
+
+    # -- memory order (docs/ARCHITECTURE.md, "Memory order") ---------------------------------
+
+    def slots_of(self, ids) -> np.ndarray:
+        """The slots (memory rows) of the disks of ``ids``."""
+        ids = np.asarray(ids, dtype=np.int64)
+        if self._ids is None:
+            return ids
+        return reorder.inverse(self._ids.astype(np.int64))[ids]
+
+    def ids_of(self, slots) -> np.ndarray:
+        """The ids of the disks in ``slots``."""
+        slots = np.asarray(slots, dtype=np.int64)
+        return slots if self._ids is None else self._ids[slots].astype(np.int64)
+
+    def by_id(self, rows: np.ndarray) -> np.ndarray:
+        """A per-slot NumPy array (a field's ``to_numpy()``) put in the order of the ids."""
+        return rows if self._ids is None else rows[reorder.inverse(self._ids)]
+
+    def reorder(self) -> None:
+        """Renumber the slots by grid cell (:mod:`taichi_dem.reorder`), every field and the
+        contact history with them, and rebuild the table at the next step. The disks keep
+        their ids; the physics is unchanged (the next steps differ by round-off only: another
+        summation order)."""
+        fields = self.fields()
+        pos = self.state.pos.to_numpy()
+        active = self.state.active.to_numpy()
+        perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
+                                  self.grid.cell_h)
+        arrays = {k: f.to_numpy() for k, f in fields.items()}
+        for key, a in reorder.permute_fields(arrays, perm, self.table.kind).items():
+            fields[key].from_numpy(np.ascontiguousarray(a))
+        self.order.sorted_at[None] = self.table.n_builds[None]
+        self._ids_from_fields()
+        self.request_rebuild()
+
+    def _ids_from_fields(self) -> None:
+        ids = self.order.ids.to_numpy()
+        self._ids = None if np.array_equal(ids, np.arange(self.n)) else ids
+
+    def _sort_due(self) -> bool:
+        every = self.cfg.numerics.sort_every
+        return bool(every) and self.table.n_builds[None] - self.order.sorted_at[None] >= every
 
     def request_rebuild(self) -> None:
         """Rebuild the neighbour table at the next step (after disks were added or removed)."""
@@ -222,6 +281,8 @@ class Simulation:
             self.step += done
             self.time += done * self.cfg.run.dt
             left -= k
+            if self._sort_due():
+                self.reorder()
             self.servo.update(self)  # before the flags: a wall gone astray says so first
             guards.raise_flags(self)
 
@@ -283,14 +344,14 @@ class Simulation:
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
             "wall_origin": self.walls.origin.to_numpy().astype(np.float64),
             "gravity": np.asarray(self.gravity, dtype=np.float64),
-            "step": np.int64(self.step), "time": np.float64(self.time)})
+            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self._ids)
 
     def fields(self) -> dict[str, object]:
         """Every Taichi field of the engine, ``{"<part>.<name>": field}``: the whole state a
         run needs to continue (the error flags are not included: OK between calls)."""
         return registry.collect({"state": self.state, "props": self.props, "gear": self.gear,
                                  "table": self.table, "grid": self.grid, "walls": self.walls,
-                                 "team": self.team})
+                                 "team": self.team, "order": self.order})
 
     def load_fields(self, arrays: dict[str, np.ndarray], table_kind: str) -> None:
         """Overwrite every field from ``arrays`` (as :meth:`fields` names them), written by a
@@ -300,6 +361,7 @@ class Simulation:
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
         registry.load(self.fields(), arrays, optional="team.")
+        self._ids_from_fields()
         self.walls.refresh()
         self.flags.clear()
         if table_kind != self.table.kind:

@@ -92,6 +92,18 @@ class GearState:
 
 
 @ti.data_oriented
+class DiskOrder:
+    """The disks' ids in memory order (:mod:`taichi_dem.reorder` renumbers the slots by cell):
+    ``ids`` (n, i32), the id of the disk in each slot; ``sorted_at`` (0-d i32), the table's
+    build count at the last sort (checkpoints keep both, so a resumed run sorts when the
+    uninterrupted one would)."""
+
+    def __init__(self, n: int):
+        self.ids = ti.field(ti.i32, shape=n)
+        self.sorted_at = ti.field(ti.i32, shape=())
+
+
+@ti.data_oriented
 class NoGear:
     """The integrators' ``gear`` argument when gear5 does not run (it is never read)."""
 

@@ -9,7 +9,8 @@ these end states are compared with ``==``, not within a tolerance. They validate
 physics tests do); they only prove that a reorganisation reorganised and changed nothing.
 Each variant exercises another compiled path: the paper lattice for 20,000 steps (3,600
 disks, the first collisions and rebuilds), every integrator, mixed precision, the model
-switches off, and an open orifice (walls with a gap, disks parked as they leave).
+switches off, an open orifice (walls with a gap, disks parked as they leave), and a small
+lattice renumbered by cell as it falls (taichi_dem/reorder.py).
 """
 
 import sys
@@ -40,6 +41,9 @@ def variants() -> dict[str, tuple[str, dict, int, tuple | None]]:
         "no_friction": ("f64", {**small, "model": {"friction": False}}, 6_000, None),
         "orifice": ("f64", {"packing": {"n_columns": 10, "n_rows": 6}, "run": {"seed": 7}},
                     30_000, (0.07, 0.13)),
+        # the disks renumbered by cell every 2 table builds (the others never: they guard
+        # the step's arithmetic in the lattice's own order)
+        "sorted": ("f64", {**small, "numerics": {"sort_every": 2}}, 6_000, None),
     }
 
 
@@ -54,7 +58,9 @@ def run(name: str) -> dict:
     with production_compile():
         rt = runtime.init("cpu", precision, threads=2)
     try:
-        cfg = config.preset("paper").replace(**changes).replace(numerics={"mode": "serial"})
+        sort_every = changes.get("numerics", {}).get("sort_every", 0)
+        cfg = config.preset("paper").replace(**changes).replace(
+            numerics={"mode": "serial", "sort_every": sort_every})
         sim = Simulation(cfg, rt, orifice_edges=orifice is not None)
         if orifice is not None:
             sim.set_orifice(*orifice)

@@ -39,7 +39,11 @@ def _deposit(mode: str) -> dict:
     rt = runtime.init("cpu", "f64", threads=2)
     try:
         cfg = crosscheck.small_config(STEPS).replace(
-            run={"gravity": 98.1}, material={"gamma_t": 20.0}, numerics={"mode": mode})
+            run={"gravity": 98.1}, material={"gamma_t": 20.0},
+            # unsorted, as the runs the tolerances were measured on: sorting by cell changes
+            # a deposition as a nudge of round-off does (this parallel run, sorted every 100
+            # builds, ends with 600 contacts, three nudged ones with 643 - 655)
+            numerics={"mode": mode, "sort_every": 0})
         sim = Simulation(cfg, rt)
         assert sim.mode == mode
         sim.advance(STEPS)

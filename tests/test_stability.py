@@ -61,7 +61,8 @@ def test_friction_off_never_touches_the_tangential_history(rt):
     and the force loops never read them (the results stay finite) nor write them (no finite
     nonzero spring appears; the neighbour-table rebuild still carries the slots over and an
     opening wall contact still clears its slot, so a slot may be reset to 0)."""
-    cfg = tiny(friction=False, rotation=False)
+    # (never sorted by cell: the sort rewrites every slot, moving the NaN with its pair)
+    cfg = tiny(friction=False, rotation=False).replace(numerics={"sort_every": 0})
     sim = Simulation(cfg, rt)
     sim.table.xi.fill(math.nan)
     sim.table.wall_xi.fill(math.nan)

@@ -86,7 +86,7 @@ def test_discharge_table_is_monotone_and_counts_the_parked_disks(silo):
     assert rows["disks_out"][0] == 0 and np.all(np.diff(rows["disks_out"]) >= 0)
     assert np.all(np.diff(rows["mass_out_kg"]) >= 0)
     end = silo["end"]
-    active = end[io.FIELD_PREFIX + "state.active"]
+    active = io.field_by_id(end, "state.active")
     parked = np.flatnonzero(active == 0)
     out = int(rows["disks_out"][-1])
     assert out > 10 and out == len(parked) == silo["second"]["stages"][1]["disks_out"]
@@ -98,7 +98,7 @@ def test_discharge_table_is_monotone_and_counts_the_parked_disks(silo):
     x, y = end["pos"][parked].T
     assert np.all(y < 0) and np.all((x > lo) & (x < hi))
     assert np.count_nonzero(end["pos"][active == 1, 1] < 0) == 0
-    mass = end[io.FIELD_PREFIX + "props.mass"]
+    mass = io.field_by_id(end, "props.mass")
     assert rows["mass_out_kg"][-1] == pytest.approx(mass[parked].sum(), rel=1e-8)  # 9 digits
     final = io.load_state(silo["out"] / "final.npz")
     assert len(final["pos"]) == silo["n"] - out

@@ -72,6 +72,9 @@ class Numerics:
     mode: str = "auto"
     check_every: int = 1000  # run-time guards and progress every this many steps
     max_overlap_ratio: float = 0.1  # stop if any overlap exceeds this fraction of a radius
+    # renumber the disks by grid cell every this many table builds (0: never): disks that
+    # flow lose their memory order, and neighbour reads then miss the caches
+    sort_every: int = 100
 
     def __post_init__(self):
         _positive("numerics.contact_slots", self.contact_slots, integer=True, max_int=4096)
@@ -86,6 +89,10 @@ class Numerics:
         _choice("numerics.mode", self.mode, ("auto", "serial", "team", "parallel"))
         _positive("numerics.check_every", self.check_every, integer=True, max_int=I32_MAX)
         _in_range("numerics.max_overlap_ratio", self.max_overlap_ratio, 0.0, 1.0, lo_open=True)
+        _check_number("numerics.sort_every", self.sort_every, integer=True)
+        if not 0 <= self.sort_every <= I32_MAX:
+            _fail("numerics.sort_every", self.sort_every,
+                  "must be >= 0 table builds (0: never sort the disks by cell)")
 
 
 @dataclass(frozen=True)

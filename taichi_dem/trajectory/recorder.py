@@ -67,7 +67,7 @@ class Recorder:
             return
         snap = sim.snapshot()
         if dump:
-            ids = np.flatnonzero(sim.state.active.to_numpy()).astype(np.int64) + 1
+            ids = np.flatnonzero(sim.by_id(sim.state.active.to_numpy())).astype(np.int64) + 1
             self._dump(frame_of(snap, ids))
         if row:
             from ..scene import mass_and_inertia

@@ -1,0 +1,142 @@
+"""Cell-ordered memory (taichi_dem/reorder.py): renumbering the slots changes no physics.
+
+The reference is the run that was not renumbered: the pairs, their forces and springs must be
+the same pairs with the same values, the next step's forces must agree to round-off (another
+summation order), and every public view (snapshots, checkpoints, park/activate/hold) must
+speak of the same disks by the same ids.
+"""
+
+import numpy as np
+import pytest
+
+from taichi_dem import io, reorder
+from taichi_dem.simulation import Simulation
+
+from .test_resume_modes import _pile
+
+KEYS = ("contact_i", "contact_j", "contact_force", "wall_contact_i", "wall_id", "wall_force")
+
+
+def _pairs(partner, count, xi, perm=None):
+    """{(id a, id b): spring seen from a} for every listed pair, a < b."""
+    n, slots = partner.shape
+    ids = np.arange(n) if perm is None else perm  # slot -> id
+    out = {}
+    for i in range(n):
+        for k in range(count[i]):
+            a, b, v = ids[i], ids[partner[i, k]], xi[i, k]
+            out[(a, b) if a < b else (b, a)] = tuple(v if a < b else -v)
+    return out
+
+
+def _random_table(rng, n, slots, half):
+    partner = np.zeros((n, slots), np.int32)
+    count = np.zeros(n, np.int32)
+    xi = np.zeros((n, slots, 2))
+    for i in range(n):
+        pool = np.arange(i + 1, n) if half else np.delete(np.arange(n), i)
+        js = rng.choice(pool, size=min(len(pool), rng.integers(0, 4)), replace=False)
+        count[i] = len(js)
+        partner[i, :len(js)] = js
+        xi[i, :len(js)] = rng.normal(size=(len(js), 2))
+    if not half:  # both sides of a pair, exactly opposite
+        for i in range(n):
+            for k in range(count[i]):
+                j = partner[i, k]
+                if j not in partner[j, :count[j]]:
+                    partner[j, count[j]], xi[j, count[j]] = i, -xi[i, k]
+                    count[j] += 1
+    return partner, count, xi
+
+
+@pytest.mark.parametrize("half", [True, False])
+def test_renumbered_table_holds_the_same_pairs_and_springs(half):
+    rng = np.random.default_rng(4)
+    n, slots = 40, 12
+    partner, count, xi = _random_table(rng, n, slots, half)
+    perm = rng.permutation(n)
+    out = reorder.permute_table({"partner": partner, "count": count, "xi": xi,
+                                 "touching": np.ones((n, slots), np.int32)}, perm, half)
+    assert _pairs(out["partner"], out["count"], out["xi"], perm) == _pairs(partner, count, xi)
+    listed = np.arange(slots)[None, :] < out["count"][:, None]
+    if half:  # each pair once, on the row of its lower slot
+        assert np.all(out["partner"][listed] > np.nonzero(listed)[0])
+    assert int(out["count"].sum()) == int(count.sum())
+
+
+def test_cell_order_sorts_by_cell_keeps_ties_and_puts_parked_last():
+    pos = np.array([[0.9, 0.1], [0.1, 0.1], [0.5, 0.9], [0.15, 0.12], [0.2, 0.2]])
+    perm = reorder.cell_order(pos, np.array([1, 1, 1, 1, 0]), 2, 2, 0.5, 0.5)
+    assert perm.tolist() == [1, 3, 0, 2, 4]
+
+
+def test_a_per_disk_field_of_the_wrong_length_is_refused():
+    with pytest.raises(ValueError, match="state.odd"):
+        reorder.permute_fields({"table.partner": np.zeros((3, 2), np.int32),
+                                "table.count": np.zeros(3, np.int32),
+                                "state.odd": np.zeros(4)}, np.arange(3), "half")
+
+
+def _shuffled_pile():
+    """test_resume_modes' loaded triangle of 12 disks, numbered top row first (its own
+    numbering is already the cell order)."""
+    cfg, d = _pile()
+    p = np.argsort(-d.pos[:, 1], kind="stable")
+    return cfg, type(d)(d.pos[p], d.vel[p], d.omega[p], d.radius[p], d.box)
+
+
+def _run(rt, mode, renumber: bool):
+    cfg, d = _shuffled_pile()
+    sim = Simulation(cfg.replace(numerics={"mode": mode, "sort_every": 0}), rt, d)
+    sim.advance(3000)
+    before = sim.snapshot()
+    if renumber:
+        sim.reorder()
+        assert sim._ids is not None, "the pile's cell order is its own: the test is vacuous"
+    return sim, before
+
+
+@pytest.mark.parametrize("mode", ["serial", "team", "parallel"])
+def test_renumbered_run_continues_as_the_unrenumbered_one(rt, mode):
+    ref, springs = _run(rt, mode, False)
+    assert np.abs(ref.table.xi.to_numpy()).max() > 1e-9, "no loaded spring: vacuous"
+    sim, _ = _run(rt, mode, True)
+    now = sim.snapshot()  # the same contacts, by id, before any step
+    for key in KEYS:
+        if key == "contact_force" and mode == "parallel":  # a full table lists both sides,
+            # opposite up to the last bit of a fused multiply-add: the other side may be read
+            scale = np.abs(springs[key]).max()
+            assert np.abs(now[key] - springs[key]).max() < 1e-14 * scale
+        else:
+            assert np.array_equal(now[key], springs[key]), key
+    for s in (ref, sim):
+        s.advance(200)
+    a, b = ref.snapshot(), sim.snapshot()
+    scale = np.abs(a["contact_force"]).max()
+    assert np.array_equal(a["contact_i"], b["contact_i"])
+    assert np.abs(a["contact_force"] - b["contact_force"]).max() < 1e-9 * scale
+    assert np.abs(a["pos"] - b["pos"]).max() < 1e-12
+    assert np.abs(a["omega"] - b["omega"]).max() < 1e-9 * max(1.0, np.abs(a["omega"]).max())
+
+
+def test_ids_survive_renumbering_in_checkpoints_and_controls(rt, tmp_path):
+    sim, _ = _run(rt, "serial", True)
+    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    assert np.array_equal(ck["pos"], sim.snapshot()["pos"])  # readers see ids in order
+    cfg, _ = _pile()
+    again = Simulation(cfg.replace(numerics={"mode": "serial", "sort_every": 0}), rt,
+                       io.disks_of_checkpoint(ck))
+    io.restore(again, ck)
+    for s in (sim, again):
+        s.advance(50)
+    for key in ("pos", "vel", "omega", "contact_force"):
+        assert np.array_equal(sim.snapshot()[key], again.snapshot()[key]), key
+    # the controls name disks by id: disk 3 and disk 7, wherever their slots now are
+    sim.hold([3])
+    assert sim.by_id(sim.props.inv_mass.to_numpy())[3] == 0.0
+    assert np.count_nonzero(sim.props.inv_mass.to_numpy() == 0.0) == 1
+    sim.park([7])
+    assert sim.free_slots().tolist() == [7]
+    assert len(sim.snapshot()["pos"]) == 11
+    sim.activate([7], [[0.25, 0.2]], radius=0.008)
+    assert np.allclose(sim.snapshot()["pos"][7], [0.25, 0.2])
