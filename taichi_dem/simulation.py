@@ -152,6 +152,8 @@ class Simulation:
             state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
         self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
         self._ids = None  # the slots' ids on the host; None while every slot holds its own id
+        if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
+            self.reorder()
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
