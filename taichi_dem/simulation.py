@@ -247,10 +247,12 @@ class Simulation:
         active = self.state.active.to_numpy()
         perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
                                   self.grid.cell_h)
+        self.order.sorted_at[None] = self.table.n_builds[None]
+        if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
+            return
         arrays = {k: f.to_numpy() for k, f in fields.items()}
         for key, a in reorder.permute_fields(arrays, perm, self.table.kind).items():
             fields[key].from_numpy(np.ascontiguousarray(a))
-        self.order.sorted_at[None] = self.table.n_builds[None]
         self._ids_from_fields()
         self.request_rebuild()
 
