@@ -14,6 +14,8 @@ def raise_flags(sim) -> None:
     code, who = sim.flags.read()
     if code == OK:
         return
+    if 0 <= who < sim.n:  # the kernels name a slot; the message, the disk's id
+        who = int(sim.ids_of([who])[0])
     what = MESSAGES[code].format(who=who)
     slots = sim.cfg.numerics.contact_slots
     if code == CONTACT_SLOTS:

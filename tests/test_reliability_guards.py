@@ -56,7 +56,7 @@ def test_nan_escape_and_overlap_guards_name_the_cause(rt, tmp_path):
     def fault(field, index, value):
         io.restore(sim, ck)
         a = getattr(sim.state, field).to_numpy()
-        a[index] = value
+        a[sim.slots_of([index])[0]] = value  # the fields are in memory order (sorted by cell)
         getattr(sim.state, field).from_numpy(a)
         with pytest.raises(SimulationError) as err:
             sim.run(3000)
