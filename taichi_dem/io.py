@@ -19,6 +19,7 @@ import numpy as np
 from . import __version__
 from .config import SceneConfig, loads_toml, to_toml
 from .errors import ConfigError
+from .reorder import inverse
 
 STATE_FORMAT = "taichi_dem.state"
 CHECKPOINT_FORMAT = "taichi_dem.checkpoint"
@@ -288,11 +289,7 @@ def field_by_id(ck: dict[str, np.ndarray], key: str) -> np.ndarray:
     in the order of the disks' ids, as ``pos`` beside it (the fields are in memory order)."""
     rows = ck[FIELD_PREFIX + key]
     ids = ck.get(FIELD_PREFIX + "order.ids")
-    if ids is None:
-        return rows
-    out = np.empty_like(rows)
-    out[ids] = rows
-    return out
+    return rows if ids is None else rows[inverse(ids)]
 
 
 def parked_of_checkpoint(ck: dict[str, np.ndarray]) -> np.ndarray:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
+from .reorder import inverse
 from .state import to_numpy
 
 
@@ -103,8 +104,7 @@ def by_id(snap: dict[str, np.ndarray], active: np.ndarray, ids: np.ndarray):
     """(snapshot, active) of slot-ordered ones put in the order of the disks' ids: rows moved,
     contacts renamed, each pair listed as (smaller id, larger id) with the force on the first,
     in the order of (i, j)."""
-    slot_of = np.empty_like(ids)
-    slot_of[ids] = np.arange(len(ids), dtype=ids.dtype)
+    slot_of = inverse(ids)
     out = {k: (v[slot_of] if k in ("pos", "vel", "omega", "radius", "mass") else v)
            for k, v in snap.items()}
     i, j = ids[snap["contact_i"]].astype(np.int64), ids[snap["contact_j"]].astype(np.int64)

@@ -151,7 +151,7 @@ class Simulation:
         if parked is not None and len(parked):
             state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
         self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
-        self._ids = None  # the slots' ids on the host; None while every slot holds its own id
+        self._ids_from_fields()  # host copies: every slot holds its own id
         if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
             self.reorder()
         self.flags.clear()
@@ -224,9 +224,7 @@ class Simulation:
     def slots_of(self, ids) -> np.ndarray:
         """The slots (memory rows) of the disks of ``ids``."""
         ids = np.asarray(ids, dtype=np.int64)
-        if self._ids is None:
-            return ids
-        return reorder.inverse(self._ids.astype(np.int64))[ids]
+        return ids if self._ids is None else self._slot_of[ids].astype(np.int64)
 
     def ids_of(self, slots) -> np.ndarray:
         """The ids of the disks in ``slots``."""
@@ -235,7 +233,7 @@ class Simulation:
 
     def by_id(self, rows: np.ndarray) -> np.ndarray:
         """A per-slot NumPy array (a field's ``to_numpy()``) put in the order of the ids."""
-        return rows if self._ids is None else rows[reorder.inverse(self._ids)]
+        return rows if self._ids is None else rows[self._slot_of]
 
     def reorder(self) -> None:
         """Renumber the slots by grid cell (:mod:`taichi_dem.reorder`), every field and the
@@ -247,7 +245,8 @@ class Simulation:
         active = self.state.active.to_numpy()
         perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
                                   self.grid.cell_h)
-        self.order.sorted_at[None] = self.table.n_builds[None]
+        self._sorted_at = int(self.table.n_builds[None])
+        self.order.sorted_at[None] = self._sorted_at
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
             return
         arrays = {k: f.to_numpy() for k, f in fields.items()}
@@ -257,12 +256,16 @@ class Simulation:
         self.request_rebuild()
 
     def _ids_from_fields(self) -> None:
+        """Host copies of the order's fields: ``_ids`` (None while every slot holds its own
+        id), its inverse ``_slot_of``, and ``_sorted_at``."""
         ids = self.order.ids.to_numpy()
         self._ids = None if np.array_equal(ids, np.arange(self.n)) else ids
+        self._slot_of = None if self._ids is None else reorder.inverse(ids)
+        self._sorted_at = int(self.order.sorted_at[None])
 
     def _sort_due(self) -> bool:
         every = self.cfg.numerics.sort_every
-        return bool(every) and self.table.n_builds[None] - self.order.sorted_at[None] >= every
+        return bool(every) and self.table.n_builds[None] - self._sorted_at >= every
 
     def request_rebuild(self) -> None:
         """Rebuild the neighbour table at the next step (after disks were added or removed)."""

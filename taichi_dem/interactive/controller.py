@@ -113,10 +113,9 @@ class Controller:
         if spare < 0:
             raise ConfigError(f"spare = {spare}: must be >= 0 (parked slots to pour into)")
         self.spare = spare
-        self.cfg, self.rt = cfg, rt
         # The window picks, pours and drains by memory slot: no sorting by cell under it.
         cfg = cfg.replace(numerics={"sort_every": 0})
-        self.cfg = cfg
+        self.cfg, self.rt = cfg, rt
         self.sim = Simulation(cfg, rt, disks, spare=spare, orifice_edges=True)
         self.box = tuple(float(b) for b in self.sim.disks.box)
         radii = self.sim.disks.radius[: self.n_scene]
