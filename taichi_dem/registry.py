@@ -10,10 +10,13 @@ from .errors import ConfigError
 
 
 def taichi_fields(obj) -> dict[str, object]:
-    """``{name: field}`` of the Taichi fields that are attributes of ``obj``."""
+    """``{name: field}`` of the Taichi fields that are attributes of ``obj``, but for scratch
+    fields (a name with a leading underscore: found again from the state at every launch,
+    so neither saved nor loaded)."""
     from taichi.lang.field import Field
 
-    return {k: v for k, v in vars(obj).items() if isinstance(v, Field)}
+    return {k: v for k, v in vars(obj).items()
+            if isinstance(v, Field) and not k.startswith("_")}
 
 
 def collect(parts: dict[str, object]) -> dict[str, object]:

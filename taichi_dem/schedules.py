@@ -132,17 +132,19 @@ def team_schedule(ph, P, team) -> Schedule:
         for _ in range(1):
             team.reset()
             team.done[None] = 0
+            team.find_windows(table)
         for u in range(n_team * TEAM_STRIDE):
             if u % TEAM_STRIDE == 0:
                 t = u // TEAM_STRIDE
-                lo, hi = team.lo[t], team.lo[t + 1]
+                lo, hi, recv = team.lo[t], team.lo[t + 1], team.recv_end(t)
                 passed = 0
                 s = 0
                 go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
                 while go and s < n_steps:
                     for i in range(lo, hi):
                         if s > 0:
-                            team.fold(i, ph.state)
+                            if i < recv:
+                                team.fold(i, ph.state)
                             ph.kick(i, p)
                         ph.drift(i, p)
                         ph.body_forces(i, p)
@@ -160,8 +162,9 @@ def team_schedule(ph, P, team) -> Schedule:
                         if t == 0:
                             table.finish_build()
                             team.rebalance(table)
+                            team.find_windows(table)
                     passed = team.barrier(passed)
-                    lo, hi = team.lo[t], team.lo[t + 1]
+                    lo, hi, recv = team.lo[t], team.lo[t + 1], team.recv_end(t)
                     go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
                     for i in range(lo, hi):
                         ph.pair_forces(i, p, team, t, hi)
@@ -171,7 +174,8 @@ def team_schedule(ph, P, team) -> Schedule:
                     s += 1
                 if s > 0:
                     for i in range(lo, hi):
-                        team.fold(i, ph.state)
+                        if i < recv:
+                            team.fold(i, ph.state)
                         ph.kick(i, p)
                 if t == 0:
                     team.done[None] = s

@@ -18,7 +18,11 @@ spins rather than hang.
 Work split: thread t owns the disks [lo[t], lo[t+1]) (balanced by neighbour count at every
 table build). In the half loop a pair's force goes to j directly when t owns j, else into
 ``cross_force[t, j]``, which j's owner folds into j's total after the next barrier: no atomics,
-and the sums are in a fixed order, so a run is reproducible for a given thread count.
+and the sums are in a fixed order, so a run is reproducible for a given thread count. A half
+table lists only j > i, so only a lower thread's disks send shares, and only to their
+partners: thread t folds just the disks [lo[t], recv_end[t]) up to the highest partner of a
+lower thread's disk (in cell order a thin layer at the boundary, not its whole range). The
+others' buffers hold zeros: skipping them changes no sum.
 """
 
 import time
@@ -48,6 +52,8 @@ class Team:
         self.done = ti.field(ti.i32, shape=())  # steps done by the last launch
         self.sync[SPINS] = SPIN_LIMIT
         self.lo = ti.field(ti.i32, shape=self.threads + 1)
+        # scratch, not state (registry: a leading underscore): found again at every launch
+        self._recv_end = ti.field(ti.i32, shape=self.threads)
         self.cross_force = ti.Vector.field(2, real, shape=(self.threads, n))
         self.cross_torque = ti.field(real, shape=(self.threads, n))
         # each disk's touching slots before the last build overwrote its row (the split)
@@ -99,6 +105,23 @@ class Team:
             self.cross_torque[t, i] = 0.0
         state.force[i] = f
         state.torque[i] = tau
+
+    @ti.func
+    def find_windows(self, table):
+        """Each thread's fold window [lo[t], recv_end[t]): the disks of t listed by a lower
+        thread's disk (half table: j > i). Serial; after every build and rebalance, and at
+        every launch (a build by another kernel, a restored checkpoint, a renumbering)."""
+        top = -1
+        self._recv_end[0] = self.lo[0]
+        for t in range(1, self.threads):
+            for i in range(self.lo[t - 1], self.lo[t]):
+                for k in range(table.count[i]):
+                    top = ti.max(top, table.partner[i, k])
+            self._recv_end[t] = ti.min(ti.max(top + 1, self.lo[t]), self.lo[t + 1])
+
+    @ti.func
+    def recv_end(self, t):
+        return self._recv_end[t]
 
     @ti.func
     def note_touching(self, table, i):

@@ -140,3 +140,26 @@ def test_ids_survive_renumbering_in_checkpoints_and_controls(rt, tmp_path):
     assert len(sim.snapshot()["pos"]) == 11
     sim.activate([7], [[0.25, 0.2]], radius=0.008)
     assert np.allclose(sim.snapshot()["pos"][7], [0.25, 0.2])
+
+
+@pytest.mark.parametrize("renumber", [False, True])
+def test_the_team_folds_every_disk_a_lower_thread_lists(rt, renumber):
+    """Each thread folds the cross buffers of its disks up to the highest partner of a lower
+    thread's disks (team.find_windows), recomputed at every build and launch: here against
+    the table read back, in the pile's scrambled order and after renumbering it."""
+    cfg, d = _shuffled_pile()
+    sim = Simulation(cfg.replace(numerics={"mode": "team", "sort_every": 0}), rt, d)
+    sim.advance(200)
+    if renumber:
+        sim.reorder()
+    sim.advance(200)
+    lo = sim.team.lo.to_numpy()
+    partner, count = sim.table.partner.to_numpy(), sim.table.count.to_numpy()
+    recv = sim.team._recv_end.to_numpy()
+    T = sim.team.threads
+    assert recv[0] == lo[0]
+    for t in range(1, T):
+        listed = [partner[i, k] for i in range(lo[t]) for k in range(count[i])]
+        ours = [j for j in listed if lo[t] <= j < lo[t + 1]]
+        assert ours, "no pair across the threads' boundary: the test would be vacuous"
+        assert recv[t] == max(ours) + 1
