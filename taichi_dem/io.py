@@ -202,13 +202,14 @@ def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
     initial lattice (``run.seed``, stored as ``seed``), which a resume does not rebuild. So the
     seed is the whole RNG state.
     """
-    s, rs = sim.state, sim.run_state()
+    rs = sim.run_state()
+    fields = sim.field_arrays()
     by_id = sim.by_id
     arrays = {
-        "pos": by_id(s.pos.to_numpy().astype(np.float64)),
-        "vel": by_id(s.vel.to_numpy().astype(np.float64)),
-        "omega": by_id(s.omega.to_numpy().astype(np.float64)),
-        "radius": by_id(sim.props.radius.to_numpy().astype(np.float64)),
+        "pos": by_id(fields["state.pos"].astype(np.float64)),
+        "vel": by_id(fields["state.vel"].astype(np.float64)),
+        "omega": by_id(fields["state.omega"].astype(np.float64)),
+        "radius": by_id(fields["props.radius"].astype(np.float64)),
         "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(rs.step),
         "time": np.float64(rs.time), "gravity": np.asarray(rs.gravity, dtype=np.float64),
         "material_toml": np.asarray(to_toml(sim.cfg.replace(
@@ -217,8 +218,8 @@ def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
         "table_kind": np.asarray(sim.table.kind), "seed": np.int64(sim.cfg.run.seed),
         "periodic_x": np.bool_(sim.cfg.packing.periodic_x),
     }
-    for key, f in sim.fields().items():
-        arrays[FIELD_PREFIX + key] = f.to_numpy()
+    for key, a in fields.items():
+        arrays[FIELD_PREFIX + key] = a
     for key, value in (extra or {}).items():
         arrays["extra." + key] = np.asarray(value)
     return atomic_savez(path, {**arrays, **_meta(CHECKPOINT_FORMAT, sim.cfg, CHECKPOINT_VERSION)})

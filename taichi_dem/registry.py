@@ -25,12 +25,23 @@ def collect(parts: dict[str, object]) -> dict[str, object]:
             for name, f in taichi_fields(obj).items()}
 
 
-def load(fields: dict[str, object], arrays: dict[str, np.ndarray], optional: str) -> None:
+def array_spec(field) -> tuple[tuple[int, ...], np.dtype]:
+    """The shape and dtype of ``field.to_numpy()``, without the copy (or its kernel)."""
+    from taichi.lang.util import to_numpy_type
+
+    width = getattr(field, "n", None)
+    shape = tuple(int(d) for d in field.shape) + ((int(width),) if width is not None else ())
+    return shape, np.dtype(to_numpy_type(field.dtype))
+
+
+def load(fields: dict[str, object], arrays: dict[str, np.ndarray], optional: str,
+         write=None) -> None:
     """Copy ``arrays`` into ``fields`` by name. The fields named ``optional``... (the team's
     work split) are loaded only if ``arrays`` holds all of them in the same shapes (a run of
-    the same team); every other field must be there, of the same shape and dtype."""
+    the same team); every other field must be there, of the same shape and dtype.
+    ``write(selected)``: how the checked arrays are copied in (default: field by field)."""
     group = {k for k in fields if k.startswith(optional)}
-    same = bool(group) and all(k in arrays and arrays[k].shape == fields[k].shape
+    same = bool(group) and all(k in arrays and arrays[k].shape == array_spec(fields[k])[0]
                                for k in group)
     fields = {k: f for k, f in fields.items() if same or k not in group}
     saved = {k for k in arrays if not k.startswith(optional) or (same and k in group)}
@@ -40,10 +51,13 @@ def load(fields: dict[str, object], arrays: dict[str, np.ndarray], optional: str
             f", unknown {sorted(saved - set(fields))}): it was written by another taichi_dem "
             "or with another integrator")
     for key, f in fields.items():
-        want = f.to_numpy()
-        if arrays[key].shape != want.shape or arrays[key].dtype != want.dtype:
+        shape, dtype = array_spec(f)
+        if arrays[key].shape != shape or arrays[key].dtype != dtype:
             raise ConfigError(f"checkpoint field {key} is {arrays[key].dtype} "
-                              f"{arrays[key].shape}, this scene needs {want.dtype} {want.shape} "
+                              f"{arrays[key].shape}, this scene needs {dtype} {shape} "
                               "(another configuration or precision)")
+    if write is not None:
+        write({key: arrays[key] for key in fields})
+        return
     for key, f in fields.items():
         f.from_numpy(arrays[key])

@@ -23,6 +23,7 @@ from . import (
     reorder,
     schedules,
     state,
+    transfer,
 )
 from .config import Material, SceneConfig, lid_height
 from .contacts import ContactTable, slots_needed
@@ -92,6 +93,7 @@ class Simulation:
         self.state, self.props, self.gear = state.allocate(
             n, rt, cfg.run.integrator == "gear5", layout=layout.disk_layout(rt))
         self.order = state.DiskOrder(n)
+        self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         in_play = np.ones(self.n_scene, dtype=bool)
@@ -240,7 +242,6 @@ class Simulation:
         contact history with them, and rebuild the table at the next step. The disks keep
         their ids; the physics is unchanged (the next steps differ by round-off only: another
         summation order)."""
-        fields = self.fields()
         pos = self.state.pos.to_numpy()
         active = self.state.active.to_numpy()
         perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
@@ -249,9 +250,9 @@ class Simulation:
         self.order.sorted_at[None] = self._sorted_at
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
             return
-        arrays = {k: f.to_numpy() for k, f in fields.items()}
-        for key, a in reorder.permute_fields(arrays, perm, self.table.kind).items():
-            fields[key].from_numpy(np.ascontiguousarray(a))
+        arrays = self.field_arrays()
+        arrays.update(reorder.permute_fields(arrays, perm, self.table.kind))
+        self._bulk().from_numpy(arrays)
         self._ids_from_fields()
         self.request_rebuild()
 
@@ -360,6 +361,22 @@ class Simulation:
                                  "table": self.table, "grid": self.grid, "walls": self.walls,
                                  "team": self.team, "order": self.order})
 
+    def field_arrays(self) -> dict[str, np.ndarray]:
+        """Every field of :meth:`fields` as its ``to_numpy()`` array, copied in bulk (a few
+        kernels for all of them: :mod:`taichi_dem.transfer`)."""
+        return self._bulk().to_numpy()
+
+    def _bulk(self) -> transfer.Transfer:
+        if self._transfer is None:
+            self._transfer = transfer.Transfer(self.fields())
+        return self._transfer
+
+    def _write_fields(self, arrays: dict[str, np.ndarray]) -> None:
+        """Overwrite the fields named in ``arrays`` (the others keep their values)."""
+        full = arrays if len(arrays) == len(self._bulk().keys) else {**self.field_arrays(),
+                                                                      **arrays}
+        self._bulk().from_numpy(full)
+
     def load_fields(self, arrays: dict[str, np.ndarray], table_kind: str) -> None:
         """Overwrite every field from ``arrays`` (as :meth:`fields` names them), written by a
         run whose contact table was of ``table_kind``. The team's fields (its work split) are
@@ -367,7 +384,7 @@ class Simulation:
         other kind (a half table of the serial or team mode, a full one of the parallel mode)
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
-        registry.load(self.fields(), arrays, optional="team.")
+        registry.load(self.fields(), arrays, optional="team.", write=self._write_fields)
         self._ids_from_fields()
         self.walls.refresh()
         self.flags.clear()

@@ -142,6 +142,31 @@ def test_ids_survive_renumbering_in_checkpoints_and_controls(rt, tmp_path):
     assert np.allclose(sim.snapshot()["pos"][7], [0.25, 0.2])
 
 
+def test_bulk_copies_are_each_fields_own_to_numpy_and_back(rt):
+    """Simulation.field_arrays() and its write-back (taichi_dem/transfer.py: one kernel per
+    dtype) against each field's own to_numpy() / from_numpy(): 0-d, scalar, vector, 2-D and
+    the team's (threads, N) fields, bit for bit."""
+    cfg, d = _shuffled_pile()
+    sim = Simulation(cfg.replace(numerics={"mode": "team", "sort_every": 0}), rt, d)
+    assert sim.team is not None
+    sim.advance(300)
+    fields = sim.fields()
+    bulk = sim.field_arrays()
+    assert set(bulk) == set(fields)
+    for key, f in fields.items():
+        own = f.to_numpy()
+        assert bulk[key].dtype == own.dtype and np.array_equal(bulk[key], own), key
+    rng = np.random.default_rng(1)
+    changed = {k: (rng.random(a.shape) * 50).astype(a.dtype) for k, a in bulk.items()}
+    sim._bulk().from_numpy(changed)
+    for key, f in fields.items():
+        assert np.array_equal(f.to_numpy(), changed[key]), key
+    with pytest.raises(ValueError, match="state.pos"):
+        sim._bulk().from_numpy({**changed, "state.pos": changed["state.pos"][:-1]})
+    with pytest.raises(KeyError, match="state.vel"):
+        sim._bulk().from_numpy({k: v for k, v in changed.items() if k != "state.vel"})
+
+
 @pytest.mark.parametrize("renumber", [False, True])
 def test_the_team_folds_every_disk_a_lower_thread_lists(rt, renumber):
     """Each thread folds the cross buffers of its disks up to the highest partner of a lower
