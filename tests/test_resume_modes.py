@@ -70,3 +70,27 @@ def test_a_checkpoint_resumes_in_the_other_mode(rt, tmp_path, first, second):
     raw.advance(1)
     bad_f, _ = _forces(raw)
     assert np.abs(bad_f - want_f).max() > 0.1 * scale
+
+
+def test_a_team_checkpoint_resumes_bit_for_bit_with_its_work_split(rt, tmp_path):
+    """The team's split (team.lo, rebalanced at every build) travels in the checkpoint and is
+    loaded back by a team of the same threads: the continuation is the uninterrupted run's,
+    to the last bit (another split would sum the cross shares in another order)."""
+    cfg, d = _pile()
+    # the pile, then 8 lone disks high above it: by cost the split is uneven
+    lone = [[0.03 + 0.03 * k, 0.25] for k in range(8)]
+    d = disks(np.vstack([d.pos, lone]), radius=R, box=(0.3, 0.3))
+    cfg = cfg.replace(numerics={"mode": "team", "sort_every": 0})
+    sim = Simulation(cfg, rt, d)
+    assert sim.team is not None
+    sim.advance(3000)
+    lo = sim.team.lo.to_numpy()
+    assert lo.tolist() != [0, 10, 20], "the split is the even one: the test would be vacuous"
+    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    again = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
+    io.restore(again, ck)
+    assert again.team.lo.to_numpy().tolist() == lo.tolist()
+    for s in (sim, again):
+        s.advance(500)
+    for key in ("pos", "vel", "omega", "contact_force"):
+        assert np.array_equal(sim.snapshot()[key], again.snapshot()[key]), key
