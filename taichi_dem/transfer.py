@@ -61,7 +61,7 @@ def _kernels(slots: list[_Slot]):
     loops = [(shape, _strides(shape), tuple(members)) for shape, members in by_shape.items()]
 
     @ti.kernel
-    def pack(buf: ti.types.ndarray(ndim=1)):
+    def copy(buf: ti.types.ndarray(ndim=1), to_buffer: ti.template()):
         for q in ti.static(range(len(loops))):
             shape, strides, members = ti.static(loops[q])
             for I in ti.grouped(ti.ndrange(*shape)):
@@ -69,26 +69,22 @@ def _kernels(slots: list[_Slot]):
                 for d in ti.static(range(len(shape))):
                     lin += I[d] * strides[d]
                 for f, width, offset in ti.static(members):
-                    if ti.static(width == 1):
-                        buf[offset + lin] = f[I]
-                    else:
-                        for c in ti.static(range(width)):
-                            buf[offset + lin * width + c] = f[I][c]
+                    for c in ti.static(range(width)):
+                        at = offset + lin * width + c
+                        if ti.static(width == 1 and to_buffer):
+                            buf[at] = f[I]
+                        elif ti.static(width == 1):
+                            f[I] = buf[at]
+                        elif ti.static(to_buffer):
+                            buf[at] = f[I][c]
+                        else:
+                            f[I][c] = buf[at]
 
-    @ti.kernel
-    def unpack(buf: ti.types.ndarray(ndim=1)):
-        for q in ti.static(range(len(loops))):
-            shape, strides, members = ti.static(loops[q])
-            for I in ti.grouped(ti.ndrange(*shape)):
-                lin = 0
-                for d in ti.static(range(len(shape))):
-                    lin += I[d] * strides[d]
-                for f, width, offset in ti.static(members):
-                    if ti.static(width == 1):
-                        f[I] = buf[offset + lin]
-                    else:
-                        for c in ti.static(range(width)):
-                            f[I][c] = buf[offset + lin * width + c]
+    def pack(buf):
+        copy(buf, True)
+
+    def unpack(buf):
+        copy(buf, False)
 
     return pack, unpack
 
