@@ -29,9 +29,9 @@ def array_spec(field) -> tuple[tuple[int, ...], np.dtype]:
     """The shape and dtype of ``field.to_numpy()``, without the copy (or its kernel)."""
     from taichi.lang.util import to_numpy_type
 
-    width = getattr(field, "n", None)
-    shape = tuple(int(d) for d in field.shape) + ((int(width),) if width is not None else ())
-    return shape, np.dtype(to_numpy_type(field.dtype))
+    n, m = getattr(field, "n", None), getattr(field, "m", None)
+    entry = () if n is None else (int(n),) if m in (None, 1) else (int(n), int(m))
+    return tuple(int(d) for d in field.shape) + entry, np.dtype(to_numpy_type(field.dtype))
 
 
 def load(fields: dict[str, object], arrays: dict[str, np.ndarray], optional: str,

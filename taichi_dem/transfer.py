@@ -5,9 +5,11 @@ about 16 ms to load from Taichi's offline cache (more to compile) the first time
 A round trip of the engine's 43 fields cost 1.4 s on the paper scene (measured: 0.67 s out,
 0.70 s back; 8 ms the second time), paid by the first cell sort or checkpoint of every run.
 Here the fields of one dtype travel through one flat NumPy buffer, filled or emptied by one
-kernel: 2 - 3 kernels a direction whatever the number of fields.
+kernel: one kernel per dtype (the engine has 2 or 3: f64, f32 in mixed precision, i32) and
+direction, whatever the number of fields.
 
-The arrays are those ``to_numpy()`` gives (a vector field of shape S: S + (m,)).
+The arrays are those ``to_numpy()`` gives (a vector field of n components and shape S:
+S + (n,)).
 """
 
 from dataclasses import dataclass
