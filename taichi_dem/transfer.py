@@ -18,6 +18,8 @@ import numpy as np
 import taichi as ti
 from taichi.lang.util import to_numpy_type
 
+from .registry import array_spec
+
 
 @dataclass(frozen=True)
 class _Slot:
@@ -37,12 +39,11 @@ class _Slot:
 
 
 def _width(field) -> int:
-    n, m = getattr(field, "n", None), getattr(field, "m", None)
-    if n is None:
-        return 1
-    if m not in (None, 1):
-        raise ValueError(f"bulk transfer: matrix fields ({n} x {m}) are not supported")
-    return int(n)
+    """Components per entry, from the shape to_numpy gives (registry.array_spec)."""
+    entry = array_spec(field)[0][len(field.shape):]
+    if len(entry) > 1:
+        raise ValueError(f"bulk transfer: matrix fields {entry} are not supported")
+    return int(entry[0]) if entry else 1
 
 
 def _strides(shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -130,12 +131,13 @@ class Transfer:
         missing = [k for k in self.keys if k not in arrays]
         if missing:
             raise KeyError(f"bulk transfer: no array for {missing}")
-        for np_dtype, slots, total, _pack, unpack in self._groups:
+        for _dtype, slots, _total, _pack, _unpack in self._groups:  # all before any write
             for s in slots:
                 shape = np.shape(arrays[s.key])
                 if shape != s.array_shape:
                     raise ValueError(f"bulk transfer: {s.key} is {shape}, the field "
                                      f"{s.array_shape}")
+        for np_dtype, slots, total, _pack, unpack in self._groups:
             if unpack is None:
                 for s in slots:
                     s.field.from_numpy(np.ascontiguousarray(arrays[s.key]))

@@ -161,8 +161,10 @@ def test_bulk_copies_are_each_fields_own_to_numpy_and_back(rt):
     sim._bulk().from_numpy(changed)
     for key, f in fields.items():
         assert np.array_equal(f.to_numpy(), changed[key]), key
-    with pytest.raises(ValueError, match="state.pos"):
-        sim._bulk().from_numpy({**changed, "state.pos": changed["state.pos"][:-1]})
+    with pytest.raises(ValueError, match="order.ids"):  # the last dtype group's field
+        sim._bulk().from_numpy({**bulk, "order.ids": changed["order.ids"][:-1]})
+    for key, f in fields.items():  # refused before any field was written
+        assert np.array_equal(f.to_numpy(), changed[key]), key
     with pytest.raises(KeyError, match="state.vel"):
         sim._bulk().from_numpy({k: v for k, v in changed.items() if k != "state.vel"})
 
