@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
+from . import frontend_cache
 from .config import PRECISIONS
 from .errors import ConfigError
 
@@ -69,6 +70,7 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)
+    frontend_cache.install()  # the kernels' source excerpts formatted once, not per kernel
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
     if arch not in ("cpu", "x64", "arm64") and actual in _CPU_ARCHS:
         ti.reset()

@@ -1,0 +1,48 @@
+"""The cache of Taichi's source excerpts (taichi_dem/frontend_cache.py) gives the strings
+Taichi's own method gives, for every node of the engine's kernels, and leaves compile errors
+as they were."""
+
+import pytest
+import taichi as ti
+from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+
+from taichi_dem import config, frontend_cache
+from taichi_dem.simulation import Simulation
+
+
+def test_every_excerpt_is_the_one_taichi_formats(rt, monkeypatch):
+    assert frontend_cache.install()
+    cached = ASTTransformerContext.get_pos_info
+    original = cached.__wrapped__
+    calls = []
+
+    def both(self, node):
+        text = cached(self, node)
+        assert text == original(self, node)
+        calls.append(text)
+        return text
+
+    monkeypatch.setattr(ASTTransformerContext, "get_pos_info", both)
+    cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 5},
+                                         numerics={"mode": "serial"})
+    sim = Simulation(cfg, rt)
+    sim.advance(10)
+    # the same functions again, in the kernels of a second engine: now from the cache
+    Simulation(cfg, rt).advance(10)
+    assert len(calls) > 1000 and len(set(calls)) < len(calls) / 2
+
+
+def test_a_compile_error_still_points_at_its_line(rt):
+    frontend_cache.install()
+    x = ti.field(ti.f64, shape=4)
+
+    @ti.kernel
+    def broken():
+        for i in x:
+            x[i] = undefined_name * 2.0  # noqa: F821
+
+    for _ in range(2):  # formatted, then from the cache: the same message
+        with pytest.raises(ti.TaichiNameError) as err:
+            broken()
+        assert "undefined_name" in str(err.value)
+        assert "x[i] = undefined_name * 2.0" in str(err.value)
