@@ -1,20 +1,22 @@
-"""The cache of Taichi's source excerpts (taichi_dem/frontend_cache.py) gives the strings
-Taichi's own method gives, for every node of the engine's kernels, and leaves compile errors
-as they were."""
+"""The caches of Taichi's frontend (taichi_dem/frontend_cache.py) give the source lines and
+excerpts that Taichi's own functions give, for every function and node of the engine's
+kernels, and leave compile errors as they were."""
 
 import pytest
 import taichi as ti
+from taichi.lang import kernel_impl
 from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
 
 from taichi_dem import config, frontend_cache
 from taichi_dem.simulation import Simulation
 
 
-def test_every_excerpt_is_the_one_taichi_formats(rt, monkeypatch):
+def test_every_source_and_excerpt_is_the_one_taichi_reads_and_formats(rt, monkeypatch):
     assert frontend_cache.install()
     cached = ASTTransformerContext.get_pos_info
     original = cached.__wrapped__
-    calls = []
+    cached_lines = kernel_impl.getsourcelines
+    calls, reads = [], []
 
     def both(self, node):
         text = cached(self, node)
@@ -22,7 +24,14 @@ def test_every_excerpt_is_the_one_taichi_formats(rt, monkeypatch):
         calls.append(text)
         return text
 
+    def both_lines(func):
+        got = cached_lines(func)
+        assert got == cached_lines.__wrapped__(func)
+        reads.append(func.__code__)
+        return got
+
     monkeypatch.setattr(ASTTransformerContext, "get_pos_info", both)
+    monkeypatch.setattr(kernel_impl, "getsourcelines", both_lines)
     cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 5},
                                          numerics={"mode": "serial"})
     sim = Simulation(cfg, rt)
@@ -30,6 +39,7 @@ def test_every_excerpt_is_the_one_taichi_formats(rt, monkeypatch):
     # the same functions again, in the kernels of a second engine: now from the cache
     Simulation(cfg, rt).advance(10)
     assert len(calls) > 1000 and len(set(calls)) < len(calls) / 2
+    assert len(reads) > 100 and len(set(reads)) < len(reads) / 2
 
 
 def test_a_compile_error_still_points_at_its_line(rt):
