@@ -90,31 +90,47 @@ def serial(ph, P) -> Schedule:
     flags, n = ph.flags, ph.n
 
     @ti.kernel
-    def advance(n_steps: ti.i32, p: P) -> ti.i32:
+    def advance(n_steps: ti.i32, p: P, moving: ti.i32) -> ti.i32:
         # One pass per disk does the previous step's kick, this step's drift, the rebuild
         # test and the body and wall forces (they need only the disk itself): the same
-        # arithmetic as separate loops, one trip through memory.
+        # arithmetic as separate loops, one trip through memory. moving = 0 primes instead
+        # (:func:`_primed`): no kick, drift or walls' step, a rebuild forced.
+        if not moving:
+            ph.table.need[None] = 1
         done = 0
         ti.loop_config(serialize=True)
         for s in range(n_steps):
             if flags.code[None] == OK:
-                for i in range(n):
-                    if s > 0:
-                        ph.kick(i, p)
-                    ph.drift(i, p)
-                    ph.body_forces(i, p)
+                if moving:
+                    for i in range(n):
+                        if s > 0:
+                            ph.kick(i, p)
+                        ph.drift(i, p)
+                        ph.body_forces(i, p)
+                else:
+                    for i in range(n):
+                        ph.body_forces(i, p)
                 ph.rebuild()
                 for i in range(n):
                     ph.pair_forces(i, p, DIRECT, 0, 0)
-                ph.move_walls(p)
+                if moving:
+                    ph.move_walls(p)
                 done += 1
-        if done > 0:
+        if done > 0 and moving:
             ti.loop_config(serialize=True)
             for i in range(n):
                 ph.kick(i, p)
         return done
 
-    return Schedule("serial", HALF, advance, _prime_half(ph, P))
+    return Schedule("serial", HALF, *_primed(advance))
+
+
+def _primed(kernel):
+    """(advance, prime) from one kernel ``kernel(n_steps, p, moving)``: its priming call
+    (moving = 0, one step) builds the table and evaluates the forces of the loaded state
+    with no motion, so no second kernel repeats the force code (a compile of about a
+    second each, per scene variant, and a load from the kernel cache after)."""
+    return (lambda k, p: kernel(k, p, 1)), (lambda p: kernel(1, p, 0))
 
 
 def team_schedule(ph, P, team) -> Schedule:
@@ -190,13 +206,17 @@ def parallel(ph, P, serial_rebuild: bool) -> Schedule:
     n = ph.n
 
     @ti.kernel
-    def step(first: ti.i32, p: P):
+    def step(first: ti.i32, p: P, moving: ti.i32):
         # Three tasks a step: [kick of the last step, drift, rebuild test], [rebuild, only if
-        # needed], [all forces, gathered]. The chunk's last kick is ``finish``.
+        # needed], [all forces, gathered]. The chunk's last kick is ``finish``. moving = 0
+        # primes (schedules._primed): no kick, drift or walls' step, a rebuild forced.
+        if not moving:
+            ph.table.need[None] = 1
         for i in range(n):
-            if not first:
-                ph.kick(i, p)
-            ph.drift(i, p)
+            if moving:
+                if not first:
+                    ph.kick(i, p)
+                ph.drift(i, p)
         if ti.static(serial_rebuild):
             ti.loop_config(serialize=True)
             for _ in range(1):
@@ -208,27 +228,22 @@ def parallel(ph, P, serial_rebuild: bool) -> Schedule:
         if ti.static(ph.walls.moving):
             ti.loop_config(serialize=True)
             for _ in range(1):
-                ph.move_walls(p)
+                if moving:
+                    ph.move_walls(p)
 
     @ti.kernel
     def finish(p: P):
         for i in range(n):
             ph.kick(i, p)
 
-    @ti.kernel
-    def prime(p: P):
-        ph.table.need[None] = 1
-        ph.rebuild()
-        for i in range(n):
-            ph.all_forces(i, p)
-
-    def advance(k: int, p) -> int:
+    def run(k: int, p, moving: int) -> int:
         for s in range(k):
-            step(int(s == 0), p)
-        finish(p)
+            step(int(s == 0), p, moving)
+        if moving:
+            finish(p)
         return k
 
-    return Schedule("parallel", FULL, advance, prime)
+    return Schedule("parallel", FULL, *_primed(run))
 
 
 def convert_table(ph) -> None:
