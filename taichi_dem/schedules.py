@@ -23,7 +23,7 @@ from .team import FAIL as TEAM_FAIL
 from .team import STRIDE as TEAM_STRIDE
 from .team import make_team
 
-TEAM_MAX_STEPS = 100_000_000  # 3 T barrier arrivals a step count in an i32
+TEAM_MAX_STEPS = 100_000_000  # up to 5 T barrier arrivals a step (rebuilds) count in an i32
 # "auto" on the CPU: team mode from this many disks (on one thread it runs the serial mode),
 # serial below (a team's barriers and cross-thread traffic do not pay for a few hundred).
 TEAM_MIN_N = 2_000
@@ -70,20 +70,6 @@ class Schedule:
     def failed(self) -> bool:
         """True once the team's threads lost each other (a barrier gave up)."""
         return self.team is not None and self.team.failed()
-
-
-def _prime_half(ph, P):
-    @ti.kernel
-    def prime(p: P):
-        ph.table.need[None] = 1
-        ph.rebuild()
-        ti.loop_config(serialize=True)
-        for _ in range(1):
-            for i in range(ph.n):
-                ph.body_forces(i, p)
-            for i in range(ph.n):
-                ph.pair_forces(i, p, DIRECT, 0, 0)
-    return prime
 
 
 def serial(ph, P) -> Schedule:
@@ -137,18 +123,21 @@ def team_schedule(ph, P, team) -> Schedule:
     flags, table, n_team = ph.flags, ph.table, team.threads
 
     @ti.kernel
-    def advance(n_steps: ti.i32, p: P) -> ti.i32:
+    def advance(n_steps: ti.i32, p: P, moving: ti.i32) -> ti.i32:
         # The serial step split over the team's threads: phase A (kicks, drift, rebuild test,
-        # body and wall forces of the thread's own disks), barrier, thread 0 bins if needed,
-        # barrier, all build their disks' rows, barrier, thread 0 ends the build and
-        # rebalances,
-        # barrier, phase B (pairs from the own disks' half table), barrier. Only the rebuild
-        # writes flags, and every thread reads them after it: all threads take the same
-        # branches, so none waits at a barrier alone.
+        # body and wall forces of the thread's own disks), barrier; if a rebuild is due:
+        # thread 0 bins, barrier, all build their disks' rows, barrier, thread 0 ends the
+        # build and rebalances, barrier; then phase B (pairs from the own disks' half table),
+        # barrier. Only the rebuild writes flags, and every thread reads them after it: all
+        # threads take the same branches, so none waits at a barrier alone. moving = 0
+        # primes (_primed): phase A without kick or drift, a rebuild forced, and the split
+        # kept (a fresh one, or a checkpoint's).
         for _ in range(1):
             team.reset()
             team.done[None] = 0
             team.find_windows(table)
+            if not moving:
+                table.need[None] = 1
         for u in range(n_team * TEAM_STRIDE):
             if u % TEAM_STRIDE == 0:
                 t = u // TEAM_STRIDE
@@ -158,15 +147,17 @@ def team_schedule(ph, P, team) -> Schedule:
                 go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
                 while go and s < n_steps:
                     for i in range(lo, hi):
-                        if s > 0:
-                            if i < recv:
-                                team.fold(i, ph.state)
-                            ph.kick(i, p)
-                        ph.drift(i, p)
+                        if moving:
+                            if s > 0:
+                                if i < recv:
+                                    team.fold(i, ph.state)
+                                ph.kick(i, p)
+                            ph.drift(i, p)
                         ph.body_forces(i, p)
                     passed = team.barrier(passed)
                     # Every thread reads the request; thread 0 clears it only two barriers
-                    # later, and only phase A sets it: all take the same branch.
+                    # later, and only phase A sets it: all take the same branch. Without a
+                    # rebuild, phase B follows at once: it writes nothing phase A reads.
                     if table.need[None]:
                         if t == 0:
                             ph.bin_disks()
@@ -177,14 +168,15 @@ def team_schedule(ph, P, team) -> Schedule:
                         passed = team.barrier(passed)
                         if t == 0:
                             table.finish_build()
-                            team.rebalance(table)
+                            if moving:
+                                team.rebalance(table)
                             team.find_windows(table)
-                    passed = team.barrier(passed)
+                        passed = team.barrier(passed)  # the new split, seen by all
                     lo, hi, recv = team.lo[t], team.lo[t + 1], team.recv_end(t)
                     go = flags.code[None] == OK and team.sync[TEAM_FAIL] == 0
                     for i in range(lo, hi):
                         ph.pair_forces(i, p, team, t, hi)
-                    if t == 0:  # phase B reads no wall
+                    if t == 0 and moving:  # phase B reads no wall
                         ph.move_walls(p)
                     passed = team.barrier(passed)
                     s += 1
@@ -192,12 +184,14 @@ def team_schedule(ph, P, team) -> Schedule:
                     for i in range(lo, hi):
                         if i < recv:
                             team.fold(i, ph.state)
-                        ph.kick(i, p)
+                        if moving:
+                            ph.kick(i, p)
                 if t == 0:
                     team.done[None] = s
         return team.done[None]
 
-    return Schedule("team", HALF, advance, _prime_half(ph, P), TEAM_MAX_STEPS, team)
+    advance_k, prime = _primed(advance)
+    return Schedule("team", HALF, advance_k, prime, TEAM_MAX_STEPS, team)
 
 
 def parallel(ph, P, serial_rebuild: bool) -> Schedule:
