@@ -10,6 +10,7 @@ section 5.4; measured in docs/PERFORMANCE.md, paper scene):
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import taichi as ti
@@ -30,6 +31,12 @@ ARCHS = {
     "amdgpu": "amdgpu",
 }
 _CPU_ARCHS = ("x64", "arm64")
+# Taichi's kernel cache holds 100 MB by default and, once over it, drops the least recently
+# used quarter of its files as a program ends. A scene's kernels are a few MB, the test suite's
+# 170 MB, so after the suite (or a study of many variants) each run dropped kernels that the
+# next one compiled again (measured: the paper scene's engine ready in 28.5 s instead of
+# 3.3 s). 1 GiB, unless TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES says otherwise.
+KERNEL_CACHE_BYTES = 1 << 30
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,8 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
     # Each f64 op counts on the CPU; 64-bit indices are not needed below 2^31 particles.
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
+    if "TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES" not in os.environ:
+        kwargs["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
     ti.init(**kwargs)
     frontend_cache.install()  # the kernels' source excerpts formatted once, not per kernel
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]

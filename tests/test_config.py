@@ -143,6 +143,25 @@ def test_missing_gpu_is_a_clear_error():
     ti.reset()
 
 
+@pytest.mark.parametrize("env", [None, str(200 << 20)])
+def test_the_kernel_cache_keeps_a_gigabyte_unless_told(monkeypatch, env):
+    """Taichi's 100 MB default made each run evict kernels the next one compiled again."""
+    import taichi as ti
+
+    from taichi_dem import runtime
+
+    # conftest sets the variable for the suite: take it away, or set another value
+    monkeypatch.delenv("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", raising=False)
+    if env is not None:
+        monkeypatch.setenv("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", env)
+    runtime.init("cpu")
+    try:
+        size = ti.lang.impl.current_cfg().offline_cache_max_size_of_files
+        assert size == (runtime.KERNEL_CACHE_BYTES if env is None else int(env))
+    finally:
+        ti.reset()
+
+
 @pytest.mark.parametrize("precision, real, pos", [("f64", "f64", "f64"), ("mixed", "f32", "f64"),
                                                   ("f32", "f32", "f32")])
 def test_fields_have_the_precision_asked_for(make_rt, precision, real, pos):
