@@ -8,7 +8,6 @@ import numpy as np
 import taichi as ti
 
 from .reorder import inverse
-from .state import to_numpy
 
 
 @dataclass(frozen=True)
@@ -62,18 +61,32 @@ def build_guard(state, props, table, wide=ti.f64):
     return guard
 
 
-def contact_lists(table) -> dict[str, np.ndarray]:
+def _table_fields(table) -> dict[str, object]:
+    return {"count": table.count, "partner": table.partner, "f_pair": table.f_pair,
+            "touching": table.touching, "wall_on": table.wall_on, "wall_f": table.wall_f}
+
+
+def snapshot_fields(state, props, table) -> dict[str, object]:
+    """The fields a :func:`snapshot` reads, by the names it reads them under."""
+    return {"pos": state.pos, "vel": state.vel, "omega": state.omega, "radius": props.radius,
+            "mass": props.mass, "active": state.active, **_table_fields(table)}
+
+
+def contact_lists(table, arrays=None) -> dict[str, np.ndarray]:
     """Disk-disk contacts once each (i < j, force on i from j) and wall contacts, from the
-    contact table."""
-    count = np.minimum(table.count.to_numpy(), table.slots)
-    partner = table.partner.to_numpy()
-    force = table.f_pair.to_numpy().astype(np.float64)
-    touching = table.touching.to_numpy().astype(bool)
+    contact table (``arrays``: its fields' arrays, named as :func:`snapshot_fields` names
+    them; read from the table if None)."""
+    a = arrays if arrays is not None else {
+        k: f.to_numpy() for k, f in _table_fields(table).items()}
+    count = np.minimum(a["count"], table.slots)
+    partner = a["partner"]
+    force = a["f_pair"].astype(np.float64)
+    touching = a["touching"].astype(bool)
     slot = np.arange(table.slots)[None, :]
     i = np.broadcast_to(np.arange(table.n)[:, None], partner.shape)
     used = (slot < count[:, None]) & (i < partner) & touching
-    wall_on = table.wall_on.to_numpy().astype(bool)
-    wall_f = table.wall_f.to_numpy().astype(np.float64)
+    wall_on = a["wall_on"].astype(bool)
+    wall_f = a["wall_f"].astype(np.float64)
     wi, wk = np.nonzero(wall_on)
     return {
         "contact_i": i[used].astype(np.int64),
@@ -85,13 +98,17 @@ def contact_lists(table) -> dict[str, np.ndarray]:
     }
 
 
-def snapshot(state, props, table, extra: dict, ids=None) -> dict[str, np.ndarray]:
+def snapshot(state, props, table, extra: dict, ids=None, arrays=None) -> dict[str, np.ndarray]:
     """NumPy copy of the active disks and of every contact with its force, plus ``extra``
     (docs/FORMATS.md), in the order of the disks' ids: ``ids[slot]`` is the id of the disk in
-    each slot (None: slot = id); parked disks are left out, indices renumbered densely."""
-    snap = to_numpy(state, props)
-    snap.update(contact_lists(table))
-    active = state.active.to_numpy().astype(bool)
+    each slot (None: slot = id); parked disks are left out, indices renumbered densely.
+    ``arrays``: the arrays of :func:`snapshot_fields`, copied already (in bulk: a few
+    kernels, where each field's ``to_numpy`` sets up one of its own); None reads them."""
+    a = arrays if arrays is not None else {
+        k: f.to_numpy() for k, f in snapshot_fields(state, props, table).items()}
+    snap = {k: a[k].astype(np.float64) for k in ("pos", "vel", "omega", "radius", "mass")}
+    snap.update(contact_lists(table, a))
+    active = a["active"].astype(bool)
     if ids is not None:
         snap, active = by_id(snap, active, ids)
     if not active.all():

@@ -94,6 +94,7 @@ class Simulation:
             n, rt, cfg.run.integrator == "gear5", layout=layout.disk_layout(rt))
         self.order = state.DiskOrder(n)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
+        self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         in_play = np.ones(self.n_scene, dtype=bool)
@@ -347,12 +348,18 @@ class Simulation:
         """NumPy copy of the active disks and of every contact with its force
         (docs/FORMATS.md), and ``periodic_x``: whether x wraps (the analysis then takes the
         minimum image, docs/MODEL.md 1.8)."""
+        if self._snapshot_copy is None:  # its fields in bulk: a few kernels, not one each
+            self._snapshot_copy = transfer.Transfer({
+                **observables.snapshot_fields(self.state, self.props, self.table),
+                "wall_origin": self.walls.origin})
+        arrays = self._snapshot_copy.to_numpy()
         return observables.snapshot(self.state, self.props, self.table, {
             "box": np.asarray(self.disks.box, dtype=np.float64),
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
-            "wall_origin": self.walls.origin.to_numpy().astype(np.float64),
+            "wall_origin": arrays["wall_origin"].astype(np.float64),
             "gravity": np.asarray(self.gravity, dtype=np.float64),
-            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self._ids)
+            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self._ids,
+            arrays=arrays)
 
     def fields(self) -> dict[str, object]:
         """Every Taichi field of the engine, ``{"<part>.<name>": field}``: the whole state a

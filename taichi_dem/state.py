@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from .registry import taichi_fields
+from .registry import array_spec, taichi_fields
 from .runtime import Runtime
+from .transfer import Transfer
 
 
 @ti.data_oriented
@@ -60,17 +61,22 @@ class DiskProperties:
     def set(self, radius, mass, inertia, idx=None) -> None:
         """Radius, mass and inertia (NumPy) of every disk, or of the slots ``idx``; the
         inverses and sqrt(m) follow."""
+        for field, v in self.values(radius, mass, inertia).values():
+            set_rows(field, v, idx)
+
+    def values(self, radius, mass, inertia) -> dict[str, tuple[object, np.ndarray]]:
+        """{name: (field, its values)} for these radii, masses and inertias (NumPy), in each
+        field's dtype: the inverses and sqrt(m) computed in f64, then rounded."""
         real = _np(self.mass.dtype)
         mass = np.asarray(mass, dtype=np.float64)
         inertia = np.asarray(inertia, dtype=np.float64)
         radius = np.asarray(radius, dtype=np.float64).astype(_np(self.radius.dtype))
-        values = ((self.radius, radius),
-                  (self.mass, mass.astype(real)), (self.inv_mass, (1.0 / mass).astype(real)),
-                  (self.sqrt_mass, np.sqrt(mass).astype(real)),
-                  (self.inertia, inertia.astype(real)),
-                  (self.inv_inertia, (1.0 / inertia).astype(real)))
-        for field, v in values:
-            set_rows(field, v, idx)
+        return {"radius": (self.radius, radius),
+                "mass": (self.mass, mass.astype(real)),
+                "inv_mass": (self.inv_mass, (1.0 / mass).astype(real)),
+                "sqrt_mass": (self.sqrt_mass, np.sqrt(mass).astype(real)),
+                "inertia": (self.inertia, inertia.astype(real)),
+                "inv_inertia": (self.inv_inertia, (1.0 / inertia).astype(real))}
 
 
 @ti.data_oriented
@@ -126,26 +132,22 @@ def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped"):
 def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
     """Copy NumPy arrays in; forces, external forces and Gear's derivatives are zeroed (the
     driver recomputes the forces; the first Gear predictor takes its acceleration from
-    them); every disk active."""
+    them); every disk active. In bulk (:mod:`taichi_dem.transfer`): a kernel per dtype,
+    where a ``from_numpy`` or ``fill`` per field set up a dozen."""
+    n = state.n
     pos_np, real = _np(state.pos.dtype), _np(state.vel.dtype)
-    state.pos.from_numpy(np.asarray(pos, dtype=pos_np))
-    state.vel.from_numpy(np.asarray(vel, dtype=real))
-    state.omega.from_numpy(np.asarray(omega, dtype=real))
-    props.set(radius, mass, inertia)
-    for f in (state.force, state.torque, state.ext_force):
-        f.fill(0)
-    state.active.fill(1)
-    for f in taichi_fields(gear).values():
-        f.fill(0)
-
-
-def to_numpy(state, props) -> dict[str, np.ndarray]:
-    """pos, vel, omega, radius, mass (float64 copies)."""
-    return {"pos": state.pos.to_numpy().astype(np.float64),
-            "vel": state.vel.to_numpy().astype(np.float64),
-            "omega": state.omega.to_numpy().astype(np.float64),
-            "radius": props.radius.to_numpy().astype(np.float64),
-            "mass": props.mass.to_numpy().astype(np.float64)}
+    fields = {"pos": state.pos, "vel": state.vel, "omega": state.omega, "force": state.force,
+              "torque": state.torque, "ext_force": state.ext_force, "active": state.active}
+    arrays = {"pos": np.asarray(pos, dtype=pos_np), "vel": np.asarray(vel, dtype=real),
+              "omega": np.asarray(omega, dtype=real), "force": np.zeros((n, 2), real),
+              "torque": np.zeros(n, real), "ext_force": np.zeros((n, 2), real),
+              "active": np.ones(n, np.int32)}
+    for name, (field, v) in props.values(radius, mass, inertia).items():
+        fields["props." + name], arrays["props." + name] = field, v
+    for name, field in taichi_fields(gear).items():
+        fields["gear." + name] = field
+        arrays["gear." + name] = np.zeros(*array_spec(field))
+    Transfer(fields).from_numpy(arrays)
 
 
 def set_rows(field, values, idx=None) -> None:

@@ -169,6 +169,27 @@ def test_bulk_copies_are_each_fields_own_to_numpy_and_back(rt):
         sim._bulk().from_numpy({k: v for k, v in changed.items() if k != "state.vel"})
 
 
+@pytest.mark.parametrize("precision", ["f64", "mixed"])
+def test_a_snapshot_copied_in_bulk_is_the_one_read_field_by_field(make_rt, precision):
+    """Simulation.snapshot() copies its fields in bulk (one kernel per dtype): the same
+    snapshot, bit for bit, as each field's own to_numpy gives, here renumbered and with a
+    parked disk (f64 and mixed precision: one or two float groups)."""
+    from taichi_dem import observables
+
+    cfg, d = _shuffled_pile()
+    sim = Simulation(cfg, make_rt(precision), d)
+    sim.advance(300)
+    sim.reorder()
+    sim.park([3])
+    sim.advance(100)
+    bulk = sim.snapshot()
+    each = observables.snapshot(sim.state, sim.props, sim.table, {}, ids=sim._ids)
+    assert len(bulk["contact_i"]) > 10
+    for key, a in each.items():
+        assert bulk[key].dtype == a.dtype and np.array_equal(bulk[key], a), key
+    assert np.array_equal(bulk["wall_origin"], sim.walls.origin.to_numpy().astype(np.float64))
+
+
 @pytest.mark.parametrize("renumber", [False, True])
 def test_the_team_folds_every_disk_a_lower_thread_lists(rt, renumber):
     """Each thread folds the cross buffers of its disks up to the highest partner of a lower
