@@ -51,6 +51,10 @@ TOLERANCES = {
     "balance": ("weight", 3e-3),  # (floor + side walls) / weight - 1
     "side_share": ("weight", 0.05),  # side walls' share of the weight
 }
+# Mixed precision's settled packing moves by 0.3 - 0.4 % either way with how the compiler
+# rounds its f32 arithmetic (fused multiply-adds or not: docs/RELIABILITY.md, section 5), so
+# a run of another backend is compared in packing within 1 % there.
+MIXED_TOLERANCES = {**TOLERANCES, "packing_fraction": ("rel", 0.01)}
 QUENCH_DAMPING = 300.0  # 1/s, gamma_t and gamma_r of the quenched pile
 QUENCH_STEPS = 4_000
 

@@ -29,7 +29,8 @@ def judge(name: str, out: dict, stored: dict) -> None:
         if ref is None:  # no CPU reference: correctness not shown
             out["pass"] = False
             return
-        out["checks"] = crosscheck.compare(res["stats"], ref)
+        limits = crosscheck.MIXED_TOLERANCES if name == "small-mixed" else None
+        out["checks"] = crosscheck.compare(res["stats"], ref, limits)
         out["pass"] = not crosscheck.failures(out["checks"])
     elif name == "paper":
         ref = out.get("reference")
