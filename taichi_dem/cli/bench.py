@@ -366,9 +366,8 @@ def report(s: dict) -> str:
             out += ["", f"Team mode on {p['team_threads']} threads (the phases above are its "
                         f"functions on one thread): step {p['team_step_us']:.1f} us (CPU "
                         f"{p['team_step_cpu_us']:.1f} us), one barrier "
-                        f"{p['team_barrier_us']:.2f} us (2 a step, 5 with a rebuild), parallel "
-                        f"efficiency {p['team_efficiency']:.2f} (serial step / threads / team "
-                        "step)."]
+                        f"{p['team_barrier_us']:.2f} us (2 a step), parallel efficiency "
+                        f"{p['team_efficiency']:.2f} (serial step / threads / team step)."]
     return "\n".join(out) + "\n"
 
 
