@@ -157,7 +157,7 @@ def team_schedule(ph, P, team) -> Schedule:
                     passed = team.barrier(passed)
                     # Every thread reads the request; thread 0 clears it only two barriers
                     # later, and only phase A sets it: all take the same branch. Without a
-                    # rebuild, phase B follows at once: it writes nothing phase A reads.
+                    # rebuild, phase B follows at once: the barrier above saw every phase A.
                     if table.need[None]:
                         if t == 0:
                             ph.bin_disks()
