@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
-from taichi_dem.bench import lammps, piles
+from taichi_dem.bench import lammps, lammps_run, piles
 from taichi_dem.scene import Disks, mass_and_inertia
 from taichi_dem.simulation import Simulation
 
@@ -136,8 +136,8 @@ def two_disk_runs(rt, tmp_path, name, disks, steps=400, exact_damping=False):
     sim.advance(steps)
     ours = sim.snapshot()
     deck, _ = lammps.write_inputs(cfg, disks, steps, tmp_path / name, exact_damping)
-    lammps.run(deck, ranks=1, timeout=120)
-    theirs = lammps.read_dump(tmp_path / name / "final.dump")
+    lammps_run.run(deck, ranks=1, timeout=120)
+    theirs = lammps_run.read_dump(tmp_path / name / "final.dump")
     return ours, theirs
 
 

@@ -1,7 +1,7 @@
 """Benchmark harness: taichi_dem and LAMMPS on the same scene (docs/PERFORMANCE.md).
 
-- :mod:`.lammps`: the LAMMPS deck and data file written from a SceneConfig and Disks, and a
-  runner that parses LAMMPS's log;
+- :mod:`.lammps`: the LAMMPS deck and data file written from a SceneConfig and Disks;
+  :mod:`.lammps_run`: the runner, which parses LAMMPS's log and reads its final dump;
 - :mod:`.piles`: large benchmark piles by a real (geometric) sequential deposition;
 - :mod:`.profile`: where taichi_dem's time goes, phase by phase;
 - here: one taichi_dem timing run in a fresh process (``ti.init`` fixes the thread count per

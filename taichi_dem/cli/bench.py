@@ -35,6 +35,7 @@ from ..bench import (
     cpu_busy_seconds,
     engine_fingerprint,
     lammps,
+    lammps_run,
     load_average,
     median,
     piles,
@@ -176,7 +177,7 @@ class Bench:
                     self.record_taichi(name, rep, res, load, steps, timed)
                 else:
                     try:
-                        res = lammps.run(decks[conf], conf)
+                        res = lammps_run.run(decks[conf], conf)
                     except RuntimeError as exc:
                         self.failed(f"{name} LAMMPS {conf} ranks repeat {rep}", exc)
                         continue
@@ -205,7 +206,7 @@ class Bench:
         dump = res.folder / "final.dump"
         stats = {}
         if dump.exists():
-            d = lammps.read_dump(dump)
+            d = lammps_run.read_dump(dump)
             box_w = float(self.scenes[name]["box"][0])
             stats = pile_stats(d["pos"], d["radius"], box_w)
             stats["kinetic_energy_J"] = res.thermo[-1][2] if res.thermo else float("nan")

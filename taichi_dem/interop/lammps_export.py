@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..bench import lammps as bench
+from ..bench import lammps_run
 from ..config import SceneConfig, to_toml
 from ..errors import ConfigError
 from ..scene import Disks, initial_disks, mass_and_inertia
@@ -229,7 +230,7 @@ def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None) -
         raise ConfigError(f"{str(deck)!r}: no such file: export the scene first")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     t0 = time.perf_counter()
-    done = subprocess.run(bench.command(deck, ranks, layout.LOG), cwd=folder, env=env,
+    done = subprocess.run(lammps_run.command(deck, ranks, layout.LOG), cwd=folder, env=env,
                           capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t0
     log = folder / layout.LOG
