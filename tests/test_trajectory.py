@@ -258,7 +258,7 @@ def test_output_table_round_trips_and_old_scenes_load():
 
 
 def test_callback_cadence_lands_on_every_dump_and_row():
-    from taichi_dem.deposition import cadence
+    from taichi_dem.cadence import cadence
 
     cfg = config.preset("small").replace(run={"steps": 12_000, "frames": 4},
                                          output={"dump_every": 1500, "thermo_every": 750})

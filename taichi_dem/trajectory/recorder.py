@@ -2,7 +2,7 @@
 trimming what an interrupted run left past its checkpoint before a resume appends.
 
 Frames (``output.dump_every``) and thermo rows (``output.thermo_every``) land exactly on
-their steps: :func:`taichi_dem.deposition.cadence` makes the run's callback come at every
+their steps: :func:`taichi_dem.cadence.cadence` makes the run's callback come at every
 one of them. A finished run (done or settled) also records its last step if it was not on
 the cadence; an interrupted one does not (the resumed run records it, or passes it by, as
 an uninterrupted run would). Everything is written before the checkpoint of the same step,
@@ -31,7 +31,7 @@ _STEP_FILE = re.compile(r"^(dump\.particles|dump\.contacts|frame)\.(\d+)\.(txt|v
 class Recorder:
     def __init__(self, out: Path, cfg: SceneConfig, callback_every: int,
                  resume_step: int | None, log=print):
-        """``callback_every``: the run's callback cadence (:func:`deposition.cadence`), which
+        """``callback_every``: the run's callback cadence (:func:`.cadence.cadence`), which
         the automatic thermo cadence is a multiple of."""
         o = cfg.output
         self.cfg, self.log = cfg, log
