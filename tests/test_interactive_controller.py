@@ -211,6 +211,22 @@ def test_colour_modes_and_the_overlay(rt, tmp_path):
     assert len(f) == len(snap["contact_i"]) + len(snap["wall_contact_i"]) > 10
 
 
+def test_colour_values_by_hand_and_an_unknown_mode_refused():
+    """Size is the radius on the scene's range, speed |v| on 0 - 1 m/s; a mode the window
+    does not offer is an error, not a silent pressure map."""
+    from taichi_dem.interactive.view import colour_values
+
+    snap = {"radius": np.array([0.004, 0.0045]), "vel": np.array([[0.3, 0.4], [0.0, -2.0]])}
+    values, lo, hi = colour_values(snap, "size", (0.004, 0.0045))
+    np.testing.assert_array_equal(values, snap["radius"])
+    assert (lo, hi) == (0.004, 0.0045 + 1e-12)
+    values, lo, hi = colour_values(snap, "speed", (0.004, 0.0045))
+    np.testing.assert_allclose(values, [0.5, 2.0])
+    assert (lo, hi) == (0.0, 1.0)
+    with pytest.raises(ValueError, match="colour mode 'spin'"):
+        colour_values(snap, "spin", (0.004, 0.0045))
+
+
 def test_lost_disks_are_parked_and_counted(rt, tmp_path):
     """The controller's side of the orifice, with no engine support needed: a disk below the
     floor (as if it had fallen through) is parked, counted and its slot reusable; a disk at

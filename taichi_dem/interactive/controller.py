@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +21,9 @@ from ..config import SceneConfig, damping_ratio_from_restitution, gravity_vector
 from ..errors import ConfigError, SimulationError
 from ..scene import initial_disks
 from ..sizes import draw_diameters
+from .status import Rate, Status
+from .view import COLOUR_MODES, frame_view
 
-COLOUR_MODES = ("size", "speed", "pressure")
-SPEED_RANGE = (0.0, 1.0)  # m/s, the colour scale of "speed" (as deposition.py's frames)
 STEPS_PER_FRAME_MAX = 20_000
 POUR_COUNT = 7  # disks per pour: a hexagon and its centre
 POUR_GAP = 1.02  # poured disks start this factor of a largest diameter apart (no overlap)
@@ -39,58 +38,6 @@ ESCAPE_MARGIN_R = 2.0  # a disk this many largest radii from the domain top is r
 def default_steps_per_frame(n: int) -> int:
     """About 30 ms of stepping per frame on a 2-core laptop CPU (~6e6 particle-steps/s)."""
     return int(min(1000, max(10, 200_000 // max(n, 1))))
-
-
-def contact_pressure(snap: dict) -> np.ndarray:
-    """Per-disk contact pressure, N/m: the sum of |F| over the disk's contacts (disks and
-    walls) divided by its circumference 2 pi R, shape (N,). From a snapshot's contact lists
-    (docs/FORMATS.md)."""
-    radius = np.asarray(snap["radius"], float)
-    n = len(radius)
-    f = np.linalg.norm(np.asarray(snap["contact_force"], float).reshape(-1, 2), axis=1)
-    fw = np.linalg.norm(np.asarray(snap["wall_force"], float).reshape(-1, 2), axis=1)
-    total = (np.bincount(snap["contact_i"], f, n) + np.bincount(snap["contact_j"], f, n)
-             + np.bincount(snap["wall_contact_i"], fw, n))
-    return total / (2.0 * math.pi * radius)
-
-
-@dataclass(frozen=True)
-class Status:
-    """What the status line shows."""
-
-    n: int
-    time: float  # simulated, s
-    step: int
-    steps_per_s: float  # simulated steps per wall-clock second (drawing included)
-    fps: float  # frames per wall-clock second
-    kinetic_energy: float  # J
-    paused: bool
-    steps_per_frame: int
-    drained: int  # disks that left through the orifice
-    recording: bool
-    message: str
-
-    def line(self) -> str:
-        flags = "  PAUSED" * self.paused + "  REC" * self.recording
-        drained = f"  drained {self.drained}" if self.drained else ""
-        return (f"N {self.n}  t {self.time:.4f} s  {self.steps_per_s:,.0f} steps/s  "
-                f"{self.fps:.1f} frames/s  KE {self.kinetic_energy:.3g} J  "
-                f"{self.steps_per_frame} steps/frame{drained}{flags}")
-
-
-class _Rate:
-    """Counts per wall-clock second over windows of at least ``window`` s."""
-
-    def __init__(self, clock, window: float = 0.5):
-        self.clock, self.window = clock, window
-        self.t0, self.count, self.rate = clock(), 0.0, 0.0
-
-    def add(self, k: float) -> None:
-        self.count += k
-        now = self.clock()
-        if now - self.t0 >= self.window:
-            self.rate = self.count / (now - self.t0)
-            self.t0, self.count = now, 0.0
 
 
 class Controller:
@@ -125,7 +72,7 @@ class Controller:
         self.out_dir = Path(out_dir)
         self._rng = np.random.default_rng(seed)
         self._clock = clock
-        self._fps, self._sps = _Rate(clock), _Rate(clock)
+        self._fps, self._sps = Rate(clock), Rate(clock)
         self.paused = False
         self.steps_per_frame = (default_steps_per_frame(self.n_scene) if steps_per_frame is None
                                 else self._check_steps(steps_per_frame))
@@ -408,36 +355,14 @@ class Controller:
         self.overlay = not self.overlay
 
     def view(self) -> dict:
-        """The active disks and what to draw: pos (N, 2), radius (N,), values (N,) of the
-        colour mode with vmin, vmax; segments (p0, p1, f) with the overlay on
-        (analysis.network.contact_segments), else None; the spring (disk, cursor) or None;
-        the orifice; the box."""
-        from ..analysis.network import contact_segments
-
-        need_contacts = self.overlay or self.colour_mode == "pressure"
-        if need_contacts:
-            snap = self.sim.snapshot()
-        else:
-            st = self.sim.state
-            on = self._active
-            snap = {"pos": st.pos.to_numpy()[on], "radius": self.sim.props.radius.to_numpy()[on],
-                    "vel": st.vel.to_numpy()[on]}
-        pos, radius = snap["pos"].astype(float), snap["radius"].astype(float)
-        if self.colour_mode == "size":
-            values, lo, hi = radius, self.r_min, self.r_max + 1e-12
-        elif self.colour_mode == "speed":
-            values, (lo, hi) = np.linalg.norm(snap["vel"], axis=1), SPEED_RANGE
-        else:
-            values = contact_pressure(snap)
-            lo, hi = 0.0, float(np.percentile(values, 99)) if len(values) else 1.0
-            hi = hi if hi > 0 else 1.0
+        """What the window draws now (view.frame_view): the active disks, their colour
+        values, the overlay's segments, the spring, the orifice, the box."""
         spring = None
         if self.grabbed is not None:
             spring = (self.sim.state.pos[self.grabbed].to_numpy().astype(float),
                       np.asarray(self.target, float))
-        return {"pos": pos, "radius": radius, "values": values, "vmin": lo, "vmax": hi,
-                "segments": contact_segments(snap) if self.overlay else None,
-                "spring": spring, "orifice": self.orifice, "box": self.box}
+        return frame_view(self.sim, self._active, self.colour_mode, self.overlay,
+                          (self.r_min, self.r_max), spring, self.orifice, self.box)
 
     def status(self) -> Status:
         return Status(int(self._active.sum()), self.sim.time, self.sim.step, self._sps.rate,
