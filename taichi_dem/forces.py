@@ -107,8 +107,8 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
     """Gravity, global damping, the external force, and the walls' contacts on disk i.
 
     Returns (force, torque, largest delta/R); updates the wall history of i."""
-    real = state.vel.dtype
-    x_i, v_i, w_i = state.pos[i], state.vel[i], state.omega[i]
+    real = state.force.dtype
+    x_i, v_i, w_i = state.pos[i], ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
     r_i = ti.cast(props.radius[i], real)
     m_i = props.mass[i]
     force = m_i * ti.Vector([p.gx, p.gy]) + state.ext_force[i]
@@ -149,7 +149,7 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
     (j, force on i, n, F_t on i, delta, rolling torque on i), updating the slot's spring,
     force and touching flag. All zero, and the springs reset, if the pair is
     not touching. The rolling torque (zero unless compiled in) acts on j reversed."""
-    real = state.vel.dtype
+    real = state.force.dtype
     j = table.partner[i, k]
     d = table.separation(x_i, state.pos[j])
     r_j = props.radius[j]
@@ -166,10 +166,11 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
         n_p, delta_p = pair_contact(d, r_sum)
         n = ti.cast(n_p, real)
         delta = ti.cast(delta_p, real)
-        v_rel = state.vel[j] - v_i
+        v_rel = ti.cast(state.vel[j], real) - v_i
         if ti.static(model.rotation):
-            v_rel = relative_velocity(v_i, state.vel[j], w_i, state.omega[j],
-                                      ti.cast(r_i, real), ti.cast(r_j, real), n)
+            v_rel = relative_velocity(v_i, ti.cast(state.vel[j], real), w_i,
+                                      ti.cast(state.omega[j], real), ti.cast(r_i, real),
+                                      ti.cast(r_j, real), n)
         s_m = table.sqrt_m_eff[i, k]  # sqrt(m_i m_j / (m_i + m_j)), set at the build
         xi_old = ti.Vector.zero(real, 2)
         if ti.static(model.pair_law.friction):
@@ -186,8 +187,9 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             ri, rj = ti.cast(r_i, real), ti.cast(r_j, real)
             i_r = 1.0 / (1.0 / (props.inertia[i] + props.mass[i] * ri * ri)
                          + 1.0 / (props.inertia[j] + props.mass[j] * rj * rj))
-            tau_roll, m_roll = rolling_torque(table.roll[i, k], w_i - state.omega[j],
-                                              -(f - f_t).dot(n), k_n, r_star, i_r, p)
+            w_rel = w_i - ti.cast(state.omega[j], real)
+            tau_roll, m_roll = rolling_torque(table.roll[i, k], w_rel, -(f - f_t).dot(n), k_n,
+                                              r_star, i_r, p)
         touching = 1
     # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
     # a settled pile are never touching).
@@ -205,10 +207,11 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
 def gather_forces(i, state, props, table, walls, p, model: ti.template()):
     """All forces on disk i from its own slots of a full table (parallel-safe: writes only
     i's entries)."""
-    real = state.vel.dtype
+    real = state.force.dtype
     if state.active[i]:
         force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
-        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], props.radius[i]
+        x_i, r_p = state.pos[i], props.radius[i]
+        v_i, w_i = ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
         r_i = ti.cast(r_p, real)
         for k in range(table.count[i]):
             _j, f, n, f_t, _delta, tau_roll = pair_force(i, k, x_i, v_i, w_i, r_p, state,
@@ -238,9 +241,10 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
                      own_end):
     """Second pass of the half loop: the pairs (i, j > i) of a half table, added to i; j's
     share goes to ``acc.share`` (thread t, which owns the disks below ``own_end``)."""
-    real = state.vel.dtype
+    real = state.force.dtype
     if state.active[i]:
-        x_i, v_i, w_i, r_p = state.pos[i], state.vel[i], state.omega[i], props.radius[i]
+        x_i, r_p = state.pos[i], props.radius[i]
+        v_i, w_i = ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
         r_i = ti.cast(r_p, real)
         # i's totals accumulate in registers; j's go straight to memory (j != i, j > i).
         force = ti.Vector.zero(real, 2)

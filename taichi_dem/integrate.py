@@ -62,7 +62,7 @@ _VELOCITY_ONLY = ("verlet", "euler", "pverlet")
 
 @ti.func
 def _drift(i, state, h):
-    real = state.pos.dtype  # the step in position precision (mixed: f32 velocities)
+    real = state.pos.dtype  # the step in position precision
     state.pos[i] = state.pos[i] + ti.cast(h, real) * ti.cast(state.vel[i], real)
 
 
@@ -78,8 +78,8 @@ def _gear_predict(i, state, props, gear, dt, rotation: ti.template()):
     """Taylor predictor: x, v, a, a', a'' at t + dt from their values at t."""
     if gear.ready[i] == 0:  # first step after load: a = F/m of the primed forces
         gear.acc[i] = state.force[i] * props.inv_mass[i]
-        gear.jerk[i] = ti.Vector.zero(state.vel.dtype, 2)
-        gear.snap[i] = ti.Vector.zero(state.vel.dtype, 2)
+        gear.jerk[i] = ti.Vector.zero(gear.jerk.dtype, 2)
+        gear.snap[i] = ti.Vector.zero(gear.snap.dtype, 2)
         if ti.static(rotation):
             gear.ang_acc[i] = state.torque[i] * props.inv_inertia[i]
             gear.ang_jerk[i] = 0.0

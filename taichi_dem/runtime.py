@@ -4,7 +4,8 @@ Precision modes (pure f32 cannot resolve the paper scene's overlaps at 1 m: docs
 section 5.4; measured in docs/PERFORMANCE.md, paper scene):
 
 - ``f64``: everything in double precision (default);
-- ``mixed``: positions and contact geometry in f64, velocities, forces and history in f32;
+- ``mixed``: positions, velocities, spins and contact geometry in f64 (what a step adds a
+  small increment to), forces, torques, contact history and the contact law in f32;
 - ``f32``: everything in single precision.
 """
 
@@ -47,7 +48,7 @@ class Runtime:
     requested_arch: str
     precision: str
     real: object  # dtype of velocities, forces, history
-    pos_real: object  # dtype of positions and contact geometry
+    pos_real: object  # dtype of positions, velocities, spins and contact geometry
     threads: int | None
 
     @property

@@ -19,8 +19,10 @@ from .transfer import Transfer
 
 @ti.data_oriented
 class ParticleState:
-    """What changes as the disks move, all of shape (n,): pos (2, pos_real) m; vel (2, real)
-    m/s; omega (real) rad/s, counter-clockwise; force (2, real) N and torque (real) N m, the
+    """What changes as the disks move, all of shape (n,): pos (2, pos_real) m; vel (2,
+    pos_real) m/s; omega (pos_real) rad/s, counter-clockwise (what a step adds a small
+    increment to, so in the wider precision: an f32 velocity rounds a steady increment the
+    same way step after step, docs/RELIABILITY.md 5); force (2, real) N and torque (real) N m, the
     totals of the last force evaluation; ext_force (2, real) N, an external force on each
     disk (a mouse spring, a probe); active (i32): 0 parks a disk (not binned, not moved,
     touching nothing), so disks can be removed and poured in without reallocating."""
@@ -30,8 +32,8 @@ class ParticleState:
         real, pos_real = rt.real, rt.pos_real
         shape = None if grouped else n
         self.pos = ti.Vector.field(2, pos_real, shape=shape)
-        self.vel = ti.Vector.field(2, real, shape=shape)
-        self.omega = ti.field(real, shape=shape)
+        self.vel = ti.Vector.field(2, pos_real, shape=shape)
+        self.omega = ti.field(pos_real, shape=shape)
         self.force = ti.Vector.field(2, real, shape=shape)
         self.torque = ti.field(real, shape=shape)
 
@@ -135,11 +137,11 @@ def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
     them); every disk active. In bulk (:mod:`taichi_dem.transfer`): a kernel per dtype,
     where a ``from_numpy`` or ``fill`` per field set up a dozen."""
     n = state.n
-    pos_np, real = _np(state.pos.dtype), _np(state.vel.dtype)
+    pos_np, real = _np(state.pos.dtype), _np(state.force.dtype)
     fields = {"pos": state.pos, "vel": state.vel, "omega": state.omega, "force": state.force,
               "torque": state.torque, "ext_force": state.ext_force, "active": state.active}
-    arrays = {"pos": np.asarray(pos, dtype=pos_np), "vel": np.asarray(vel, dtype=real),
-              "omega": np.asarray(omega, dtype=real), "force": np.zeros((n, 2), real),
+    arrays = {"pos": np.asarray(pos, dtype=pos_np), "vel": np.asarray(vel, dtype=pos_np),
+              "omega": np.asarray(omega, dtype=pos_np), "force": np.zeros((n, 2), real),
               "torque": np.zeros(n, real), "ext_force": np.zeros((n, 2), real),
               "active": np.ones(n, np.int32)}
     for name, (field, v) in props.values(radius, mass, inertia).items():

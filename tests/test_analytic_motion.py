@@ -155,6 +155,43 @@ def test_gamma_r_decays_spin_exponentially(rt):
         assert ratio == pytest.approx(_verlet_decay(h, n), rel=1e-10)
 
 
+# -- (c') what a step accumulates, in each precision ----------------------------------------
+
+FALL_STEPS = 30_000  # 0.15 s at the paper's dt: the small scene's fall to its pile
+
+
+@pytest.mark.parametrize("precision", ["f64", "mixed"])
+def test_free_fall_and_spin_decay_keep_their_digits(make_rt, precision):
+    """Disk 0 falls freely from rest and disk 1 spins down under gamma_r (no contacts) for
+    FALL_STEPS steps of 5e-6 s. Velocity Verlet integrates a constant force exactly:
+    v_y(t) = -g t, and the spin follows Verlet's drag map (:func:`_verlet_decay`).
+
+    Why in each precision: a step adds an increment that is small against the value (here
+    g dt / 2 = 2.5e-5 m/s against ~1 m/s), and a value kept in f32 rounds that sum the same
+    way step after step, so the error grows instead of averaging out: with f32 velocities
+    and spins (mixed precision before they moved to f64) the fall was off -g t by up to
+    4.7e-4 and the spin off its map by 1.1e-6 (docs/RELIABILITY.md 5, measured). Tolerances:
+    f64 1e-10 relative (round-off; measured 9e-13); mixed 1e-6 relative, 30 times what
+    rounding g and the drag rate to f32 gives (measured 2.5e-8 and 3.0e-8)."""
+    g, dt, gamma_r, w0 = G, 5.0e-6, 20.0, 30.0
+    rt = make_rt(precision)
+    cfg = scene(material={"gamma_r": gamma_r}, run={"gravity": g, "dt": dt})
+    sim = Simulation(cfg, rt, disks([[0.3, 60.0], [0.7, 60.0]], omega=[0.0, w0],
+                                    box=(1.0, 70.0)))
+    rtol = 1e-10 if precision == "f64" else 1e-6
+    worst_v = worst_w = 0.0
+    for k in range(1, 11):
+        sim.advance(FALL_STEPS // 10)
+        n = k * FALL_STEPS // 10
+        v = sim.state.vel.to_numpy().astype(float)
+        w = sim.state.omega.to_numpy().astype(float)
+        exact = -g * n * dt
+        worst_v = max(worst_v, *np.abs(v[:, 1] / exact - 1.0))
+        worst_w = max(worst_w, abs(w[1] / (w0 * _verlet_decay(gamma_r * dt, n)) - 1.0))
+        assert v[0, 0] == 0.0 and w[0] == 0.0
+    assert worst_v < rtol and worst_w < rtol, (worst_v, worst_w)
+
+
 # -- (d) a column held by side-wall friction -----------------------------------------------------
 
 def test_side_wall_friction_carries_a_column(rt):

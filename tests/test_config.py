@@ -176,8 +176,10 @@ def test_fields_have_the_precision_asked_for(make_rt, precision, real, pos):
         warnings.simplefilter("ignore")
         sim = Simulation(preset("small").replace(packing={"n_columns": 4, "n_rows": 4}), rt)
     types = {"f64": ti.f64, "f32": ti.f32}
-    assert sim.state.pos.dtype == types[pos] and sim.props.radius.dtype == types[pos]
-    for f in (sim.state.vel, sim.state.omega, sim.state.force, sim.table.xi, sim.table.f_pair):
+    # positions, velocities and spins (what a step increments) in the wide type
+    for f in (sim.state.pos, sim.props.radius, sim.state.vel, sim.state.omega):
+        assert f.dtype == types[pos]
+    for f in (sim.state.force, sim.state.torque, sim.table.xi, sim.table.f_pair):
         assert f.dtype == types[real]
     sim.advance(100)
     assert np.isfinite(sim.snapshot()["pos"]).all()

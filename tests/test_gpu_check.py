@@ -63,8 +63,8 @@ def test_a_statistic_out_of_tolerance_fails_the_small_scene_part():
         out = {"status": "done", "result": {"stats": stats}, "reference": ref}
         gpu_report.judge("small-f64", out, {})
         assert out["pass"] is verdict, crosscheck.failures(out["checks"])
-    # mixed precision: packing within 1 % (its compiler-dependent bias, RELIABILITY.md 5)
-    for factor, verdict in ((1.006, True), (1.009, True), (1.012, False), (0.988, False)):
+    # mixed precision: the same 0.5 % (f64 velocities and spins: RELIABILITY.md 5)
+    for factor, verdict in ((1.004, True), (0.996, True), (1.006, False), (0.994, False)):
         stats = dict(ref, packing_fraction=0.8121 * factor)
         out = {"status": "done", "result": {"stats": stats}, "reference": ref}
         gpu_report.judge("small-mixed", out, {})

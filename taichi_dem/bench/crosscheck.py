@@ -33,13 +33,14 @@ GOLDEN_TOLERANCE = {"pos": 1e-7, "vel": 1e-4, "omega": 1e-2}  # m, m/s, rad/s (t
 # and by 6,000 steps that has grown to 4e-5 m, above what a 1 % stiffer contact moves the
 # disks by then; at 1,000 steps, measured here: Vulkan f64 against
 # the CPU 0 m, 1.4e-16 m/s, 2.5e-14 rad/s (the CPU's parallel mode 4.5e-17 m, 1.9e-13 m/s,
-# 1.1e-12 rad/s), Vulkan mixed against the CPU's mixed 1.2e-9 m, 1.4e-6 m/s, 8.4e-5 rad/s,
-# and a 1 % stiffer contact 2.5e-5 m, 2.5e-2 m/s, 1.4 rad/s.
+# 1.1e-12 rad/s), Vulkan mixed against the CPU's mixed 6.9e-10 m, 7.2e-7 m/s, 5.2e-5 rad/s
+# (1.2e-9 m, 1.4e-6 m/s, 8.4e-5 rad/s with the f32 velocities of before), and a 1 % stiffer
+# contact 2.5e-5 m, 2.5e-2 m/s, 1.4 rad/s.
 GPU_GOLDEN = ROOT / "assets" / "gpu_check_golden.npz"
 GPU_GOLDEN_STEPS = 1_000
 GPU_GOLDEN_TOLERANCE = {  # m, m/s, rad/s: 1e3 to 1e5 x below a 1 % stiffer contact
     "f64": {"pos": 1e-11, "vel": 1e-8, "omega": 1e-6},
-    "mixed": {"pos": 2.5e-8, "vel": 3e-5, "omega": 2e-3},  # 20 x Vulkan's
+    "mixed": {"pos": 2.5e-8, "vel": 3e-5, "omega": 2e-3},  # ~40 x Vulkan's
 }
 
 # docs/RELIABILITY.md, section 5 (400 disks): (kind, limit)
@@ -51,10 +52,9 @@ TOLERANCES = {
     "balance": ("weight", 3e-3),  # (floor + side walls) / weight - 1
     "side_share": ("weight", 0.05),  # side walls' share of the weight
 }
-# Mixed precision's settled packing moves by 0.3 - 0.4 % either way with how the compiler
-# rounds its f32 arithmetic (fused multiply-adds or not: docs/RELIABILITY.md, section 5), so
-# a run of another backend is compared in packing within 1 % there.
-MIXED_TOLERANCES = {**TOLERANCES, "packing_fraction": ("rel", 0.01)}
+# Mixed precision is held to the same limits: since its velocities and spins are kept in
+# f64, its settled packing no longer moves with how the compiler rounds the f32 arithmetic
+# (it moved by 0.3 - 0.4 % either way: docs/RELIABILITY.md, section 5).
 QUENCH_DAMPING = 300.0  # 1/s, gamma_t and gamma_r of the quenched pile
 QUENCH_STEPS = 4_000
 

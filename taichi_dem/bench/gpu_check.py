@@ -77,11 +77,12 @@ def parse_args(argv):
     p.add_argument("--pile-n", type=int, help="disks in the benchmark pile (1,000,000)")
     p.add_argument("--pile-steps", type=int, help="timed steps on the pile (2,000)")
     p.add_argument("--pile-precision", default="f64", choices=("f64", "mixed", "f32"))
-    p.add_argument("--write-reference", nargs="?", const="all", choices=("all", "golden"),
+    p.add_argument("--write-reference", nargs="?", const="all", choices=("all", "mixed", "golden"),
                    help="compute the CPU references (serial mode) and store them in "
                         f"{REFERENCE.relative_to(crosscheck.ROOT)} and "
                         f"{crosscheck.GPU_GOLDEN.relative_to(crosscheck.ROOT)}, then stop "
-                        "(golden: only the latter)")
+                        "(mixed: the mixed-precision references and the latter; golden: only "
+                        "the latter)")
     args = p.parse_args(argv)
     quick = args.quick
     args.small_steps = args.small_steps or (3_000 if quick else 120_000)
@@ -245,13 +246,16 @@ def check(args, log=print) -> dict:
 
 def write_reference(which: str = "all", log=print) -> Path:
     """The CPU serial references the check compares with (the default and quick step
-    counts); ``which="golden"``: only the golden start's states."""
+    counts); ``which="mixed"``: only the mixed-precision ones; ``"golden"``: only the golden
+    start's states (which are rewritten in every case)."""
     runner = Runner(3600.0, log)
     CAPS["reference"] = 1800
     data = load_reference()
     scenes = (("small", "f64", 3_000), ("small", "mixed", 3_000), ("small", "f64", 120_000),
               ("small", "mixed", 120_000), ("paper", "f64", 300_000))
-    for scene, prec, steps in scenes if which == "all" else ():
+    for scene, prec, steps in scenes:
+        if which == "golden" or (which == "mixed" and prec != "mixed"):
+            continue
         out = runner.run("reference", "scene", {"arch": "cpu", "precision": prec,
                                                 "scene": scene, "steps": steps,
                                                 "reference": True, "chunk": 10_000})

@@ -29,8 +29,7 @@ def judge(name: str, out: dict, stored: dict) -> None:
         if ref is None:  # no CPU reference: correctness not shown
             out["pass"] = False
             return
-        limits = crosscheck.MIXED_TOLERANCES if name == "small-mixed" else None
-        out["checks"] = crosscheck.compare(res["stats"], ref, limits)
+        out["checks"] = crosscheck.compare(res["stats"], ref)
         out["pass"] = not crosscheck.failures(out["checks"])
     elif name == "paper":
         ref = out.get("reference")

@@ -216,7 +216,7 @@ class Ensemble:
         @ti.func
         def geometry(s):
             """(n, delta, v_rel) of system s in the law's precision."""
-            real = st.vel.dtype
+            real = st.force.dtype
             i, j = 2 * s, 2 * s + 1
             x_i = st.pos[i]
             floor_o = ti.Vector([0.0, 0.0], dt=st.pos.dtype)
@@ -228,17 +228,18 @@ class Ensemble:
             if self.kind[s] != WALL:
                 n_p, delta_p = pair_contact(separation(x_i, st.pos[j]),
                                             pr.radius[i] + pr.radius[j])
-                v_j, w_j, r_j = st.vel[j], st.omega[j], ti.cast(pr.radius[j], real)
+                v_j, w_j = ti.cast(st.vel[j], real), ti.cast(st.omega[j], real)
+                r_j = ti.cast(pr.radius[j], real)
             n = ti.cast(n_p, real)
-            v_rel = relative_velocity(st.vel[i], v_j, st.omega[i], w_j,
-                                      ti.cast(pr.radius[i], real), r_j, n)
+            v_i, w_i = ti.cast(st.vel[i], real), ti.cast(st.omega[i], real)
+            v_rel = relative_velocity(v_i, v_j, w_i, w_j, ti.cast(pr.radius[i], real), r_j, n)
             return n, ti.cast(delta_p, real), v_rel
 
         @ti.func
         def forces(s, dt_spring):
             """The contact and the preload on both bodies of s (engine: pair_force and
             body_and_wall_forces); returns delta."""
-            real = st.vel.dtype
+            real = st.force.dtype
             i, j = 2 * s, 2 * s + 1
             n, delta, v_rel = geometry(s)
             f = ti.Vector.zero(real, 2)
@@ -304,7 +305,7 @@ class Ensemble:
                 p = P(dt=self.dt[s])
                 e_first, e_second, e_dev, err = 0.0, 0.0, 0.0, 0.0
                 n_touch = 0
-                delta = ti.cast(0.0, st.vel.dtype)
+                delta = ti.cast(0.0, st.force.dtype)
                 for step in range(n_max):
                     if step < self.steps[s]:
                         before_forces(2 * s, st, pr, gear, p, integrator, True)
