@@ -128,7 +128,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
                     help="Taichi backend: cpu (default), gpu, cuda, vulkan, metal, ...; a GPU "
                          "that is not there is an error, never a silent CPU run")
     rt.add_argument("--precision", default="f64", choices=PRECISIONS,
-                    help="f64 (default), mixed (f64 positions and overlaps), f32")
+                    help="f64 (default), mixed (f64 positions, velocities, spins and "
+                         "overlaps; f32 forces and springs), f32")
     rt.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
     rt.add_argument("--no-progress", action="store_true",
                     help="no progress line (stderr), the other messages as usual")
