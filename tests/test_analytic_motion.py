@@ -176,8 +176,8 @@ def test_free_fall_and_spin_decay_keep_their_digits(make_rt, precision):
     g, dt, gamma_r, w0 = G, 5.0e-6, 20.0, 30.0
     rt = make_rt(precision)
     cfg = scene(material={"gamma_r": gamma_r}, run={"gravity": g, "dt": dt})
-    sim = Simulation(cfg, rt, disks([[0.3, 60.0], [0.7, 60.0]], omega=[0.0, w0],
-                                    box=(1.0, 70.0)))
+    # _free_decay's two disks and box (the same kernels): a 0.11 m fall from mid-height
+    sim = Simulation(cfg, rt, disks([[0.3, 0.5], [0.7, 0.5]], omega=[0.0, w0]))
     rtol = 1e-10 if precision == "f64" else 1e-6
     worst_v = worst_w = 0.0
     for k in range(1, 11):
