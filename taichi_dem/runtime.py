@@ -47,7 +47,7 @@ class Runtime:
     arch: str  # the arch Taichi actually runs on (e.g. "x64", "cuda")
     requested_arch: str
     precision: str
-    real: object  # dtype of velocities, forces, history
+    real: object  # dtype of forces, torques, contact history and the contact law
     pos_real: object  # dtype of positions, velocities, spins and contact geometry
     threads: int | None
 

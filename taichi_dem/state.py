@@ -137,13 +137,13 @@ def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
     them); every disk active. In bulk (:mod:`taichi_dem.transfer`): a kernel per dtype,
     where a ``from_numpy`` or ``fill`` per field set up a dozen."""
     n = state.n
-    pos_np, real = _np(state.pos.dtype), _np(state.force.dtype)
     fields = {"pos": state.pos, "vel": state.vel, "omega": state.omega, "force": state.force,
               "torque": state.torque, "ext_force": state.ext_force, "active": state.active}
-    arrays = {"pos": np.asarray(pos, dtype=pos_np), "vel": np.asarray(vel, dtype=pos_np),
-              "omega": np.asarray(omega, dtype=pos_np), "force": np.zeros((n, 2), real),
-              "torque": np.zeros(n, real), "ext_force": np.zeros((n, 2), real),
-              "active": np.ones(n, np.int32)}
+    given = {"pos": pos, "vel": vel, "omega": omega}
+    # each array in its field's own dtype (mixed: f64 motion, f32 forces); forces zeroed
+    arrays = {k: np.asarray(given[k], dtype=_np(f.dtype)) if k in given
+              else np.zeros(*array_spec(f)) for k, f in fields.items()}
+    arrays["active"] = np.ones(n, np.int32)
     for name, (field, v) in props.values(radius, mass, inertia).items():
         fields["props." + name], arrays["props." + name] = field, v
     for name, field in taichi_fields(gear).items():
