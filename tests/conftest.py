@@ -24,7 +24,7 @@ os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 
 @pytest.fixture
 def rt():
-    from taichi_dem import runtime
+    from taichi_dem.engine.backend import runtime
 
     r = runtime.init("cpu", "f64", threads=2)
     yield r
@@ -34,7 +34,7 @@ def rt():
 @pytest.fixture
 def make_rt():
     """Initialise with a chosen precision: ``make_rt("mixed")``."""
-    from taichi_dem import runtime
+    from taichi_dem.engine.backend import runtime
 
     def make(precision="f64", **kwargs):
         return runtime.init("cpu", precision, threads=2, **kwargs)

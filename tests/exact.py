@@ -10,7 +10,7 @@ physics tests do); they only prove that a reorganisation reorganised and changed
 Each variant exercises another compiled path: the paper lattice for 20,000 steps (3,600
 disks, the first collisions and rebuilds), every integrator, mixed precision, the model
 switches off, an open orifice (walls with a gap, disks parked as they leave), and a small
-lattice renumbered by cell as it falls (taichi_dem/reorder.py).
+lattice renumbered by cell as it falls (taichi_dem/engine/reorder.py).
 """
 
 import sys
@@ -51,8 +51,9 @@ def run(name: str) -> dict:
     """End state of one variant in serial mode (``ti.init`` and ``ti.reset`` around it)."""
     import taichi as ti
 
-    from taichi_dem import config, runtime
-    from taichi_dem.simulation import Simulation
+    from taichi_dem import config
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.simulation import Simulation
 
     precision, changes, steps, orifice = variants()[name]
     with production_compile():

@@ -36,8 +36,8 @@ def run(mode: str = "serial", threads: int = 2, **material) -> dict:
     """End state of the golden deposition (``ti.init`` and ``ti.reset`` around it)."""
     import taichi as ti
 
-    from taichi_dem import runtime
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.simulation import Simulation
 
     with production_compile():
         rt = runtime.init("cpu", "f64", threads=threads)

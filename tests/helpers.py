@@ -6,7 +6,7 @@ import os
 import numpy as np
 
 from taichi_dem import config
-from taichi_dem.scene import Disks
+from taichi_dem.setup.scene import Disks
 
 
 def scene(material=None, run=None, numerics=None, packing=None):

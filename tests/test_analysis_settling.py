@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from taichi_dem.analysis.settling import first_below, floor_disk_speeds, raw_ke_per_disk
-from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT
+from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT
 
 
 def test_first_below_is_the_first_tested_step_under_the_threshold():

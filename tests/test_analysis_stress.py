@@ -166,7 +166,7 @@ def test_wall_share_of_the_stack(stack):
 
 def test_column_preset_is_a_tall_narrow_silo():
     from taichi_dem import config
-    from taichi_dem.deposition import Options, preflight
+    from taichi_dem.runs.deposition import Options, preflight
 
     cfg = config.preset("column")
     disks = preflight(cfg, Options())  # box, overlaps, dt against the critical step

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
-from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
 

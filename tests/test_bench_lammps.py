@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
-from taichi_dem.bench import lammps, lammps_run, piles
-from taichi_dem.scene import Disks, mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.bench import piles
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.interop import lammps_deck as lammps
+from taichi_dem.interop import lammps_run
+from taichi_dem.setup.scene import Disks, mass_and_inertia
 
 LMP_MISSING = lammps.skip_reason()
 needs_lmp = pytest.mark.skipif(LMP_MISSING is not None, reason=str(LMP_MISSING))

@@ -114,7 +114,7 @@ def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch
 
 FAKE = """
 import errno
-from taichi_dem.errors import ConfigError, SimulationError
+from taichi_dem.core.errors import ConfigError, SimulationError
 HELP = "raises what it is told to"
 def configure(parser):
     parser.add_argument("--raise", dest="what")

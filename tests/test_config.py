@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 
 from taichi_dem import config
 from taichi_dem.config import SceneConfig, Stage, from_dict, loads_toml, preset, to_toml
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import initial_disks, seeded
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.setup.scene import initial_disks, seeded
 
 
 def test_paper_preset_is_model_md():
@@ -85,7 +85,7 @@ def test_restitution_conversion_matches_model():
 
 
 def test_dt_above_critical_step_is_refused(rt):
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.simulation import Simulation
 
     cfg = preset("small").replace(run={"dt": 5e-5})
     with pytest.raises(ConfigError, match=r"run.dt.*dt/dt_crit = 3\.\d+.*allow_unstable_dt"):
@@ -93,8 +93,8 @@ def test_dt_above_critical_step_is_refused(rt):
 
 
 def test_f32_warns_that_it_cannot_resolve_overlaps(make_rt):
-    from taichi_dem.simulation import Simulation
-    from taichi_dem.stability import PrecisionWarning
+    from taichi_dem.engine.simulation import Simulation
+    from taichi_dem.setup.stability import PrecisionWarning
 
     rt = make_rt("f32")
     with pytest.warns(PrecisionWarning, match="--precision f64 or mixed"):
@@ -125,7 +125,7 @@ def test_particle_file_errors_name_the_line(tmp_path):
 
 
 def test_unknown_arch_lists_choices():
-    from taichi_dem import runtime
+    from taichi_dem.engine.backend import runtime
 
     with pytest.raises(ConfigError, match="unknown; choose one of cpu"):
         runtime.init("tpu")
@@ -134,7 +134,7 @@ def test_unknown_arch_lists_choices():
 def test_missing_gpu_is_a_clear_error():
     import taichi as ti
 
-    from taichi_dem import runtime
+    from taichi_dem.engine.backend import runtime
 
     if "cuda" in runtime.available_archs():
         pytest.skip("this machine has CUDA")
@@ -148,7 +148,7 @@ def test_the_kernel_cache_keeps_a_gigabyte_unless_told(monkeypatch, env):
     """Taichi's 100 MB default made each run evict kernels the next one compiled again."""
     import taichi as ti
 
-    from taichi_dem import runtime
+    from taichi_dem.engine.backend import runtime
 
     # conftest sets the variable for the suite: take it away, or set another value
     monkeypatch.delenv("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", raising=False)
@@ -169,7 +169,7 @@ def test_fields_have_the_precision_asked_for(make_rt, precision, real, pos):
 
     import taichi as ti
 
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.simulation import Simulation
 
     rt = make_rt(precision)
     with warnings.catch_warnings():

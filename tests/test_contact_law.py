@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from taichi_dem.config import restitution_from_damping_ratio
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, in_contact_pair, scene
 

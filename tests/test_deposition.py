@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_dem import config, io
-from taichi_dem.simulation import Simulation
+from taichi_dem import config
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
 
 from .helpers import disks, scene
 

@@ -11,7 +11,7 @@ and friction never changes direction.
 import numpy as np
 import pytest
 
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
 
 from .helpers import disks, scene
 

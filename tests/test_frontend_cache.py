@@ -1,5 +1,5 @@
-"""The caches of Taichi's frontend (taichi_dem/frontend_cache.py) give the source lines and
-excerpts that Taichi's own functions give, for every function and node of the engine's
+"""The caches of Taichi's frontend (taichi_dem/engine/backend/frontend_cache.py) give the source
+lines and excerpts that Taichi's own functions give, for every function and node of the engine's
 kernels, and leave compile errors as they were."""
 
 import pytest
@@ -7,8 +7,9 @@ import taichi as ti
 from taichi.lang import kernel_impl
 from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
 
-from taichi_dem import config, frontend_cache
-from taichi_dem.simulation import Simulation
+from taichi_dem import config
+from taichi_dem.engine.backend import frontend_cache
+from taichi_dem.engine.simulation import Simulation
 
 
 def test_every_source_and_excerpt_is_the_one_taichi_reads_and_formats(rt, monkeypatch):

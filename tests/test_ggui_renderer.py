@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
 from taichi_dem.render.ggui import (
     GGUIFrameRenderer,
     View,

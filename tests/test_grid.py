@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from taichi_dem.errors import SimulationError
-from taichi_dem.simulation import Simulation
+from taichi_dem.core.errors import SimulationError
+from taichi_dem.engine.simulation import Simulation
 
 from .helpers import disks, scene
 

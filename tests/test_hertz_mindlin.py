@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
-from taichi_dem.params import hertz_moduli
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.physics.params import hertz_moduli
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
 
@@ -109,8 +109,8 @@ def test_an_impact_too_fast_for_the_step_stops_with_the_reason(rt):
     the stiffer contact makes run.dt unstable: the guard stops the run and says so. (The
     guard looks every numerics.check_every steps: 1 here, since this impact lasts two steps;
     at the default 1000 a collision that short would pass unseen.)"""
-    from taichi_dem.errors import SimulationError
-    from taichi_dem.stability import check_time_step
+    from taichi_dem.core.errors import SimulationError
+    from taichi_dem.setup.stability import check_time_step
 
     cfg = scene(material={"law": "hertz_mindlin", "youngs_modulus": E, "poisson_ratio": NU,
                           "restitution": 0.9}, packing={"max_initial_speed": 0.2})

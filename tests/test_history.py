@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
 
 from .helpers import disks, scene
 

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
-from taichi_dem.errors import ConfigError
-from taichi_dem.simulation import Simulation
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.simulation import Simulation
 from taichi_dem.study.ensemble import (
     DELTA_EQ,
     NORMAL,
@@ -131,7 +131,7 @@ def test_ensemble_reproduces_the_engine(rt, method):
 
 
 def test_load_zeroes_gear_derivatives(rt):
-    from taichi_dem import state
+    from taichi_dem.engine import state
 
     st, props, gear = state.allocate(3, rt, gear=True)
     gear.acc.fill(1.0)
@@ -145,8 +145,8 @@ def test_load_zeroes_gear_derivatives(rt):
 
 
 def test_gear_fields_exist_only_when_gear5_runs(rt):
-    from taichi_dem.simulation import Simulation
-    from taichi_dem.state import GearState, NoGear
+    from taichi_dem.engine.simulation import Simulation
+    from taichi_dem.engine.state import GearState, NoGear
 
     cfg = scene(numerics={"mode": "serial"})
     two = disks([[0.3, 0.5], [0.6, 0.5]])

@@ -11,7 +11,7 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.config import damping_ratio_from_restitution
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
 from taichi_dem.interactive import Controller, contact_pressure
 from taichi_dem.interactive.window import KEYMAP, KEYS, Input, apply_action, read_script
 

@@ -15,15 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_dem import config, io
-from taichi_dem.bench import lammps as bench
+from taichi_dem import config
 from taichi_dem.cli import export as export_cli
 from taichi_dem.cli import import_run as import_cli
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
+from taichi_dem.interop import lammps_deck as bench
 from taichi_dem.interop import lammps_export, lammps_import
 from taichi_dem.interop import lammps_layout as layout
 from taichi_dem.interop.lammps_dump import read_frame
-from taichi_dem.scene import initial_disks, read_particle_file
+from taichi_dem.setup.scene import initial_disks, read_particle_file
 
 from .helpers import production_compile
 
@@ -61,9 +62,9 @@ def ours():
     from 0.8121 to 0.8155 against LAMMPS's 0.8070, past the 1 % of the issue)."""
     import taichi as ti
 
-    from taichi_dem import runtime
     from taichi_dem.analysis import summarise
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.simulation import Simulation
 
     with production_compile():
         rt = runtime.init("cpu", "f64", threads=2)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from taichi_dem import config
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
 
 
 def small(n=8, **model):

@@ -8,7 +8,7 @@ sums over a few hundred rows is below 1e-14 here).
 import numpy as np
 import pytest
 
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
 from taichi_dem.models import run_alpha_model
 from taichi_dem.models.alpha_model import BOND, FLOOR_GRAIN, LATERAL, WALL_GRAIN, WALL_SIDE
 

@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
 from taichi_dem.models import BrickLattice, mean_field_pdf, run_qmodel
 
 

@@ -21,9 +21,9 @@ nudged range on every statistic.
 import pytest
 import taichi as ti
 
-from taichi_dem import runtime
 from taichi_dem.bench import crosscheck
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.backend import runtime
+from taichi_dem.engine.simulation import Simulation
 
 STEPS = 30_000
 TOLERANCES = {

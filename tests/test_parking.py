@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from taichi_dem.errors import ConfigError
-from taichi_dem.simulation import Simulation
-from taichi_dem.walls import WALL_BOTTOM
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.core.walls import WALL_BOTTOM
+from taichi_dem.engine.simulation import Simulation
 
 from .helpers import disks, scene
 
@@ -76,7 +76,7 @@ def test_the_orifice_edges_are_corners_continuous_with_the_floor(rt):
     the edge (no jump in force for a disk that leaves the gap sideways)."""
     import taichi as ti
 
-    from taichi_dem.walls.fields import Walls
+    from taichi_dem.engine.walls.fields import Walls
 
     walls = Walls((0.4, 0.3), ti.f64, ti.f64, edges=True)
     walls.load_box()

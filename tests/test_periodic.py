@@ -15,10 +15,10 @@
 import numpy as np
 import pytest
 
-from taichi_dem import io
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
 

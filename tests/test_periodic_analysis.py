@@ -15,7 +15,7 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from taichi_dem import config, io
+from taichi_dem import config
 from taichi_dem.analysis import fabric as fabric_mod
 from taichi_dem.analysis import stress as stress_mod
 from taichi_dem.analysis.network import contact_segments
@@ -26,7 +26,8 @@ from taichi_dem.analysis.periodic import (
     seam_images,
     split_at_seam,
 )
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
 from taichi_dem.render.figures import chain_pieces, save_force_chains
 from taichi_dem.render.frames import draw_box, render_disks
 from taichi_dem.render.photoelastic import photoelastic_image

@@ -9,9 +9,9 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.config import SceneConfig, from_dict, loads_toml
-from taichi_dem.deposition import Options, check_options, preflight
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import initial_disks
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.runs.deposition import Options, check_options, preflight
+from taichi_dem.setup.scene import initial_disks
 
 TINY = {"packing": {"n_columns": 6, "n_rows": 6}, "run": {"steps": 3000}}
 

@@ -8,10 +8,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from taichi_dem import io
 from taichi_dem.config import SceneConfig
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import PARTICLE_COLUMNS, read_particle_file
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
+from taichi_dem.setup.scene import PARTICLE_COLUMNS, read_particle_file
 
 GOOD = "x,y,vx,vy,omega,radius\n0.1,0.1,0,0,0,0.008\n"
 

@@ -15,10 +15,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from taichi_dem import config, io
+from taichi_dem import config
 from taichi_dem.config import SceneConfig, from_dict, loads_toml
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import PARTICLE_COLUMNS, initial_disks, read_particle_file
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
+from taichi_dem.setup.scene import PARTICLE_COLUMNS, initial_disks, read_particle_file
 
 COUNTS: dict[str, int] = {}
 FUZZ = dict(deadline=None, derandomize=True, database=None,

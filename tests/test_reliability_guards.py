@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from taichi_dem import io
-from taichi_dem.errors import SimulationError
-from taichi_dem.simulation import Simulation
+from taichi_dem.core.errors import SimulationError
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
 
 from .helpers import disks, scene
 from .test_reliability_scenes import run_app, write_scene

@@ -5,9 +5,10 @@ scatter). Same seed, same run, whatever the chunking: test_reliability_restart.p
 import numpy as np
 import taichi as ti
 
-from taichi_dem import config, runtime
-from taichi_dem.scene import seeded
-from taichi_dem.simulation import Simulation
+from taichi_dem import config
+from taichi_dem.engine.backend import runtime
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import seeded
 
 from .test_reliability_scenes import write_scene
 

@@ -13,10 +13,11 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from taichi_dem import config, io
-from taichi_dem.deposition import Options, deposit
-from taichi_dem.errors import ConfigError
-from taichi_dem.simulation import Simulation
+from taichi_dem import config
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
+from taichi_dem.runs.deposition import Options, deposit
 
 from .test_reliability_scenes import ROOT, app_cmd, run_app, write_scene
 
@@ -165,7 +166,7 @@ def test_process_killed_mid_write_leaves_the_previous_checkpoint(tmp_path):
 import io as pyio, os, signal, sys
 sys.path.insert(0, {str(ROOT)!r})
 import numpy as np
-from taichi_dem import io
+from taichi_dem.files import io
 real = np.savez_compressed
 def dying(fh, **arrays):
     buf = pyio.BytesIO(); real(buf, **arrays)

@@ -52,9 +52,9 @@ def run_app(*args, timeout: float = 240) -> subprocess.CompletedProcess:
 def test_the_soft_scene_is_stable_and_tiny(tmp_path):
     """The scene the other reliability tests run: valid, 36 disks, well below dt_crit."""
     from taichi_dem import config
-    from taichi_dem.deposition import Options, preflight
-    from taichi_dem.scene import mass_and_inertia
-    from taichi_dem.stability import critical_step
+    from taichi_dem.runs.deposition import Options, preflight
+    from taichi_dem.setup.scene import mass_and_inertia
+    from taichi_dem.setup.stability import critical_step
 
     cfg = config.load_toml(write_scene(tmp_path))
     disks = preflight(cfg, Options())

@@ -1,4 +1,4 @@
-"""Cell-ordered memory (taichi_dem/reorder.py): renumbering the slots changes no physics.
+"""Cell-ordered memory (taichi_dem/engine/reorder.py): renumbering the slots changes no physics.
 
 The reference is the run that was not renumbered: the pairs, their forces and springs must be
 the same pairs with the same values, the next step's forces must agree to round-off (another
@@ -9,8 +9,9 @@ speak of the same disks by the same ids.
 import numpy as np
 import pytest
 
-from taichi_dem import io, reorder
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine import reorder
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
 
 from .test_resume_modes import _pile
 
@@ -143,9 +144,9 @@ def test_ids_survive_renumbering_in_checkpoints_and_controls(rt, tmp_path):
 
 
 def test_bulk_copies_are_each_fields_own_to_numpy_and_back(rt):
-    """Simulation.field_arrays() and its write-back (taichi_dem/transfer.py: one kernel per
-    dtype) against each field's own to_numpy() / from_numpy(): 0-d, scalar, vector, 2-D and
-    the team's (threads, N) fields, bit for bit."""
+    """Simulation.field_arrays() and its write-back (taichi_dem/engine/backend/transfer.py: one
+    kernel per dtype) against each field's own to_numpy() / from_numpy(): 0-d, scalar, vector, 2-D
+    and the team's (threads, N) fields, bit for bit."""
     cfg, d = _shuffled_pile()
     sim = Simulation(cfg.replace(numerics={"mode": "team", "sort_every": 0}), rt, d)
     assert sim.team is not None
@@ -174,7 +175,7 @@ def test_a_snapshot_copied_in_bulk_is_the_one_read_field_by_field(make_rt, preci
     """Simulation.snapshot() copies its fields in bulk (one kernel per dtype): the same
     snapshot, bit for bit, as each field's own to_numpy gives, here renumbered and with a
     parked disk (f64 and mixed precision: one or two float groups)."""
-    from taichi_dem import observables
+    from taichi_dem.engine import observables
 
     cfg, d = _shuffled_pile()
     sim = Simulation(cfg, make_rt(precision), d)

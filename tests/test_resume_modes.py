@@ -12,8 +12,8 @@ to round-off (another summation order), the tangential springs included.
 import numpy as np
 import pytest
 
-from taichi_dem import io
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.files import io
 
 from .helpers import disks, scene
 

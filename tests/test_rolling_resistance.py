@@ -26,8 +26,8 @@ import math
 import numpy as np
 import pytest
 
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from taichi_dem.scene import mass_and_inertia
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
 
@@ -63,8 +63,8 @@ def test_newtons_third_law(rt, mode):
     The run must really use the mode asked for (no silent fallback to serial), and it is long
     enough to rebuild the table: the overlaps of the start push the disks out past skin/2
     within a few steps. In team mode every rebuild also rebalances the threads' index ranges
-    by cost (:meth:`taichi_dem.team.Team.rebalance`); the ranges after the run must be the
-    ones recomputed here from the last build's table and the rows it overwrote, not the even
+    by cost (:meth:`taichi_dem.engine.schedules.team.Team.rebalance`); the ranges after the run must
+    be the ones recomputed here from the last build's table and the rows it overwrote, not the even
     split the team starts with."""
     rng = np.random.default_rng(3)
     g = 0.01 + 0.0168 * np.arange(20)  # pitch just under two radii: a net of small overlaps

@@ -1,7 +1,7 @@
 """Size distributions, random placement and the contact table's packing bound (NumPy only;
 docs/MODEL.md, sections 1.1, 1.2 and 1.7).
 
-The references are independent of taichi_dem.sizes: the normal CDF from math.erf, the
+The references are independent of taichi_dem.core.sizes: the normal CDF from math.erf, the
 truncated lognormal's mean by numerical integration, overlaps and neighbour counts by brute
 force over all pairs."""
 
@@ -12,10 +12,10 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.config import Numerics, Packing, from_dict, loads_toml, to_toml
-from taichi_dem.errors import ConfigError
-from taichi_dem.placement import random_sequential
-from taichi_dem.scene import initial_disks, seeded
-from taichi_dem.sizes import draw_diameters, neighbour_bound, scene_bound
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.core.placement import random_sequential
+from taichi_dem.core.sizes import draw_diameters, neighbour_bound, scene_bound
+from taichi_dem.setup.scene import initial_disks, seeded
 
 N_SAMPLE = 20_000
 # Kolmogorov's distribution: P(sqrt(n) D_n > 1.95) = 0.001 for a correct sampler. The draws

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
-from taichi_dem.scene import touching_pairs
-from taichi_dem.sizes import neighbour_bound, scene_bound
+from taichi_dem.core.sizes import neighbour_bound, scene_bound
+from taichi_dem.setup.scene import touching_pairs
 
 STEPS = 6_000
 PACKING = {"sizes": "lognormal", "d_median": 0.016, "sigma_ln": 0.25, "d_min": 0.010,
@@ -21,8 +21,8 @@ RUN = {"gravity": 400.0, "dt": 4e-6}  # dt: the 10 mm disks' stability limit is 
 def run():
     import taichi as ti
 
-    from taichi_dem import runtime
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.simulation import Simulation
 
     cfg = config.preset("small").replace(packing=PACKING, run=RUN)
     rt = runtime.init("cpu", "f64", threads=2)

@@ -8,7 +8,7 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.analysis import summarise
-from taichi_dem.simulation import Simulation
+from taichi_dem.engine.simulation import Simulation
 from taichi_dem.study import stability as st
 from taichi_dem.study.ensemble import NORMAL, modes
 from taichi_dem.study.plan import FEATURES

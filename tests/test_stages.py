@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_dem import config, io
+from taichi_dem import config
 from taichi_dem.config import from_dict, preset
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,7 +24,7 @@ DRAIN = {"name": "discharge", "steps": 20_000, "orifice_diameters": 8}
 
 
 def test_an_orifice_off_the_floor_is_refused_before_taichi_starts():
-    from taichi_dem.deposition import Options, preflight
+    from taichi_dem.runs.deposition import Options, preflight
 
     cfg = from_dict({"preset": "small", "stages": [{"name": "a", "steps": 3,
                                                     "orifice_diameters": 40.0}]})
@@ -38,7 +39,7 @@ def silo(tmp_path_factory):
     """The small preset's disks (no new kernel shapes), 30,000 steps of fill, then 20,000
     through a slot 8 mean diameters wide; SIGINT at the first checkpoint inside the
     discharge, then --resume."""
-    from taichi_dem.deposition import Options, deposit
+    from taichi_dem.runs.deposition import Options, deposit
 
     out = tmp_path_factory.mktemp("silo")
     cfg = preset("small").replace(run={"frames": 0}, stages=[FILL, DRAIN],

@@ -18,8 +18,8 @@ from taichi_dem.analysis import janssen, stress
 def pile():
     import taichi as ti
 
-    from taichi_dem import runtime
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.simulation import Simulation
 
     rt = runtime.init("cpu", "f64", threads=2)
     try:

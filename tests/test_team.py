@@ -1,17 +1,18 @@
-"""Team mode (taichi_dem/team.py): persistent CPU threads met at spin barriers, the half loop
-split over them. The physics tests that run in every mode are parametrized with it (grid,
+"""Team mode (taichi_dem/engine/schedules/team.py): persistent CPU threads met at spin barriers, the
+half loop split over them. The physics tests that run in every mode are parametrized with it (grid,
 rotation, golden); here what is particular to it."""
 
 import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_dem import config, runtime
-from taichi_dem.contacts import neighbour_bound
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import touching_pairs
-from taichi_dem.simulation import Simulation
-from taichi_dem.team import Team, handshake
+from taichi_dem import config
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.backend import runtime
+from taichi_dem.engine.neighbours.contacts import neighbour_bound
+from taichi_dem.engine.schedules.team import Team, handshake
+from taichi_dem.engine.simulation import Simulation
+from taichi_dem.setup.scene import touching_pairs
 
 
 def small():
@@ -109,7 +110,7 @@ def test_no_packing_exceeds_the_neighbour_bound():
 
 
 def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_path):
-    from taichi_dem import io
+    from taichi_dem.files import io
 
     cfg = small()
     sim = Simulation(cfg, rt)
@@ -134,10 +135,12 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
 @pytest.mark.parametrize("limit, verdict", [(float("inf"), "team"), (0.0, "serial")])
 def test_auto_probes_the_barriers_and_its_verdict_reproduces_with_that_mode(rt, monkeypatch,
                                                                             limit, verdict):
-    """numerics.mode = 'auto' on a team: the barrier probe (taichi_dem/calibrate.py) decides
-    (here forced by its limit), records why, and the run is bit for bit the run of the mode
-    it chose: the probe touches no field of the simulation."""
-    from taichi_dem import calibrate, schedules
+    """numerics.mode = 'auto' on a team: the barrier probe
+    (taichi_dem/engine/schedules/calibrate.py) decides (here forced by its limit), records why,
+    and the run is bit for bit the run of the mode it chose: the probe touches no field of the
+    simulation."""
+    from taichi_dem.engine.schedules import calibrate
+    from taichi_dem.engine.schedules import loops as schedules
 
     monkeypatch.setattr(schedules, "TEAM_MIN_N", 100)  # auto forms a team for 144 disks
     monkeypatch.setattr(calibrate, "BARRIER_LIMIT_S", limit)
@@ -157,7 +160,7 @@ def test_auto_probes_the_barriers_and_its_verdict_reproduces_with_that_mode(rt, 
 
 
 def test_the_probe_picks_serial_for_slow_barriers():
-    from taichi_dem import calibrate
+    from taichi_dem.engine.schedules import calibrate
 
     assert calibrate.pick(0.5e-6) == "team"
     assert calibrate.pick(2e-3) == calibrate.pick(float("inf")) == "serial"

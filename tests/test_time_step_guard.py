@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
-from taichi_dem.errors import ConfigError
-from taichi_dem.scene import inertia_factor, initial_disks, mass_and_inertia
-from taichi_dem.stability import (
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.setup.scene import inertia_factor, initial_disks, mass_and_inertia
+from taichi_dem.setup.stability import (
     StabilityWarning,
     check_time_step,
     critical_step,
@@ -74,7 +74,7 @@ def test_gear5_at_the_papers_dt_is_refused_and_named():
 
 
 def test_the_deposition_preflight_uses_the_same_guard():
-    from taichi_dem.deposition import Options, preflight
+    from taichi_dem.runs.deposition import Options, preflight
 
     cfg = PAPER.replace(run={"integrator": "gear5"})
     with pytest.raises(ConfigError, match="stability limit of gear5"):

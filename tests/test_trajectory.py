@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_dem import config, io
-from taichi_dem.errors import ConfigError
+from taichi_dem import config
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.files import io
 from taichi_dem.trajectory import lammps_dump, thermo, vtk_xml
 from taichi_dem.trajectory.frame import disk_contact_force, frame_of
 from taichi_dem.trajectory.recorder import Recorder
@@ -258,7 +259,7 @@ def test_output_table_round_trips_and_old_scenes_load():
 
 
 def test_callback_cadence_lands_on_every_dump_and_row():
-    from taichi_dem.cadence import cadence
+    from taichi_dem.runs.cadence import cadence
 
     cfg = config.preset("small").replace(run={"steps": 12_000, "frames": 4},
                                          output={"dump_every": 1500, "thermo_every": 750})
@@ -280,7 +281,7 @@ def runs(tmp_path_factory):
     """The small scene, 24,000 steps, dumps every 8000, stopped by a SIGTERM at its step-8000
     checkpoint, left with a frame and a row of step 12,000 (as a run killed after writing
     them leaves them), then resumed to the end. Two Taichi runs: kernel compiles dominate."""
-    from taichi_dem.deposition import Options, deposit
+    from taichi_dem.runs.deposition import Options, deposit
 
     cfg = config.preset("small").replace(run={"steps": STEPS, "frames": 0},
                                          output={"dump_every": DUMP})

@@ -1,7 +1,8 @@
 """The Vulkan backend (a GPU's, or Debian's software lavapipe: mesa-vulkan-drivers), where a
 Vulkan driver exists; skipped, with the reason, where none does.
 
-1. Taichi 1.7's SPIR-V layout bug (taichi_dem/layout.py): an f64 field placed after an odd
+1. Taichi 1.7's SPIR-V layout bug (taichi_dem/engine/backend/layout.py): an f64 field placed after
+an odd
    number of 4-byte words overwrites the word before it; :func:`layout.misaligned` predicts
    exactly when, and :func:`layout.pad_for_spirv` cures it.
 2. The quenched pile (taichi_dem/bench/crosscheck.py: the ``small`` scene's 400 disks
@@ -21,10 +22,10 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_dem import layout, runtime
 from taichi_dem.bench import crosscheck
-from taichi_dem.errors import ConfigError
-from taichi_dem.simulation import Simulation
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.backend import layout, runtime
+from taichi_dem.engine.simulation import Simulation
 
 
 def _vulkan_reason() -> str:

@@ -1,7 +1,7 @@
 """Silo discharge: the steady mass flow rate of a discharge table, and Beverloo's law.
 
 NumPy in, NumPy out (docs/ANALYSIS.md, section 7). A discharge table is the mass out
-(kg) and disks out against time (s) since the orifice opened (:mod:`taichi_dem.stages`).
+(kg) and disks out against time (s) since the orifice opened (:mod:`taichi_dem.runs.stages`).
 In 2D, the mass per unit time through a slot of width D is Beverloo's law
 
     W = C rho_2D sqrt(g) (D - k d)^(3/2),

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..walls import WALL_NAMES, planes_of, wall_points
+from ..core.walls import WALL_NAMES, planes_of, wall_points
 
 # Default (empty) values for the contact keys, so states without contacts need not carry them.
 _EMPTY = {
@@ -46,7 +46,7 @@ def state_array(state, key: str) -> np.ndarray:
 def wall_contact_points(state) -> np.ndarray:
     """Contact point on the wall plane of each wall contact, shape (K, 2), m.
 
-    The point is the disk centre projected on the wall's plane (:func:`taichi_dem.walls.
+    The point is the disk centre projected on the wall's plane (:func:`taichi_dem.core.walls.
     wall_points`): (0, y) on the left wall, (W, y) on the right wall with W = ``box[0]``,
     (x, 0) on the floor, (x, top) on a lid; on the walls where the state has them
     (``wall_origin``: moved walls) or else the box's. It differs from "centre minus radius

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from taichi_dem.analysis.forces import state_array
-from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 
 
 def janssen_sigma(z: np.ndarray, k: float, rho_g: float, width: float, mu_w: float

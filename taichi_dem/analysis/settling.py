@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from taichi_dem.walls import WALL_BOTTOM
+from taichi_dem.core.walls import WALL_BOTTOM
 
 
 def first_below(steps: np.ndarray, values: np.ndarray, threshold: float) -> int | None:

@@ -9,7 +9,7 @@ NumPy in, NumPy out (docs/ANALYSIS.md, sections 1-3). Conventions used throughou
 * a contact's branch runs from disk i to disk j (centre to centre, l = x_j - x_i, with f the
   force on i from j; the minimum image across the seam of a periodic state,
   :mod:`taichi_dem.analysis.periodic`) or from a disk's centre to its wall contact point
-  (the centre's foot on the wall plane, :func:`taichi_dem.walls.wall_points`; f the wall's
+  (the centre's foot on the wall plane, :func:`taichi_dem.core.walls.wall_points`; f the wall's
   force on the disk).
 
 Coarse graining (Goldhirsch's line-integral form) smears each contact's l (x) f along its

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from taichi_dem.analysis.forces import state_array
-from taichi_dem.walls import WALL_BOTTOM
+from taichi_dem.core.walls import WALL_BOTTOM
 
 # A disk with fewer contacts than this cannot be held in place by its contacts (2D, friction).
 _MIN_CONTACTS = 2

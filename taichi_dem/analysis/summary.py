@@ -14,7 +14,7 @@ from taichi_dem.analysis.forces import (
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
 from taichi_dem.analysis.periodic import period_x, split_at_seam
 from taichi_dem.analysis.structure import coordination, packing_fraction
-from taichi_dem.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 
 _NAN = float("nan")
 

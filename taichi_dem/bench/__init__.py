@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene import Disks
+from ..setup.scene import Disks
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -62,7 +62,8 @@ class TaichiRun:
     stats: dict = field(default_factory=dict)  # the final pile, by piles.pile_stats
     profile: dict = field(default_factory=dict)
     mode_ran: str = ""  # the schedule that ran (numerics.mode = "auto" chooses one)
-    mode_probe: dict | None = None  # auto's barrier probe (taichi_dem/calibrate.py), if any
+    # auto's barrier probe (taichi_dem/engine/schedules/calibrate.py), if any
+    mode_probe: dict | None = None
 
 
 def write_scene(folder: str | Path, cfg, disks: Disks) -> Path:
@@ -105,8 +106,8 @@ def run_job(job: TaichiJob) -> TaichiRun:
     """Run ``job`` in this process (it calls ``ti.init``): what the worker does."""
     import resource
 
-    from .. import runtime
-    from ..simulation import Simulation
+    from ..engine.backend import runtime
+    from ..engine.simulation import Simulation
     from .piles import pile_stats
 
     start_wall, start_cpu = time.perf_counter(), time.process_time()
@@ -196,10 +197,11 @@ def engine_fingerprint() -> str:
     import hashlib
 
     h = hashlib.sha1()
-    for name in ("simulation.py", "phases.py", "schedules.py", "forces.py", "contacts.py",
-                 "geometry.py", "walls/fields.py", "grid.py", "state.py", "integrate.py",
-                 "contact_law.py", "team.py"):
-        p = ROOT / "taichi_dem" / name
+    for name in ("simulation.py", "phases.py", "schedules/loops.py", "physics/forces.py",
+                 "neighbours/contacts.py", "physics/geometry.py", "walls/fields.py",
+                 "neighbours/grid.py", "state.py", "physics/integrate.py",
+                 "physics/contact_law.py", "schedules/team.py"):
+        p = ROOT / "taichi_dem" / "engine" / name
         if p.exists():
             h.update(p.read_bytes())
     return h.hexdigest()[:10]

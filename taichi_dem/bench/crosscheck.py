@@ -77,7 +77,7 @@ def small_config(steps: int | None = None):
 def quenched_pile(seed: int = 1):
     """(cfg, Disks): the ``small`` scene's disks, deposited by drop and roll into its box (at
     rest, no overlaps, numbered row by row), and the scene with the quenching damping."""
-    from ..scene import Disks, initial_disks
+    from ..setup.scene import Disks, initial_disks
     from . import piles
 
     cfg = small_config().replace(material={"gamma_t": QUENCH_DAMPING,

@@ -3,7 +3,7 @@ process (its own ``ti.init``, killed when its time box runs out).
 
 A part prints ``GPU_CHECK_PROGRESS {json}`` lines as it goes (what a killed part leaves behind)
 and one ``GPU_CHECK_RESULT {json}`` line at the end. Every run goes through
-:func:`taichi_dem.runtime.init`, which refuses a GPU arch that falls back to the CPU.
+:func:`taichi_dem.engine.backend.runtime.init`, which refuses a GPU arch that falls back to the CPU.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def emit(prefix: str, payload: dict) -> None:
 
 
 def _start(arch: str, precision: str):
-    from .. import runtime
+    from ..engine.backend import runtime
 
     rt = runtime.init(arch, precision, threads=None)
     return rt
@@ -63,7 +63,7 @@ def golden(arch: str, precision: str, mode: str = "parallel", save: str = "") ->
     """The golden start (tests/golden.py's scene) for its first GPU_GOLDEN_STEPS steps: the
     largest differences of pos, vel, omega from the stored CPU serial state (``save``: write
     this run's state there instead, for --write-reference)."""
-    from ..simulation import Simulation
+    from ..engine.simulation import Simulation
 
     rt = _start(arch, precision)
     t0 = time.perf_counter()
@@ -88,7 +88,7 @@ def scene_stats(arch: str, precision: str, scene: str, steps: int, reference: bo
     ``max_steps`` in all, so that settled piles are compared (a late rearrangement, seen once
     on Vulkan at 120,000 steps, leaves a pile moving that the CPU's has long left at rest)."""
     from .. import config
-    from ..simulation import Simulation
+    from ..engine.simulation import Simulation
 
     rt = _start(arch, precision)
     cfg = config.preset(scene).replace(numerics={"mode": _mode(arch, reference)})
@@ -122,7 +122,7 @@ def pile(arch: str, precision: str, n: int, steps: int, warmup: int, cache: str,
     """A benchmark pile of ``n`` disks (bench/piles.py: drop and roll, cached in ``cache``),
     ``warmup`` steps, then ``steps`` timed: particle-steps per second and memory."""
     from .. import config
-    from ..simulation import Simulation
+    from ..engine.simulation import Simulation
     from . import field_bytes, piles
 
     cfg = config.preset("paper").replace(numerics={"mode": "parallel"})

@@ -6,8 +6,8 @@
 For each condition (quiet; one busy loop in another process) and each ``numerics.mode``
 (auto, serial, team) on 2 threads, a fresh process runs the paper scene from its lattice
 (the harness of :mod:`taichi_dem.bench`): the wall time of the timed steps, the mode that
-ran and auto's probe (taichi_dem/calibrate.py). Quiet runs wait for a quiet machine first
-(below ``--quiet-below`` cores of others). Writes ``load.json`` and ``load.md`` (a table:
+ran and auto's probe (taichi_dem/engine/schedules/calibrate.py). Quiet runs wait for a quiet machine
+first (below ``--quiet-below`` cores of others). Writes ``load.json`` and ``load.md`` (a table:
 the median wall time, and auto's time over serial's in each condition). The goal
 (issue 15): under one busy core, auto no more than 10 % slower than serial.
 """
@@ -39,7 +39,7 @@ def _run(scene: Path, steps: int, mode: str) -> dict:
 
 def measure(steps: int, repeats: int, out: Path, quiet_below: float, log=print) -> dict:
     from ..config import preset
-    from ..scene import initial_disks
+    from ..setup.scene import initial_disks
 
     cfg = preset("paper")
     scene = write_scene(out / "paper_scene", cfg, initial_disks(cfg))

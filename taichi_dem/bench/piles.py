@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SceneConfig
-from ..scene import Disks, check_disks, touching_pairs
+from ..setup.scene import Disks, check_disks, touching_pairs
 
 FLOOR = -1
 WALL = -2

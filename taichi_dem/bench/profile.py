@@ -1,6 +1,6 @@
 """Where taichi_dem's time goes: each phase of a step timed on its own, on a settled pile.
 
-Micro-kernels call the engine's own phases (:class:`~taichi_dem.phases.Phases`: ``drift``,
+Micro-kernels call the engine's own phases (:class:`~taichi_dem.engine.phases.Phases`: ``drift``,
 ``rebuild_loops``, ``body_forces``, ``pair_forces``, ``all_forces``, ``kick``) in the loop
 structure the engine's schedule uses for the mode:
 
@@ -26,15 +26,15 @@ import time
 
 import taichi as ti
 
-from ..forces import DIRECT
-from ..simulation import Simulation
+from ..engine.physics.forces import DIRECT
+from ..engine.simulation import Simulation
 
 TARGET_S = 0.4  # seconds per timing of a phase
 
 
 def _kernels(sim: Simulation):
     """Micro-kernels of each phase: name -> callable(reps) running ``reps`` repetitions. The
-    phases are the engine's own (:class:`~taichi_dem.phases.Phases`); the rebuild is the
+    phases are the engine's own (:class:`~taichi_dem.engine.phases.Phases`); the rebuild is the
     binning and table build without its finish (the request stays), so it can repeat, run
     with a rebuild due (``neighbour build``) or not (``rebuild check (off)``)."""
     ph, n, P = sim.phases, sim.n, sim.Params
@@ -225,7 +225,7 @@ def profile_phases(cfg, rt, disks) -> dict:
 def profile_team(cfg, rt, disks, serial_step_us: float) -> dict:
     """The team mode's real step on ``disks``, what one barrier costs, and the parallel
     efficiency: serial step / (threads x team step)."""
-    from ..team import STRIDE
+    from ..engine.schedules.team import STRIDE
 
     sim = Simulation(cfg, rt, disks)
     if sim.mode != "team":

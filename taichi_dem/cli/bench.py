@@ -7,7 +7,7 @@
     taichi-dem bench --profile-only      # where taichi_dem's time goes
 
 For each scene the LAMMPS deck and data file are written from the very SceneConfig and Disks
-that taichi_dem runs (taichi_dem/bench/lammps.py). taichi_dem and LAMMPS runs alternate, each
+that taichi_dem runs (taichi_dem/interop/lammps_deck.py). taichi_dem and LAMMPS runs alternate, each
 configuration ``--repeats`` times, and medians of the wall and CPU times are reported with the
 LAMMPS / taichi_dem ratio. taichi_dem runs in a fresh process per run (the thread count is fixed
 at ti.init): 1 thread means the serial mode (K steps per kernel), more the team mode (K steps
@@ -34,8 +34,6 @@ from ..bench import (
     TaichiJob,
     cpu_busy_seconds,
     engine_fingerprint,
-    lammps,
-    lammps_run,
     load_average,
     median,
     piles,
@@ -44,7 +42,9 @@ from ..bench import (
     wait_for_quiet,
     write_scene,
 )
-from ..scene import initial_disks
+from ..interop import lammps_deck as lammps
+from ..interop import lammps_run
+from ..setup.scene import initial_disks
 from . import EXIT_OK, EXIT_RUN, runlog
 from .bench_report import plot, report
 

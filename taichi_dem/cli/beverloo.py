@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "Beverloo's law: a 2D silo discharged through slots of several widths, flow rates, fit"
@@ -65,7 +65,7 @@ def _ints(text: str) -> tuple[int, ...]:
 
 def main(args) -> int:
     from ..config import load_scene
-    from ..runtime import init
+    from ..engine.backend.runtime import init
     from ..study import beverloo
 
     widths = _widths(args.widths)

@@ -18,7 +18,7 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "the biaxial test: servo walls consolidate a sample, the lid shears it"
@@ -42,9 +42,9 @@ def configure(p) -> None:
 def main(args) -> int:
     import taichi as ti
 
+    from ..engine.backend.runtime import init
+    from ..engine.simulation import Simulation
     from ..render.biaxial import curves
-    from ..runtime import init
-    from ..simulation import Simulation
     from ..study import biaxial
 
     if not (0.0 < args.strain < 0.5 and args.strain_rate > 0 and args.confining > 0

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..io import jsonable
+from ..core.errors import ConfigError
+from ..files.io import jsonable
 from . import EXIT_OK, runlog
 
 HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
@@ -64,7 +64,7 @@ def configure(p) -> None:
 
 def load_dem_state(path: Path) -> dict:
     """The state dict of a final.npz, validated; ConfigError with one clear line if bad."""
-    from taichi_dem.io import load_state
+    from taichi_dem.files.io import load_state
 
     try:
         state = load_state(path)  # np.load(allow_pickle=False), format and version checks
@@ -92,7 +92,7 @@ def run_dem_scene(out: Path, args, seed: int = 0) -> Path:
     or out/dem_<name>_seedS, in this process (as ``taichi-dem deposit`` runs it); returns its
     final.npz. A folder that already holds one is refused: pass it as --state instead."""
     from ..config import load_scene
-    from ..deposition import Options, deposit
+    from ..runs.deposition import Options, deposit
 
     cfg = load_scene(args.scene or "small")
     cfg = cfg.replace(run={"seed": seed, "frames": 0})
@@ -126,7 +126,7 @@ def friction(state, mu: float | None) -> tuple[float, float]:
     if mu is not None:
         return mu, mu
     try:
-        from taichi_dem.io import config_of
+        from taichi_dem.files.io import config_of
 
         m = config_of(state).material
         return float(m.mu), float(m.mu_wall)

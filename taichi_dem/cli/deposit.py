@@ -21,7 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import INTEGRATORS, load_scene
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, EXIT_SIGNAL, runlog
 
 HELP = "run a deposition: a pile settling under gravity, movie, figures, checkpoints"
@@ -52,7 +52,7 @@ def configure(p) -> None:
 
 
 def _run(args, log) -> dict:
-    from taichi_dem.deposition import Options, deposit
+    from taichi_dem.runs.deposition import Options, deposit
 
     opts = Options(arch=args.arch, precision=args.precision, threads=args.threads,
                    renderer=args.renderer, colour_by=args.colour_by, overwrite=args.overwrite,

@@ -44,7 +44,7 @@ def _error(message: str, code: int) -> int:
 
 def main(args: argparse.Namespace) -> int:
     from ..config import load_scene
-    from ..errors import ConfigError
+    from ..core.errors import ConfigError
     from ..interop import lammps_export, lammps_layout
 
     folder = Path(args.folder)

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from ..config import load_scene
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_INPUT, EXIT_OK, EXIT_SYSTEM, runlog
 
 HELP = "the live window: the pile, its force chains, mouse and sliders"
@@ -93,7 +93,7 @@ def main(args) -> int:
     except ValueError:
         runlog.logger().error(f"--size {args.size!r}: expected WxH, each at least 200 pixels")
         return EXIT_INPUT
-    from .. import runtime
+    from ..engine.backend import runtime
     from ..interactive import Controller
     from ..interactive.window import read_script, run
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "Janssen's column: lower the floor under a settled column, settle, fit Janssen's law"
@@ -36,10 +36,10 @@ def configure(p) -> None:
 
 
 def main(args) -> int:
-    from .. import io
     from ..config import loads_toml
-    from ..runtime import init
-    from ..simulation import Simulation
+    from ..engine.backend.runtime import init
+    from ..engine.simulation import Simulation
+    from ..files import io
     from ..study import wall_friction
 
     ck_path = Path(args.source) / "checkpoint.npz"

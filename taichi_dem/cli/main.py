@@ -188,7 +188,7 @@ def _wanted(argv: list[str]) -> str | None:
 
 def run(module, args, log) -> int:
     """The subcommand's exit code; its exceptions mapped to the exit codes above."""
-    from ..errors import ConfigError, SimulationError
+    from ..core.errors import ConfigError, SimulationError
 
     try:
         return int(module.main(args))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks fitted"
@@ -49,10 +49,10 @@ def configure(p) -> None:
 def main(args) -> int:
     import dataclasses
 
-    from .. import io
     from ..config import load_scene
+    from ..engine.backend.runtime import init
+    from ..files import io
     from ..render.repose import save_angles, save_heap, save_summary
-    from ..runtime import init
     from ..study import repose
 
     if args.scene is None:

@@ -11,7 +11,7 @@ The file is appended to (a resumed or repeated run adds its own section). It is 
 once its folder exists, which the subcommand itself creates: records logged before then are
 held and written when it opens, so a run refused before it made its folder writes no file
 (its error is on the console only). Taichi's own banner and the progress line are written
-by Taichi and by taichi_dem.progress straight to the console, not here.
+by Taichi and by taichi_dem.engine.progress straight to the console, not here.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def logger() -> logging.Logger:
 
 
 def log_function():
-    """A ``log(msg)`` callable for library code (taichi_dem.deposition takes one): INFO,
+    """A ``log(msg)`` callable for library code (taichi_dem.runs.deposition takes one): INFO,
     or WARNING for a message that starts with ``warning:``."""
     log = logger()
 

@@ -34,7 +34,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "the speed-accuracy study: stability map, cost against error, physics switches"
@@ -72,8 +72,8 @@ def stability_part(plan, log) -> tuple[list[dict], list[dict]]:
     """Every (integrator, precision) ensemble; rows of stability.csv and the curves."""
     import taichi as ti
 
-    from taichi_dem import runtime
     from taichi_dem.config import INTEGRATORS, Material
+    from taichi_dem.engine.backend import runtime
     from taichi_dem.study import stability as st
 
     material = Material()

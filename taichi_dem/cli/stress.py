@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)"
@@ -31,7 +31,7 @@ def configure(p) -> None:
 
 
 def main(args) -> int:
-    from .. import io
+    from ..files import io
     from ..render.stress import write_stress_report
 
     if not (args.width > 0 and args.spacing > 0):

@@ -11,7 +11,8 @@ A scene is a few groups of settings, each its own table in a TOML file:
   each with its own step budget, settle test and orifice (:class:`Stage`; docs/FORMATS.md).
 
 Every value is checked when the dataclass is built, before any kernel compiles, and a bad value
-raises :class:`~taichi_dem.errors.ConfigError` naming the key, the value and the accepted range.
+raises :class:`~taichi_dem.core.errors.ConfigError` naming the key, the value and the accepted
+range.
 
 One module per group (``material``, ``packing``, ``run`` with numerics, model and output,
 ``walls``, ``stages``), the checks they share (``checks``), and the scene that holds them
@@ -20,37 +21,37 @@ with its TOML reading and writing and the presets (``scene``); this package re-e
 
 from .checks import I32_MAX, I64_MAX
 from .material import (
-                       LAWS,
-                       MASS_MODELS,
-                       ROLLING_MODELS,
-                       Material,
-                       damping_ratio_from_restitution,
-                       restitution_from_damping_ratio,
+    LAWS,
+    MASS_MODELS,
+    ROLLING_MODELS,
+    Material,
+    damping_ratio_from_restitution,
+    restitution_from_damping_ratio,
 )
 from .packing import LOGNORMAL_CUT, PLACEMENTS, SIZE_DISTRIBUTIONS, SIZE_TABLE_ROWS, Packing
 from .run import (
-                       INTEGRATORS,
-                       OUTPUT_FORMATS,
-                       PRECISIONS,
-                       Model,
-                       Numerics,
-                       Output,
-                       Run,
-                       gravity_vector,
+    INTEGRATORS,
+    OUTPUT_FORMATS,
+    PRECISIONS,
+    Model,
+    Numerics,
+    Output,
+    Run,
+    gravity_vector,
 )
 from .scene import (
-                       _GROUPS,
-                       _STAGE_KEYS,
-                       PRESETS,
-                       SceneConfig,
-                       _toml_value,
-                       from_dict,
-                       load_scene,
-                       load_toml,
-                       loads_toml,
-                       preset,
-                       to_dict,
-                       to_toml,
+    _GROUPS,
+    _STAGE_KEYS,
+    PRESETS,
+    SceneConfig,
+    _toml_value,
+    from_dict,
+    load_scene,
+    load_toml,
+    loads_toml,
+    preset,
+    to_dict,
+    to_toml,
 )
 from .stages import Stage
 from .walls import WALL_IDS, WALL_MOTIONS, WallSpec, lid_height

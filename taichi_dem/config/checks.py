@@ -7,7 +7,7 @@ import difflib
 import math
 from typing import Any
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 
 def _show(value: Any, limit: int = 60) -> str:

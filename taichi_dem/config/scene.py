@@ -9,8 +9,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError
-from ..sizes import scene_bound
+from ..core.errors import ConfigError
+from ..core.sizes import scene_bound
 from .checks import I32_MAX, _as_float, _check_text, _fail, _show
 from .material import Material
 from .packing import Packing

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from .checks import _check_number, _choice, _fail, _positive
 
-WALL_IDS = {"left": 0, "right": 1, "bottom": 2, "top": 3}  # taichi_dem.walls' ids
+WALL_IDS = {"left": 0, "right": 1, "bottom": 2, "top": 3}  # taichi_dem.core.walls' ids
 WALL_MOTIONS = ("fixed", "velocity", "servo")
 
 

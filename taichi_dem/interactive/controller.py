@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import io
 from ..config import SceneConfig, damping_ratio_from_restitution, gravity_vector
-from ..errors import ConfigError, SimulationError
-from ..scene import initial_disks
-from ..sizes import draw_diameters
+from ..core.errors import ConfigError, SimulationError
+from ..core.sizes import draw_diameters
+from ..files import io
+from ..setup.scene import initial_disks
 from .status import Rate, Status
 from .view import COLOUR_MODES, frame_view
 
@@ -52,7 +52,7 @@ class Controller:
     def __init__(self, cfg: SceneConfig, rt, spare: int | None = None,
                  steps_per_frame: int | None = None, out_dir="out/interactive", seed: int = 0,
                  disks=None, clock=time.perf_counter):
-        from ..simulation import Simulation
+        from ..engine.simulation import Simulation
 
         disks = initial_disks(cfg) if disks is None else disks
         self.n_scene = disks.n

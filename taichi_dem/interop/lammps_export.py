@@ -2,7 +2,7 @@
 writes the deck, the data file, the scene's TOML, a manifest and a README into ``folder``.
 
 The law, the walls, the integrator and the global damping are mapped as for the benchmark
-deck (:func:`taichi_dem.bench.lammps.law_lines`, its module docstring), but with
+deck (:func:`taichi_dem.interop.lammps_deck.law_lines`, its module docstring), but with
 ``exact_damping``: ``pair_style granular`` with one ``pair_coeff`` per type pair and one floor
 and one side-wall fix per atom type, so that every pair and every disk on a wall gets
 taichi_dem's damping ratio (the benchmark keeps one gamma, exact for the most common pair
@@ -21,12 +21,12 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..bench import lammps as bench
-from ..bench import lammps_run
 from ..config import SceneConfig, to_toml
-from ..errors import ConfigError
-from ..scene import Disks, initial_disks, mass_and_inertia
+from ..core.errors import ConfigError
+from ..setup.scene import Disks, initial_disks, mass_and_inertia
+from . import lammps_deck as bench
 from . import lammps_layout as layout
+from . import lammps_run
 
 
 @dataclass(frozen=True)

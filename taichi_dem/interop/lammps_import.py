@@ -4,7 +4,7 @@
 the export's deck writes (particles, contacts, walls; columns in
 :mod:`taichi_dem.interop.lammps_layout`) and returns the state dict of docs/FORMATS.md with the
 scene's configuration; ``import_run(folder, out)`` writes ``final.npz`` (through
-:func:`taichi_dem.io.save_state`), ``summary.json`` and the figures. NumPy only.
+:func:`taichi_dem.files.io.save_state`), ``summary.json`` and the figures. NumPy only.
 
 Contacts: ``compute pair/local`` lists every neighbour pair within the force cutoff; a pair is
 a contact when its centres are closer than the sum of the radii (taichi_dem's test,
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SceneConfig, loads_toml
-from ..errors import ConfigError
-from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from ..core.errors import ConfigError
+from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 from . import lammps_layout as layout
 from .lammps_dump import DumpError, MissingFileError, read_frame
 
@@ -184,7 +184,7 @@ def import_run(folder: str | Path, out: str | Path, step: int | None = None,
     """Write ``final.npz``, ``summary.json`` and (``figures``) force_chains.png,
     force_pdf.png and bottom_forces.png into ``out``; returns the summary."""
     from ..analysis.summary import summarise
-    from ..io import atomic_write_text, jsonable, save_state
+    from ..files.io import atomic_write_text, jsonable, save_state
 
     state, cfg = read_run(folder, step)
     out = Path(out)

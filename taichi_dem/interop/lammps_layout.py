@@ -8,7 +8,7 @@ column names' roots.
 
 from __future__ import annotations
 
-from ..bench.lammps import FLOOR_FIX, SIDE_WALLS_FIX
+from .lammps_deck import FLOOR_FIX, SIDE_WALLS_FIX
 
 DECK = "in.deposit"
 DATA = "data.deposit"

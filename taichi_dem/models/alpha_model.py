@@ -55,7 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taichi_dem.errors import ConfigError, SimulationError
+from taichi_dem.core.errors import ConfigError, SimulationError
 from taichi_dem.models.qmodel import FLOOR, ROW_PITCH, WALL_LEFT, WALL_RIGHT, BrickLattice
 
 C = ROW_PITCH  # sqrt(3)/2

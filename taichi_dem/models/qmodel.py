@@ -36,7 +36,7 @@ from math import factorial
 
 import numpy as np
 
-from taichi_dem.errors import ConfigError
+from taichi_dem.core.errors import ConfigError
 
 ROW_PITCH = np.sqrt(3.0) / 2.0  # vertical distance between rows, in diameters
 # Support codes of a site's lower neighbours (in BrickLattice.children).

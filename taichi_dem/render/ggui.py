@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 VULKAN_PACKAGE = "mesa-vulkan-drivers"
 BACKGROUND = (1.0, 1.0, 1.0)

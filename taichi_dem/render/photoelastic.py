@@ -30,7 +30,7 @@ import numpy as np
 
 from taichi_dem.analysis.forces import state_array
 from taichi_dem.analysis.periodic import pair_separation, period_x, seam_images
-from taichi_dem.walls import MAX_WALLS, box_planes
+from taichi_dem.core.walls import MAX_WALLS, box_planes
 
 # outward unit normals by wall id, the lid's too (the width and height are moot)
 _WALL_NORMALS = box_planes(1.0, 1.0)[1]

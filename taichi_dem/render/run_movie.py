@@ -1,6 +1,6 @@
 """The movie of a deposition run, and its continuation on resume: the frames of the
 interrupted run up to its checkpoint are copied into a new file, which replaces the old one
-when the resumed run closes it (:mod:`taichi_dem.deposition`)."""
+when the resumed run closes it (:mod:`taichi_dem.runs.deposition`)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ through slots of several widths, measure each steady mass flow rate and fit the 
 
 The scene's first stage fills the silo; its first stage with an orifice gives the
 discharge's step budget (the widths replace its orifice). One Taichi runtime and one
-:class:`~taichi_dem.simulation.Simulation` serve every width: the settled state is saved
+:class:`~taichi_dem.engine.simulation.Simulation` serve every width: the settled state is saved
 (``settled.npz``, a checkpoint) and loaded back before each discharge (``io.restore``), so
 each discharge starts from the same disks and no kernel compiles twice. Each discharge
 runs until :data:`~taichi_dem.analysis.discharge.WINDOW`\\[1] of the disks have left (the end
@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import io
 from ..analysis import discharge
 from ..analysis.structure import packing_fraction
 from ..config import SceneConfig, Stage
-from ..errors import ConfigError
-from ..stages import StageRunner, mean_diameter
+from ..core.errors import ConfigError
+from ..files import io
+from ..runs.stages import StageRunner, mean_diameter
 
 WIDTHS = (4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0)  # slot widths, mean diameters
 CLOG_S = 0.3  # s without a disk out: the slot is clogged
@@ -115,8 +115,8 @@ def run(cfg: SceneConfig, rt, out: Path, widths=WIDTHS, clog_s: float = CLOG_S,
 
 def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
     """Fill and settle once (``settled<tag>.npz``), then one discharge per width from it."""
+    from ..engine.simulation import Simulation
     from ..render.figures import save_disks
-    from ..simulation import Simulation
 
     fill, template = stages_of(cfg)
     t_start = time.perf_counter()

@@ -11,7 +11,8 @@ platens). A dense sample is consolidated without friction (the disks slide into 
 packing) and sheared with it; a loose one is consolidated with friction already on.
 
 Quasi-static: the inertial number I = eps_dot d sqrt(rho_2D / sigma_3) is reported (it
-should stay below ~1e-3). The controller: docs/MODEL.md, 3.9 (:mod:`taichi_dem.walls.motion`).
+should stay below ~1e-3). The controller: docs/MODEL.md, 3.9
+(:mod:`taichi_dem.engine.walls.motion`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import SceneConfig, preset
-from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
+from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
 
 
 @dataclass(frozen=True)

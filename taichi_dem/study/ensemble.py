@@ -3,13 +3,13 @@ on the simplest systems with an exact answer, each system with its own time step
 
 A *system* is disk i = 2 s and body j = 2 s + 1 (a second disk, or the floor y = 0 for
 ``WALL``). Every step runs, per system, exactly what the engine runs per disk:
-:func:`~taichi_dem.integrate.before_forces`, the force of the one contact from
-:func:`~taichi_dem.contact_law.contact_force` (the same call as ``contacts.pair_force`` and the
-wall code, with the same spring history rules), then
-:func:`~taichi_dem.integrate.after_forces`. A test checks that a system reproduces the full
-:class:`~taichi_dem.simulation.Simulation` to round-off. What this adds over the engine is one
-compile for hundreds of time steps, and per-step diagnostics (energy, error against the exact
-solution) that the engine has no reason to carry.
+:func:`~taichi_dem.engine.physics.integrate.before_forces`, the force of the one contact from
+:func:`~taichi_dem.engine.physics.contact_law.contact_force` (the same call as
+``contacts.pair_force`` and the wall code, with the same spring history rules), then
+:func:`~taichi_dem.engine.physics.integrate.after_forces`. A test checks that a system reproduces
+the full :class:`~taichi_dem.engine.simulation.Simulation` to round-off. What this adds over the
+engine is one compile for hundreds of time steps, and per-step diagnostics (energy, error against
+the exact solution) that the engine has no reason to carry.
 
 Kinds of system (every one starts at rest relative to its equilibrium but for the excitation):
 
@@ -41,13 +41,19 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from .. import state as disk_state
 from ..config import Material
-from ..contact_law import LawSwitches, contact_force
-from ..geometry import cross2, pair_contact, plane_contact, relative_velocity, separation
-from ..integrate import after_forces, before_forces
-from ..runtime import Runtime
-from ..scene import mass_and_inertia
+from ..engine import state as disk_state
+from ..engine.backend.runtime import Runtime
+from ..engine.physics.contact_law import LawSwitches, contact_force
+from ..engine.physics.geometry import (
+    cross2,
+    pair_contact,
+    plane_contact,
+    relative_velocity,
+    separation,
+)
+from ..engine.physics.integrate import after_forces, before_forces
+from ..setup.scene import mass_and_inertia
 
 NORMAL, TANGENTIAL, WALL, COLLISION = 0, 1, 2, 3
 KIND_NAMES = ("normal", "tangential", "wall", "collision")

@@ -24,7 +24,7 @@ import numpy as np
 
 from taichi_dem.analysis.repose import ReposeAngle, repose_angle
 from taichi_dem.config import SceneConfig
-from taichi_dem.scene import Disks, seeded
+from taichi_dem.setup.scene import Disks, seeded
 
 MUS = (0.1, 0.3, 0.5)
 MU_ROLLS = (0.0, 0.05, 0.1)
@@ -127,7 +127,7 @@ def pour_heap(cfg: SceneConfig, rt, log=print, pour: Pour = Pour(), rough: bool 
     ``(sim, settled, n_base, floor)``, ``floor`` the base's mean top (m; 0 when flat);
     ``run.steps`` caps pour and settling together, ``run.settle_ke`` (trimmed, per poured
     disk: the held base's zero energies are not counted in the mean) ends the settling."""
-    from taichi_dem.simulation import Simulation
+    from taichi_dem.engine.simulation import Simulation
 
     p = cfg.packing
     radius = pour_sizes(cfg)
@@ -209,7 +209,7 @@ def settle_heap(cfg: SceneConfig, rt, out: Path | None = None, log=print,
                 pour: Pour = Pour(), rough: bool = True) -> HeapRun:
     """Pour and settle one heap (:func:`pour_heap`), measure it over the poured disks (the
     base's top the floor); with ``out``, write its ``final.npz`` there (base included)."""
-    from taichi_dem import io
+    from taichi_dem.files import io
 
     start = time.perf_counter()
     sim, settled, nb, floor = pour_heap(cfg, rt, log, pour, rough)

@@ -1,7 +1,7 @@
 """Stability map: the time step at which each integrator fails, measured and predicted.
 
 Time steps are fractions of the engine's critical step dt_crit = 2 / w_max
-(:func:`taichi_dem.stability.critical_step`: w_max of the stiffest contact, normal or
+(:func:`taichi_dem.setup.stability.critical_step`: w_max of the stiffest contact, normal or
 tangential, disk or wall; for the paper's material the stiff one is the stuck tangential
 spring of two small disks, w_max = sqrt(7 k_t / m), while their normal mode has
 w_n = w_max / 1.52).
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import INTEGRATORS, Material
-from ..scene import mass_and_inertia
-from ..stability import critical_step
+from ..setup.scene import mass_and_inertia
+from ..setup.stability import critical_step
 from .ensemble import (
     COLLISION,
     DELTA_EQ,
@@ -78,7 +78,7 @@ def _step(method: str, y: np.ndarray, h: float, zeta: float) -> np.ndarray:
     """One step of ``method`` as the engine runs it. y = (u, v, a, a', a''): a is the
     acceleration of the last force evaluation (what verlet's first half kick uses); a', a''
     only for gear5."""
-    from ..integrate import GEAR5
+    from ..engine.physics.integrate import GEAR5
 
     def acc(u, v):
         return -u - 2.0 * zeta * v

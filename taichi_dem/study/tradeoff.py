@@ -123,10 +123,10 @@ def run_setting(base: SceneConfig, setting: Setting, sim_time: float,
     """One deposition of ``sim_time`` simulated seconds with its own Taichi runtime."""
     import taichi as ti
 
-    from .. import runtime
-    from ..errors import ConfigError, SimulationError
-    from ..simulation import Simulation
-    from ..stability import contact_duration
+    from ..core.errors import ConfigError, SimulationError
+    from ..engine.backend import runtime
+    from ..engine.simulation import Simulation
+    from ..setup.stability import contact_duration
 
     cfg = setting.config(base, sim_time)
     res = Result(setting)
@@ -167,9 +167,9 @@ def time_settled(base: SceneConfig, settings, final: dict, steps: int, repeats: 
     alike. {label: [one value per repeat]}. One thread, serial mode, compile excluded."""
     import taichi as ti
 
-    from .. import runtime
-    from ..scene import Disks
-    from ..simulation import Simulation
+    from ..engine.backend import runtime
+    from ..engine.simulation import Simulation
+    from ..setup.scene import Disks
 
     disks = Disks(final["pos"], final["vel"], np.zeros(len(final["radius"])),
                   final["radius"], tuple(float(b) for b in final["box"]))

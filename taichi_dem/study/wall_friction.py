@@ -17,7 +17,7 @@ walls. Two ways to get there (docs/ANALYSIS.md, section 5):
 
 from __future__ import annotations
 
-from taichi_dem.walls import WALL_BOTTOM
+from taichi_dem.core.walls import WALL_BOTTOM
 
 
 def ramp_gravity(sim, g_from: float, g_to: float, steps: int, pieces: int = 50) -> None:
@@ -39,7 +39,7 @@ def gravity_cycle(sim, low: float = 0.5, ramp_steps: int = 40_000, hold_steps: i
                   settle_ke: float = 1e-14, max_settle_steps: int = 400_000, log=print):
     """Unload the settled ``sim`` to ``low`` times its gravity, hold, load back, and settle.
 
-    Returns the :class:`~taichi_dem.simulation.RunResult` of the last settling."""
+    Returns the :class:`~taichi_dem.engine.simulation.RunResult` of the last settling."""
     if not 0.0 <= low < 1.0:
         raise ValueError(f"low = {low}: the unloaded gravity must be a fraction in [0, 1) of g")
     gx, gy = sim.gravity

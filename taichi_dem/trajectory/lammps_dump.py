@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write_text
+from ..files.io import atomic_write_text
 from .frame import Frame
 
 PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius", "mass", "vx", "vy", "omegaz",

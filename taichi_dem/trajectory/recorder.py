@@ -2,7 +2,7 @@
 trimming what an interrupted run left past its checkpoint before a resume appends.
 
 Frames (``output.dump_every``) and thermo rows (``output.thermo_every``) land exactly on
-their steps: :func:`taichi_dem.cadence.cadence` makes the run's callback come at every
+their steps: :func:`taichi_dem.runs.cadence.cadence` makes the run's callback come at every
 one of them. A finished run (done or settled) also records its last step if it was not on
 the cadence; an interrupted one does not (the resumed run records it, or passes it by, as
 an uninterrupted run would). Everything is written before the checkpoint of the same step,
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SceneConfig
-from ..io import atomic_write_text
+from ..files.io import atomic_write_text
 from . import lammps_dump, thermo, vtk_xml
 from .frame import frame_of
 
@@ -70,7 +70,7 @@ class Recorder:
             ids = np.flatnonzero(sim.by_id(sim.state.active.to_numpy())).astype(np.int64) + 1
             self._dump(frame_of(snap, ids))
         if row:
-            from ..scene import mass_and_inertia
+            from ..setup.scene import mass_and_inertia
 
             inertia = mass_and_inertia(snap["radius"], self.cfg.material)[1]
             values = thermo.thermo_row(snap, inertia, self.cfg.run.settle_trim)

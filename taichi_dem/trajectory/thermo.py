@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.periodic import pair_separation
-from ..walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP, planes_of
+from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP, planes_of
 
 COLUMNS = ("step", "time", "n_disks", "ke_trans", "ke_rot", "ke_trimmed_per_disk",
            "n_contacts", "n_wall_contacts", "floor_fx", "floor_fy", "left_fx", "left_fy",

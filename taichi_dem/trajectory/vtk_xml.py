@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write_text
+from ..files.io import atomic_write_text
 from .frame import Frame
 
 FRAME_PATTERN = "frame.{step:010d}.vtp"

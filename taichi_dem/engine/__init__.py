@@ -1,0 +1,1 @@
+"""Taichi: everything a time step touches, and the driver that runs it."""

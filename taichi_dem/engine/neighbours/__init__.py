@@ -1,0 +1,1 @@
+"""Finding neighbours: the cell grid and the contact table with its history."""

@@ -1,0 +1,79 @@
+"""Uniform cell grid built by counting sort (count, prefix sum, scatter): O(N), every backend.
+
+Cells are at least one largest diameter (plus the skin) wide, so every contact of a disk lies
+in its own cell or one of the eight around it; a box narrower than that is one column of
+cells (a column one disk wide is a real scene). A disk outside the gridded domain sets a flag
+that the driver turns into an error; the cell index is clamped only to keep memory accesses
+safe.
+"""
+
+from __future__ import annotations
+
+import math
+
+import taichi as ti
+
+from ..flags import OUT_OF_DOMAIN
+
+
+@ti.data_oriented
+class CellGrid:
+    """Fields: ``cell_count``, ``cell_start`` (prefix sums, size n_cells + 1), ``cell_cursor``,
+    ``sorted_ids`` (disk ids ordered by cell), ``particle_cell`` (each disk's cell)."""
+
+    def __init__(self, n: int, box: tuple[float, float], min_cell: float, pos_real,
+                 deterministic: bool = True):
+        width, height = box
+        self.nx = max(1, math.floor(width / min_cell))
+        self.ny = max(1, math.floor(height / min_cell))
+        self.cell_w = width / self.nx
+        self.cell_h = height / self.ny
+        # A box narrower (or lower) than one cell has a single column (row) of cells: every
+        # pair is then in the same column, so a cell narrower than min_cell misses nothing.
+        if not ((self.nx == 1 or self.cell_w >= min_cell)
+                and (self.ny == 1 or self.cell_h >= min_cell)):
+            raise ValueError(f"cells {self.cell_w:g} x {self.cell_h:g} m are smaller than "
+                             f"{min_cell:g} m")  # cannot happen: nx = floor(width / min_cell)
+        self.n_cells = self.nx * self.ny
+        self.box = box
+        self.deterministic = deterministic
+        self.pos_real = pos_real
+        self.cell_count = ti.field(ti.i32, shape=self.n_cells)
+        self.cell_start = ti.field(ti.i32, shape=self.n_cells + 1)
+        self.cell_cursor = ti.field(ti.i32, shape=self.n_cells)
+        self.sorted_ids = ti.field(ti.i32, shape=n)
+        self.particle_cell = ti.field(ti.i32, shape=n)
+
+    @ti.func
+    def cell_coords(self, x):
+        """Integer cell coordinates of a point (unclamped)."""
+        return (ti.floor(x[0] / self.cell_w, ti.i32), ti.floor(x[1] / self.cell_h, ti.i32))
+
+    @ti.func
+    def count_particle(self, i, x, flags):
+        cx, cy = self.cell_coords(x)
+        if cx < 0 or cx >= self.nx or cy < 0 or cy >= self.ny or not (x[0] == x[0]):
+            flags.set(OUT_OF_DOMAIN, i)
+            cx = ti.min(ti.max(cx, 0), self.nx - 1)
+            cy = ti.min(ti.max(cy, 0), self.ny - 1)
+        c = cy * self.nx + cx
+        self.particle_cell[i] = c
+        ti.atomic_add(self.cell_count[c], 1)
+
+    @ti.func
+    def prefix_sum(self, enabled):
+        """Exclusive prefix sum of the counts where ``enabled[None]``. Serial: Taichi's
+        PrefixSumExecutor refuses the CPU backend, and it runs only at table rebuilds."""
+        ti.loop_config(serialize=True)
+        for c in range(self.n_cells):
+            if enabled[None]:
+                if c == 0:
+                    self.cell_start[0] = 0
+                self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
+                self.cell_cursor[c] = self.cell_start[c]
+
+    @ti.func
+    def scatter_particle(self, i):
+        c = self.particle_cell[i]
+        slot = ti.atomic_add(self.cell_cursor[c], 1)
+        self.sorted_ids[slot] = i

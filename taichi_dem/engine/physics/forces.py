@@ -1,0 +1,286 @@
+"""The force passes: body forces, wall contacts and pair contacts of one disk, one law for all.
+
+Every function here works on one disk i and calls :func:`~taichi_dem.engine.physics.contact_law.
+contact_force` with geometry from :mod:`taichi_dem.engine.physics.geometry` and
+:mod:`taichi_dem.core.walls` (docs/MODEL.md, sections 3-4). Two pair loops over the contact table
+(:mod:`taichi_dem.engine.neighbours.contacts`):
+
+- half (serial and team modes): each pair once, from the slot of i = min(i, j); the force
+  is added to i and its opposite handed to an *accumulator* for j. Half the arithmetic, and
+  Newton's third law holds exactly. :class:`DirectSums` adds j's share to j's totals (one
+  thread); the team mode's :class:`~taichi_dem.engine.schedules.team.Team` sends the shares of disks
+  another thread owns through its cross buffers instead. This module knows neither schedule.
+- gather (parallel mode): each disk sums the forces on itself from all its slots and writes
+  only its own entries: no atomics, a result independent of thread order.
+"""
+
+import taichi as ti
+
+from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
+from .geometry import cross2, pair_contact, relative_velocity
+
+
+@ti.data_oriented
+class ModelSwitches:
+    """The physics a scene compiles in (config ``[model]``, ``material.law``,
+    ``material.rolling``): ``pair_law`` and ``wall_law`` (:class:`LawSwitches`), ``rotation``
+    (spins and torques), ``global_damping``. Rolling resistance needs rotation."""
+
+    def __init__(self, rotation=True, friction=True, tangential_damping=True,
+                 global_damping=True, wall_friction=True, clamp=True, hertz=False,
+                 rolling=False):
+        self.rotation = bool(rotation)
+        self.global_damping = bool(global_damping)
+        rolling = bool(rolling) and self.rotation
+        self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
+        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
+                                    hertz, rolling)
+
+
+def model_switches(cfg) -> ModelSwitches:
+    """The compiled-in physics of a scene: its ``[model]`` table and ``material.clamp_normal``."""
+    m = cfg.model
+    return ModelSwitches(rotation=m.rotation, friction=m.friction,
+                         tangential_damping=m.tangential_damping,
+                         global_damping=m.global_damping, wall_friction=m.wall_friction,
+                         clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
+                         rolling=cfg.material.rolling != "none")
+
+
+@ti.data_oriented
+class DirectSums:
+    """The half loop's accumulator on one thread: j's share goes straight to j's totals."""
+
+    @ti.func
+    def share(self, state, t, own_end, j, f, tau_j, rotation: ti.template()):
+        """Add the reaction -f and the torque tau_j of a pair to disk j."""
+        state.force[j] = state.force[j] - f
+        if ti.static(rotation):
+            state.torque[j] = state.torque[j] + tau_j
+
+
+DIRECT = DirectSums()
+
+
+@ti.func
+def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, table, walls, p,
+                model: ti.template(), real: ti.template(), force, torque, worst):
+    """Disk i touching wall w (its plane, or the corner of its gap) with normal ``n_p`` and
+    overlap ``delta_p``: the totals ``force``, ``torque`` and the largest delta / R ``worst``
+    with this contact added (in the order of the one-piece loop this was: the same
+    rounding); updates i's history with the wall."""
+    n = ti.cast(n_p, real)
+    delta = ti.cast(delta_p, real)
+    # A wall is body j of infinite mass and no radius: m_eff = m_i.
+    v_rel = relative_velocity(v_i, walls.wall_velocity(w, real), w_i, 0.0, r_i, 0.0, n)
+    xi_old = ti.Vector.zero(real, 2)
+    if ti.static(model.wall_law.friction):
+        if table.wall_on[i, w]:
+            xi_old = table.wall_xi[i, w]
+    s_m = props.sqrt_mass[i]
+    k_n, b_n, k_t, b_t = p.k_wall, p.c_wall * s_m, p.k_t, p.c_t * s_m
+    if ti.static(model.wall_law.hertz):  # R* = R_i, m* = m_i
+        k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
+    f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
+                               p.dt, model.wall_law)
+    force += f
+    if ti.static(model.rotation):
+        torque += r_i * cross2(n, f_t)
+    if ti.static(model.wall_law.rolling):
+        m_old = ti.cast(0.0, real)
+        if table.wall_on[i, w]:
+            m_old = table.wall_roll[i, w]
+        f_n = -(f - f_t).dot(n)
+        # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
+        i_r = props.inertia[i] + m_i * r_i * r_i
+        tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
+        torque += tau
+        table.wall_roll[i, w] = m_new
+    if ti.static(model.wall_law.friction):
+        table.wall_xi[i, w] = xi
+    table.wall_f[i, w] = f
+    table.wall_on[i, w] = 1
+    return force, torque, ti.max(worst, delta / r_i)
+
+
+@ti.func
+def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template()):
+    """Gravity, global damping, the external force, and the walls' contacts on disk i.
+
+    Returns (force, torque, largest delta/R); updates the wall history of i."""
+    real = state.force.dtype
+    x_i, v_i, w_i = state.pos[i], ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
+    r_i = ti.cast(props.radius[i], real)
+    m_i = props.mass[i]
+    force = m_i * ti.Vector([p.gx, p.gy]) + state.ext_force[i]
+    torque = ti.cast(0.0, real)
+    if ti.static(model.global_damping):
+        force -= p.gamma_t * m_i * v_i
+        if ti.static(model.rotation):
+            torque -= p.gamma_r * props.inertia[i] * w_i
+    worst = ti.cast(0.0, real)
+    for w in ti.static(range(walls.n)):
+        if ti.static(walls.present[w]):
+            n_p, delta_p = walls.contact(w, x_i, props.radius[i])
+            touching = 0
+            if delta_p > 0:
+                force, torque, worst = _wall_touch(i, w, n_p, delta_p, v_i, w_i, r_i, m_i, props,
+                                                   table, walls, p, model, real, force, torque,
+                                                   worst)
+                touching = 1
+            elif ti.static(walls.edges):  # over a gap: its nearer edge (docs/MODEL.md 3.5)
+                n_e, delta_e = walls.edge_contact(w, x_i, props.radius[i])
+                if delta_e > 0 and p.any_gap:
+                    force, torque, worst = _wall_touch(i, w, n_e, delta_e, v_i, w_i, r_i, m_i,
+                                                       props, table, walls, p, model, real,
+                                                       force, torque, worst)
+                    touching = 1
+            if not touching and table.wall_on[i, w]:  # the contact just opened (no writes
+                table.wall_xi[i, w] = ti.Vector.zero(real, 2)  # for disks far away)
+                table.wall_f[i, w] = ti.Vector.zero(real, 2)
+                table.wall_on[i, w] = 0
+                if ti.static(model.wall_law.rolling):
+                    table.wall_roll[i, w] = 0.0
+    return force, torque, worst
+
+
+@ti.func
+def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.template()):
+    """The contact of slot k of disk i (i's position, velocity, spin and radius passed in):
+    (j, force on i, n, F_t on i, delta, rolling torque on i), updating the slot's spring,
+    force and touching flag. All zero, and the springs reset, if the pair is
+    not touching. The rolling torque (zero unless compiled in) acts on j reversed."""
+    real = state.force.dtype
+    j = table.partner[i, k]
+    d = table.separation(x_i, state.pos[j])
+    r_j = props.radius[j]
+    r_sum = r_i + r_j
+    f = ti.Vector.zero(real, 2)
+    f_t = ti.Vector.zero(real, 2)
+    n = ti.Vector.zero(real, 2)
+    delta = ti.cast(0.0, real)
+    xi = ti.Vector.zero(real, 2)
+    tau_roll = ti.cast(0.0, real)
+    m_roll = ti.cast(0.0, real)
+    touching = 0
+    if d.dot(d) < r_sum * r_sum:
+        n_p, delta_p = pair_contact(d, r_sum)
+        n = ti.cast(n_p, real)
+        delta = ti.cast(delta_p, real)
+        v_rel = ti.cast(state.vel[j], real) - v_i
+        if ti.static(model.rotation):
+            v_rel = relative_velocity(v_i, ti.cast(state.vel[j], real), w_i,
+                                      ti.cast(state.omega[j], real), ti.cast(r_i, real),
+                                      ti.cast(r_j, real), n)
+        s_m = table.sqrt_m_eff[i, k]  # sqrt(m_i m_j / (m_i + m_j)), set at the build
+        xi_old = ti.Vector.zero(real, 2)
+        if ti.static(model.pair_law.friction):
+            xi_old = table.xi[i, k]
+        k_n, b_n, k_t, b_t = p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m
+        r_star = ti.cast(0.0, real)
+        if ti.static(model.pair_law.hertz or model.pair_law.rolling):
+            r_star = ti.cast(r_i * r_j / r_sum, real)
+        if ti.static(model.pair_law.hertz):
+            k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_star, s_m, p)
+        f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu, xi_old, p.dt,
+                                   model.pair_law)
+        if ti.static(model.pair_law.rolling):
+            ri, rj = ti.cast(r_i, real), ti.cast(r_j, real)
+            i_r = 1.0 / (1.0 / (props.inertia[i] + props.mass[i] * ri * ri)
+                         + 1.0 / (props.inertia[j] + props.mass[j] * rj * rj))
+            w_rel = w_i - ti.cast(state.omega[j], real)
+            tau_roll, m_roll = rolling_torque(table.roll[i, k], w_rel, -(f - f_t).dot(n), k_n,
+                                              r_star, i_r, p)
+        touching = 1
+    # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
+    # a settled pile are never touching).
+    if touching or table.touching[i, k]:
+        if ti.static(model.pair_law.friction):
+            table.xi[i, k] = xi
+        if ti.static(model.pair_law.rolling):
+            table.roll[i, k] = m_roll
+        table.f_pair[i, k] = f
+        table.touching[i, k] = touching
+    return j, f, n, f_t, delta, tau_roll
+
+
+@ti.func
+def gather_forces(i, state, props, table, walls, p, model: ti.template()):
+    """All forces on disk i from its own slots of a full table (parallel-safe: writes only
+    i's entries)."""
+    real = state.force.dtype
+    if state.active[i]:
+        force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
+        x_i, r_p = state.pos[i], props.radius[i]
+        v_i, w_i = ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
+        r_i = ti.cast(r_p, real)
+        for k in range(table.count[i]):
+            _j, f, n, f_t, _delta, tau_roll = pair_force(i, k, x_i, v_i, w_i, r_p, state,
+                                                         props, table, p, model)
+            force += f
+            if ti.static(model.rotation):
+                torque += r_i * cross2(n, f_t)
+            if ti.static(model.pair_law.rolling):
+                torque += tau_roll
+        own_totals(i, state, table, force, torque, worst)
+    else:
+        park_forces(i, state, table)
+
+
+@ti.func
+def half_body_forces(i, state, props, table, walls, p, model: ti.template()):
+    """First pass of the half loop: body and wall forces of disk i, overwriting its totals."""
+    if state.active[i]:
+        force, torque, worst = body_and_wall_forces(i, state, props, table, walls, p, model)
+        own_totals(i, state, table, force, torque, worst)
+    else:
+        park_forces(i, state, table)
+
+
+@ti.func
+def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.template(), t,
+                     own_end):
+    """Second pass of the half loop: the pairs (i, j > i) of a half table, added to i; j's
+    share goes to ``acc.share`` (thread t, which owns the disks below ``own_end``)."""
+    real = state.force.dtype
+    if state.active[i]:
+        x_i, r_p = state.pos[i], props.radius[i]
+        v_i, w_i = ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
+        r_i = ti.cast(r_p, real)
+        # i's totals accumulate in registers; j's go straight to memory (j != i, j > i).
+        force = ti.Vector.zero(real, 2)
+        torque = ti.cast(0.0, real)
+        for k in range(table.count[i]):  # a half table: every slot has j > i
+            j, f, n, f_t, delta, tau_roll = pair_force(i, k, x_i, v_i, w_i, r_p, state,
+                                                       props, table, p, model)
+            if delta > 0:
+                force += f
+                tau_j = ti.cast(0.0, real)
+                if ti.static(model.rotation):
+                    tau = cross2(n, f_t)
+                    torque += r_i * tau
+                    tau_j = ti.cast(props.radius[j], real) * tau
+                if ti.static(model.pair_law.rolling):
+                    torque += tau_roll
+                    tau_j -= tau_roll
+                acc.share(state, t, own_end, j, f, tau_j, model.rotation)
+        state.force[i] = state.force[i] + force
+        state.torque[i] = state.torque[i] + torque
+
+
+@ti.func
+def own_totals(i, state, table, force, torque, worst):
+    """Overwrite disk i's force and torque totals and its largest wall overlap (delta / R)."""
+    state.force[i] = force
+    state.torque[i] = torque
+    table.max_overlap[i] = worst
+
+
+@ti.func
+def park_forces(i, state, table):
+    """A parked disk: no force, no overlap, no wall contact."""
+    state.force[i] = ti.Vector.zero(state.force.dtype, 2)
+    state.torque[i] = 0.0
+    table.max_overlap[i] = 0.0
+    for w in ti.static(range(table.n_walls)):
+        table.wall_on[i, w] = 0

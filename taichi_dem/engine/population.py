@@ -1,0 +1,61 @@
+"""Which slots hold disks: parking disks, pouring disks into parked slots, spare slots.
+
+A parked disk keeps its slot but touches nothing and never moves (``state.active`` = 0), so
+disks can be removed and added during a run with no reallocation and no recompile. The grid
+and the contact table are sized for the scene's radii, so a poured disk's radius must lie
+between the scene's smallest and largest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.errors import ConfigError
+from ..setup.scene import Disks, mass_and_inertia
+from .state import GearState, set_rows
+
+
+def with_spare_slots(d: Disks, spare: int) -> Disks:
+    """The disks plus ``spare`` parked ones (placeholders: largest radius, at rest, mid-box)."""
+    r = float(np.max(d.radius))
+    mid = np.array([[d.box[0] / 2, d.box[1] / 2]])
+    return Disks(np.vstack([d.pos, np.repeat(mid, spare, 0)]),
+                 np.vstack([d.vel, np.zeros((spare, 2))]),
+                 np.concatenate([d.omega, np.zeros(spare)]),
+                 np.concatenate([d.radius, np.full(spare, r)]), d.box)
+
+
+def park(sim, indices) -> None:
+    """Remove disks from the simulation (they keep their slot, touch nothing, never move).
+    Their contacts disappear at the next step, as contacts that open do."""
+    idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
+    set_rows(sim.state.active, 0, idx)
+    sim.request_rebuild()
+
+
+def free_slots(sim) -> np.ndarray:
+    return np.flatnonzero(sim.state.active.to_numpy() == 0)
+
+
+def activate(sim, indices, pos, vel=None, radius=None) -> None:
+    """Put parked slots back in play at ``pos`` (k, 2) with ``vel`` and ``radius`` (k,)
+    (default: the largest radius of the scene), mass and inertia from the live material."""
+    idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
+    k = len(idx)
+    r_max = float(np.max(sim.disks.radius))
+    r_min = sim.slot_radius_min
+    radius = np.full(k, r_max) if radius is None else np.broadcast_to(radius, (k,))
+    if np.any(radius > r_max * (1 + 1e-12)) or np.any(radius < r_min * (1 - 1e-12)):
+        raise ConfigError(f"radius must lie in [{r_min:g}, {r_max:g}] m, the scene's radii "
+                          "(the grid and the contact table are sized for them)")
+    mass, inertia = mass_and_inertia(radius, sim.material)
+    st = sim.state
+    vel = np.zeros((k, 2)) if vel is None else np.asarray(vel, dtype=np.float64).reshape(k, 2)
+    for field, values in ((st.pos, np.asarray(pos, dtype=np.float64).reshape(k, 2)),
+                          (st.vel, vel), (st.omega, np.zeros(k)), (st.force, np.zeros((k, 2))),
+                          (st.torque, np.zeros(k)), (st.active, np.ones(k, dtype=np.int32))):
+        set_rows(field, values, idx)
+    sim.props.set(radius, mass, inertia, idx)
+    if isinstance(sim.gear, GearState):  # the first predictor restarts from the forces
+        set_rows(sim.gear.ready, 0, idx)
+    sim.request_rebuild()

@@ -1,0 +1,407 @@
+"""The driver: builds the engine's parts for a scene, picks a schedule, advances, guards and
+takes snapshots. No file output and no plots here.
+
+``Simulation(cfg, rt)`` then ``run(steps)`` or ``advance(n)``. The step itself is written once
+in :mod:`taichi_dem.engine.phases`; :mod:`taichi_dem.engine.schedules.loops` loops over it in the
+``serial``, ``team`` or ``parallel`` mode. Every Taichi field is published through
+:meth:`Simulation.fields` (checkpoints and the profiler use that, never the attributes behind it).
+"""
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+import taichi as ti
+
+from ..config import Material, SceneConfig, lid_height
+from ..core.errors import ConfigError, SimulationError
+from ..core.walls import WALL_BOTTOM
+from ..setup.scene import Disks, initial_disks, mass_and_inertia
+from ..setup.stability import (
+    check_time_step,
+    expected_overlap,
+    hertz_unstable_ratio,
+    warn_precision,
+)
+from . import guards, observables, population, reorder, state
+from .backend import layout, registry, transfer
+from .backend.runtime import Runtime
+from .flags import Flags
+from .neighbours.contacts import ContactTable, slots_needed
+from .neighbours.grid import CellGrid
+from .phases import Phases
+from .physics.forces import model_switches
+from .physics.params import params_type, physical_params
+from .progress import Progress
+from .schedules import calibrate
+from .schedules import loops as schedules
+from .walls.fields import Walls
+from .walls.motion import ServoWalls
+
+
+@dataclass
+class RunResult:
+    steps: int  # steps done by this call
+    wall_time_s: float
+    settled: bool
+    stopped: bool  # stop_requested was honoured (e.g. SIGINT)
+
+
+@dataclass
+class RunState:
+    """The host-side values a checkpoint holds beside the fields."""
+
+    step: int
+    time: float  # s
+    gravity: tuple[float, float]  # m/s^2
+    material: Material  # the live material (set_material changes it)
+
+
+class Simulation:
+    """One scene on one Taichi runtime. Parts: ``state``, ``props``, ``gear``, ``table``,
+    ``grid``, ``walls``, ``flags``, ``phases``, ``schedule``; ``mode`` (the schedule's name),
+    ``team`` (or None), ``step`` (steps done), ``time`` (s), ``limit`` (critical step),
+    ``stable`` (the integrator's stability limit)."""
+
+    def __init__(self, cfg: SceneConfig, rt: Runtime, disks: "Disks | None" = None,
+                 spare: int = 0, parked=None, orifice_edges: bool | None = None):
+        """``spare`` parked slots are allocated beyond the scene's disks, for :meth:`activate`
+        to pour new disks into (no radius larger than the scene's largest). ``parked``: the
+        indices of ``disks`` that are parked from the start (a checkpoint's disks that left
+        through an orifice: below the floor, outside the grid, never binned).
+        ``orifice_edges``: compile the floor gap's corners in (docs/MODEL.md 3.5), needed by
+        :meth:`set_orifice`; default: whether the scene's ``[[stages]]`` open an orifice."""
+        self.cfg, self.rt = cfg, rt
+        d = disks if disks is not None else initial_disks(cfg)
+        self.n_scene = d.n
+        self.disks = d = population.with_spare_slots(d, int(spare)) if spare else d
+        mass, inertia = mass_and_inertia(d.radius, cfg.material)
+        self.limit, self.stable = check_time_step(cfg, mass, d.radius, d.box[0])
+        self.hertz_unstable_ratio = hertz_unstable_ratio(cfg, mass, d.radius, d.box[0])
+        self.expected_overlap = expected_overlap(cfg.material, mass, d.radius, d.box[0],
+                                                 cfg.run.gravity)
+        warn_precision(rt.precision, d.box, self.expected_overlap)
+        self.n = n = d.n
+        d_max = 2.0 * float(np.max(d.radius))
+        self.skin = cfg.numerics.skin * d_max  # m
+        # activate() accepts no smaller disk: the contact table is sized for these radii
+        self.slot_radius_min = float(np.min(d.radius[:self.n_scene]))
+        self.mode = schedules.choose(cfg.numerics.mode, rt, n)  # team and serial: a half table
+        self.state, self.props, self.gear = state.allocate(
+            n, rt, cfg.run.integrator == "gear5", layout=layout.disk_layout(rt))
+        self.order = state.DiskOrder(n)
+        self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
+        self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
+        min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
+        self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
+        in_play = np.ones(self.n_scene, dtype=bool)
+        if parked is not None:
+            in_play[np.asarray(parked, dtype=np.int64)] = False
+        slots = slots_needed(d.pos[:self.n_scene][in_play], d.radius[:self.n_scene][in_play],
+                             self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
+                             cfg.numerics.contact_slots)
+        self.model = model_switches(cfg)
+        periodic = cfg.packing.periodic_x
+        if periodic and self.grid.nx < 3:
+            raise ConfigError(
+                f"packing.periodic_x: the box is {d.box[0]:.4g} m wide, {self.grid.nx} grid "
+                f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
+                f"that a disk meets one image of each neighbour): widen it to "
+                f">= {3 * min_cell:.4g} m")
+        top = lid_height(cfg)
+        if orifice_edges is None:
+            orifice_edges = any((len(s.orifice) == 2 and s.orifice[1] > s.orifice[0])
+                                or s.orifice_diameters > 0 for s in cfg.stages)
+        self.walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic, top=top,
+                           moving=any(w.motion != "fixed" for w in cfg.walls),
+                           edges=orifice_edges)
+        self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
+                                  rt.pos_real, rolling=self.model.pair_law.rolling,
+                                  period_x=float(d.box[0]) if periodic else 0.0,
+                                  n_walls=self.walls.n)
+        self.servo = ServoWalls(cfg.walls, self.walls, d.box)
+        self.flags = Flags()
+        self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
+        self.mode_probe = None  # auto's verdict between team and serial, if it had to choose
+        if cfg.numerics.mode == "auto" and self.team is not None:
+            self.mode_probe = calibrate.probe(self.team)
+            if self.mode_probe.mode == "serial":
+                self.mode, self.team = "serial", None
+        self.material, self.gravity = cfg.material, cfg.run.gravity_vector
+        self.stop_requested = False
+        self.Params = params_type(rt.real)
+        self.phases = Phases(self.state, self.props, self.gear, self.table, self.grid,
+                             self.walls, self.flags, self.model, cfg.run.integrator, self.skin,
+                             cfg.numerics.rebuild == "every_step")
+        self.schedule = schedules.build(self.mode, self.phases, self.Params, self.team, rt)
+        # f64 atomics where they exist (f64 atomics corrupted other fields on lavapipe)
+        wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32
+        self._guard = observables.build_guard(self.state, self.props, self.table, wide)
+        # Taichi's SPIR-V layout misplaces 8-byte fields after 4 mod 8 bytes (layout.py):
+        # padded here, before the first launch builds the tree, and checked after it.
+        self._layout_padding = layout.pad_for_spirv(rt.arch)
+        self.walls.load_box()  # the first kernel launch (in serial and parallel modes)
+        layout.refuse_misaligned(rt.arch, {**self.fields(),
+                                           **registry.collect({"flags": self.flags})})
+        self.servo.start()
+        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius, mass,
+                   inertia)
+        if spare:
+            state.set_rows(self.state.active, 0, np.arange(self.n_scene, n))
+        if parked is not None and len(parked):
+            state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
+        self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
+        self._ids_from_fields()  # host copies: every slot holds its own id
+        if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
+            self.reorder()
+        self.flags.clear()
+        self.step, self.time = 0, 0.0
+        self.schedule.prime(self.params(dt_history=0.0))
+        self.servo.lead(cfg.run.dt)
+        guards.raise_flags(self)
+
+    # -- physical values and controls ----------------------------------------------------------
+
+    def params(self, dt_history: float | None = None):
+        """The physical values every kernel receives as a struct argument (never frozen).
+
+        ``dt_history`` overrides the spring increment dt (0 for the priming force pass)."""
+        dt = self.cfg.run.dt if dt_history is None else dt_history
+        return physical_params(self.Params, self.material, self.gravity, dt,
+                               self.walls.any_open)
+
+    def set_material(self, **changes) -> None:
+        """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
+        (mass_model, clamp_normal, law, rolling: compiled in) cannot change here."""
+        for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling"):
+            if key in changes and changes[key] != getattr(self.material, key):
+                raise ConfigError(f"material.{key} cannot change during a run")
+        self.material = replace(self.material, **changes)
+
+    def set_gravity(self, gx: float, gy: float) -> None:
+        self.gravity = (float(gx), float(gy))
+
+    def set_orifice(self, x0: float, x1: float) -> None:
+        """Open a gap [x0, x1] (m) in the floor (x1 <= x0 closes it), with no recompile. Over
+        the gap the floor exerts nothing; a disk whose centre falls below y = 0 there is
+        parked (it left the silo) before it can leave the grid."""
+        self.walls.set_gap(WALL_BOTTOM, float(x0), float(x1))
+
+    @property
+    def orifice(self) -> tuple[float, float]:
+        return self.walls.gap(WALL_BOTTOM)
+
+    def park(self, indices) -> None:
+        """Take the disks of ids ``indices`` out of play (docs/MODEL.md 1.7)."""
+        population.park(self, self.slots_of(indices))
+
+    def free_slots(self) -> np.ndarray:
+        """The ids of the parked disks, ascending (slots :meth:`activate` may reuse)."""
+        return np.sort(self.ids_of(population.free_slots(self)))
+
+    def activate(self, indices, pos, vel=None, radius=None) -> None:
+        population.activate(self, self.slots_of(indices), pos, vel, radius)
+
+    def hold(self, indices) -> None:
+        """Fix disks in place for the rest of the run (a rough base, an obstacle), with no
+        recompile: their inverse mass and inertia become 0, so no force moves or turns them,
+        and their velocities 0. They keep their mass elsewhere: a contact's dashpot with a
+        held disk still sees m* = m_i m_j / (m_i + m_j) (a body of infinite mass would give
+        m_j: the contact is damped by 1/sqrt(2) less for equal disks), and mass sums (kinetic
+        energy: zero; the settle test's mean over disks) count them. Checkpoints keep the
+        hold (they save the disks' properties). A parked and reused slot is free again."""
+        idx = np.unique(np.asarray(indices, dtype=np.int64).ravel())
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n):
+            raise ValueError(f"hold: disk indices must lie in [0, {self.n}), got "
+                             f"{idx.min()}..{idx.max()}")
+        idx = self.slots_of(idx)
+        for field in (self.props.inv_mass, self.props.inv_inertia, self.state.vel,
+                      self.state.omega):
+            state.set_rows(field, 0.0, idx)
+
+    # -- memory order (docs/ARCHITECTURE.md, "Memory order") ---------------------------------
+
+    def slots_of(self, ids) -> np.ndarray:
+        """The slots (memory rows) of the disks of ``ids``."""
+        ids = np.asarray(ids, dtype=np.int64)
+        return ids if self._ids is None else self._slot_of[ids].astype(np.int64)
+
+    def ids_of(self, slots) -> np.ndarray:
+        """The ids of the disks in ``slots``."""
+        slots = np.asarray(slots, dtype=np.int64)
+        return slots if self._ids is None else self._ids[slots].astype(np.int64)
+
+    def by_id(self, rows: np.ndarray) -> np.ndarray:
+        """A per-slot NumPy array (a field's ``to_numpy()``) put in the order of the ids."""
+        return rows if self._ids is None else rows[self._slot_of]
+
+    def reorder(self) -> None:
+        """Renumber the slots by grid cell (:mod:`taichi_dem.engine.reorder`), every field and the
+        contact history with them, and rebuild the table at the next step. The disks keep
+        their ids; the physics is unchanged (the next steps differ by round-off only: another
+        summation order)."""
+        pos = self.state.pos.to_numpy()
+        active = self.state.active.to_numpy()
+        perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
+                                  self.grid.cell_h)
+        self._sorted_at = int(self.table.n_builds[None])
+        self.order.sorted_at[None] = self._sorted_at
+        if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
+            return
+        arrays = self.field_arrays()
+        arrays.update(reorder.permute_fields(arrays, perm, self.table.kind))
+        self._bulk().from_numpy(arrays)
+        self._ids_from_fields()
+        self.request_rebuild()
+
+    def _ids_from_fields(self) -> None:
+        """Host copies of the order's fields: ``_ids`` (None while every slot holds its own
+        id), its inverse ``_slot_of``, and ``_sorted_at``."""
+        ids = self.order.ids.to_numpy()
+        self._ids = None if np.array_equal(ids, np.arange(self.n)) else ids
+        self._slot_of = None if self._ids is None else reorder.inverse(ids)
+        self._sorted_at = int(self.order.sorted_at[None])
+
+    def _sort_due(self) -> bool:
+        every = self.cfg.numerics.sort_every
+        return bool(every) and self.table.n_builds[None] - self._sorted_at >= every
+
+    def request_rebuild(self) -> None:
+        """Rebuild the neighbour table at the next step (after disks were added or removed)."""
+        self.table.need[None] = 1
+
+    # -- stepping ----------------------------------------------------------------------------
+
+    def advance(self, n_steps: int) -> None:
+        """Exactly n_steps steps, in kernel calls of numerics.steps_per_call steps."""
+        p = self.params()
+        left = int(n_steps)
+        while left > 0:
+            k = min(left, self.cfg.numerics.steps_per_call, self.schedule.max_steps)
+            done = self.schedule.advance(k, p)
+            if self.schedule.failed():
+                raise SimulationError(
+                    f"step {self.step + done}: the team's threads lost each other (a barrier "
+                    "waited for tens of seconds: the machine is overloaded?); the state is no "
+                    "longer consistent; rerun with numerics.mode = 'serial'")
+            self.step += done
+            self.time += done * self.cfg.run.dt
+            left -= k
+            if self._sort_due():
+                self.reorder()
+            self.servo.update(self)  # before the flags: a wall gone astray says so first
+            guards.raise_flags(self)
+
+    @property
+    def dt_ratio(self) -> float:
+        return self.cfg.run.dt / self.limit.dt_crit
+
+    def check(self) -> observables.Guard:
+        """Run-time guards (one reduction): NaN state, overlaps beyond the limit."""
+        g = self._guard()
+        guards.check_guard(self, g)
+        return g
+
+    def run(self, steps: int | None = None, settle_ke: float | None = None,
+            callback=None, callback_every: int = 0, progress: "bool | Progress" = False
+            ) -> RunResult:
+        """Step until ``steps`` are done, the pile has settled, or ``stop_requested``.
+
+        Settled (the paper's energy criterion, made robust): the kinetic energy per disk of
+        all but the fastest ``run.settle_trim`` fraction of disks is below ``settle_ke`` J
+        (:func:`observables.trimmed_ke_per_disk`). ``callback(sim)`` is called every
+        ``callback_every`` steps (and at the end)."""
+        steps = self.cfg.run.steps if steps is None else int(steps)
+        settle_ke = self.cfg.run.settle_ke if settle_ke is None else settle_ke
+        chunk = self.cfg.numerics.check_every
+        bar = progress if isinstance(progress, Progress) else Progress(steps, enabled=progress)
+        start, done, settled = time.perf_counter(), 0, False
+        # stop_requested is not cleared here: a signal that came just before this call counts.
+        while done < steps and not self.stop_requested:
+            k = min(chunk, steps - done)
+            if callback_every:
+                k = min(k, callback_every - (self.step % callback_every))
+            self.advance(k)
+            done += k
+            guard = self.check()
+            if callback_every and self.step % callback_every == 0 and callback is not None:
+                callback(self)
+            bar.update(done, self.time, guard.kinetic_energy)
+            if settle_ke > 0 and self.trimmed_ke_per_disk() < settle_ke:
+                settled = True
+                break
+        bar.close()
+        return RunResult(done, time.perf_counter() - start, settled, self.stop_requested)
+
+    # -- observables, fields and checkpoints ---------------------------------------------------
+
+    def trimmed_ke_per_disk(self) -> float:
+        return observables.trimmed_ke_per_disk(self.state, self.props, self.cfg.run.settle_trim)
+
+    def kinetic_energy(self) -> float:
+        return self._guard().kinetic_energy
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """NumPy copy of the active disks and of every contact with its force
+        (docs/FORMATS.md), and ``periodic_x``: whether x wraps (the analysis then takes the
+        minimum image, docs/MODEL.md 1.8)."""
+        if self._snapshot_copy is None:  # its fields in bulk: a few kernels, not one each
+            self._snapshot_copy = transfer.Transfer({
+                **observables.snapshot_fields(self.state, self.props, self.table),
+                "wall_origin": self.walls.origin})
+        arrays = self._snapshot_copy.to_numpy()
+        return observables.snapshot(self.state, self.props, self.table, {
+            "box": np.asarray(self.disks.box, dtype=np.float64),
+            "periodic_x": np.bool_(self.cfg.packing.periodic_x),
+            "wall_origin": arrays["wall_origin"].astype(np.float64),
+            "gravity": np.asarray(self.gravity, dtype=np.float64),
+            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self._ids,
+            arrays=arrays)
+
+    def fields(self) -> dict[str, object]:
+        """Every Taichi field of the engine, ``{"<part>.<name>": field}``: the whole state a
+        run needs to continue (the error flags are not included: OK between calls)."""
+        return registry.collect({"state": self.state, "props": self.props, "gear": self.gear,
+                                 "table": self.table, "grid": self.grid, "walls": self.walls,
+                                 "team": self.team, "order": self.order})
+
+    def field_arrays(self) -> dict[str, np.ndarray]:
+        """Every field of :meth:`fields` as its ``to_numpy()`` array, copied in bulk (a few
+        kernels for all of them: :mod:`taichi_dem.engine.backend.transfer`)."""
+        return self._bulk().to_numpy()
+
+    def _bulk(self) -> transfer.Transfer:
+        if self._transfer is None:
+            self._transfer = transfer.Transfer(self.fields())
+        return self._transfer
+
+    def _write_fields(self, arrays: dict[str, np.ndarray]) -> None:
+        """Overwrite the fields named in ``arrays`` (the others keep their values)."""
+        full = arrays if len(arrays) == len(self._bulk().keys) else {**self.field_arrays(),
+                                                                      **arrays}
+        self._bulk().from_numpy(full)
+
+    def load_fields(self, arrays: dict[str, np.ndarray], table_kind: str) -> None:
+        """Overwrite every field from ``arrays`` (as :meth:`fields` names them), written by a
+        run whose contact table was of ``table_kind``. The team's fields (its work split) are
+        loaded only from a run of the same team, for a bit-identical resume. A table of the
+        other kind (a half table of the serial or team mode, a full one of the parallel mode)
+        is converted, every spring carried over: without that, one side of every pair would
+        be lost or counted twice."""
+        registry.load(self.fields(), arrays, optional="team.", write=self._write_fields)
+        self._ids_from_fields()
+        self.walls.refresh()
+        self.flags.clear()
+        if table_kind != self.table.kind:
+            # The totals (force, torque) are those of the last step in either kind: only the
+            # table changes. No new force pass: it would see the full-step velocities.
+            schedules.convert_table(self.phases)
+            guards.raise_flags(self)
+
+    def run_state(self) -> RunState:
+        return RunState(self.step, self.time, tuple(self.gravity), self.material)
+
+    def restore_run_state(self, rs: RunState) -> None:
+        self.step, self.time = int(rs.step), float(rs.time)
+        self.gravity = tuple(float(g) for g in rs.gravity)
+        self.material = rs.material

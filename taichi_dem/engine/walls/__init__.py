@@ -1,0 +1,1 @@
+"""The walls as Taichi fields, and the host-side control of moving and servo walls."""

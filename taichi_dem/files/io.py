@@ -1,0 +1,328 @@
+"""State snapshots (``final.npz``) and checkpoints, with their metadata (docs/FORMATS.md).
+
+Files are written atomically (a temporary file in the same folder, flushed to disk, then
+``os.replace``), so a crash mid-write never corrupts the previous file: at worst a stray
+``*.tmp`` file is left beside it. Files are read with ``allow_pickle=False`` (no code runs),
+and a file of another format, or of a newer format version, is refused with ConfigError.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..config import SceneConfig, loads_toml, to_toml
+from ..core.errors import ConfigError
+from ..engine.reorder import inverse
+
+STATE_FORMAT = "taichi_dem.state"
+CHECKPOINT_FORMAT = "taichi_dem.checkpoint"
+FORMAT_VERSION = 1  # of final.npz
+# 5: the slots' ids (order.ids: the disks sorted by cell); 4: the contact table in one
+# buffer, (n, slots); 3: fields named by Simulation.fields(), the table kind (2: by
+# attribute). Older checkpoints' fields differ: refused by registry.load.
+CHECKPOINT_VERSION = 5
+FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<part>.<name>
+TMP_SUFFIX = ".tmp"
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename durable (POSIX); a no-op where folders cannot be opened."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _atomic_write(path: str | Path, write) -> Path:
+    """``write(fh)`` into a temporary file beside ``path``, fsync, then rename over it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TMP_SUFFIX, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be shared
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """np.savez_compressed to a temporary file beside ``path``, then rename over it."""
+    return _atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 text atomically (summary.json)."""
+    return _atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+
+
+def stale_temporaries(folder: str | Path) -> list[Path]:
+    """Temporary files an earlier process killed mid-write left in ``folder``."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(f for f in folder.iterdir() if f.is_file() and f.name.endswith(TMP_SUFFIX)
+                  and "." in f.name[: -len(TMP_SUFFIX)])
+
+
+def _meta(fmt: str, cfg: SceneConfig, version: int = FORMAT_VERSION) -> dict[str, np.ndarray]:
+    return {"format": np.asarray(fmt), "format_version": np.int64(version),
+            "taichi_dem_version": np.asarray(__version__), "config_toml": np.asarray(to_toml(cfg))}
+
+
+def _periodic_flag(snapshot, cfg: SceneConfig) -> dict[str, np.ndarray]:
+    """``periodic_x``: the snapshot's own flag, else the scene's (docs/MODEL.md 1.8)."""
+    flag = snapshot.get("periodic_x", cfg.packing.periodic_x)
+    return {"periodic_x": np.bool_(bool(np.asarray(flag).item()))}
+
+
+def save_state(path: str | Path, snapshot: dict[str, np.ndarray], cfg: SceneConfig) -> Path:
+    """Write a ``final.npz``-style snapshot (from ``Simulation.snapshot()``), with its
+    ``periodic_x`` flag (the snapshot's, or the scene's where the snapshot has none)."""
+    return atomic_savez(path, {**snapshot, **_periodic_flag(snapshot, cfg),
+                               **_meta(STATE_FORMAT, cfg)})
+
+
+def _read_periodic_flag(arrays: dict[str, np.ndarray], path) -> None:
+    """Set ``arrays["periodic_x"]`` to a 0-d bool. A file written before the flag existed
+    takes it from its own configuration (``packing.periodic_x``), and one whose
+    configuration cannot be read is taken as walled (False)."""
+    flag = arrays.get("periodic_x")
+    if flag is None:
+        try:
+            flag = loads_toml(str(arrays["config_toml"])).packing.periodic_x
+        except ConfigError:
+            flag = False
+    elif flag.ndim != 0 or flag.dtype.kind not in "biu":
+        raise ConfigError(f"{str(path)!r}: 'periodic_x' is {flag.dtype} of shape {flag.shape}, "
+                          f"not a true/false scalar: the file is damaged")
+    arrays["periodic_x"] = np.bool_(bool(np.asarray(flag).item()))
+
+
+def _scalar(arrays, key, kind: str, path):
+    """A 0-d array of ``kind`` ('U' text, 'i' integer) as a Python value, else ConfigError."""
+    a = arrays.get(key)
+    if a is None:
+        return None
+    if a.ndim != 0 or a.dtype.kind not in (("i", "u") if kind == "i" else ("U",)):
+        raise ConfigError(f"{str(path)!r}: {key!r} is {a.dtype} of shape {a.shape}, not a "
+                          f"{'text' if kind == 'U' else 'integer'} scalar: not a taichi_dem file")
+    return a.item()
+
+
+def _load(path: str | Path, fmt: str, version: int = FORMAT_VERSION) -> dict[str, np.ndarray]:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{str(path)!r}: no such file")
+    try:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ConfigError(f"{str(path)!r}: a single .npy array, not a {fmt} file")
+        with data:
+            arrays = {k: data[k] for k in data.files}
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - zip, zlib, header and pickle errors alike
+        raise ConfigError(f"{str(path)!r}: not a readable npz file ({type(exc).__name__}: "
+                          f"{exc}); it may be truncated or not written by taichi_dem") from None
+    found = _scalar(arrays, "format", "U", path)
+    if found != fmt:
+        raise ConfigError(f"{str(path)!r}: format {found or '(none)'!r}, expected {fmt!r}")
+    found_version = _scalar(arrays, "format_version", "i", path)
+    if found_version is None:
+        raise ConfigError(f"{str(path)!r}: no format_version: not a taichi_dem file")
+    written_by = _scalar(arrays, "taichi_dem_version", "U", path) or "an unknown version"
+    if found_version > version:
+        raise ConfigError(f"{str(path)!r}: format version {found_version} (taichi_dem "
+                          f"{written_by}) is newer than this taichi_dem {__version__} reads "
+                          f"({version}); upgrade taichi_dem")
+    if found_version < version:
+        raise ConfigError(f"{str(path)!r}: format version {found_version} (taichi_dem "
+                          f"{written_by}) is older than this taichi_dem {__version__} reads "
+                          f"({version}); rerun with the taichi_dem that wrote it")
+    if _scalar(arrays, "config_toml", "U", path) is None:
+        raise ConfigError(f"{str(path)!r}: no config_toml: the file is incomplete")
+    arrays["config_toml"] = str(arrays["config_toml"])
+    return arrays
+
+
+def load_state(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a ``final.npz``; scalars come back as 0-d arrays, ``config_toml`` as str, and
+    ``periodic_x`` always (see :func:`_read_periodic_flag` for files written without it)."""
+    arrays = _load(path, STATE_FORMAT)
+    _read_periodic_flag(arrays, path)
+    return arrays
+
+
+def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
+    return loads_toml(str(arrays["config_toml"]))
+
+
+# -- checkpoints ----------------------------------------------------------------------------
+#
+# A checkpoint holds every Taichi field of the simulation verbatim (Simulation.fields():
+# positions, velocities, spins, forces, the contact table with its tangential
+# springs, the grid, the walls), so a resumed run repeats the arithmetic of the uninterrupted
+# one, plus the host-side state (Simulation.run_state(): step, time, live material and
+# gravity), the contact table's kind and the configuration. A field the engine adds is saved
+# with no change here.
+
+def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
+    """Everything a run needs to continue bit-identically on the same backend and mode.
+
+    Holds: ``pos, vel, omega, radius`` (f64 copies for readers, in the order of the disks'
+    ids; the fields are in memory order, ``field.order.ids`` naming each slot's disk),
+    ``box``, ``step``, ``time``, ``gravity``, ``material_toml`` (the live material:
+    set_material changes survive), ``precision``, ``mode``, ``table_kind`` (``half`` or
+    ``full``), ``seed``, ``periodic_x`` (the box wraps in x), ``config_toml``, the format and
+    version, every Taichi field as ``field.<owner>.<name>``, and ``extra.<key>`` for the
+    caller's own values (the deposition stores its movie and settle state there).
+
+    RNG state: the run itself draws no random numbers; the only randomness is the seeded
+    initial lattice (``run.seed``, stored as ``seed``), which a resume does not rebuild. So the
+    seed is the whole RNG state.
+    """
+    rs = sim.run_state()
+    fields = sim.field_arrays()
+    by_id = sim.by_id
+    arrays = {
+        "pos": by_id(fields["state.pos"].astype(np.float64)),
+        "vel": by_id(fields["state.vel"].astype(np.float64)),
+        "omega": by_id(fields["state.omega"].astype(np.float64)),
+        "radius": by_id(fields["props.radius"].astype(np.float64)),
+        "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(rs.step),
+        "time": np.float64(rs.time), "gravity": np.asarray(rs.gravity, dtype=np.float64),
+        "material_toml": np.asarray(to_toml(sim.cfg.replace(
+            material=dataclasses.asdict(rs.material)))),
+        "precision": np.asarray(sim.rt.precision), "mode": np.asarray(sim.mode),
+        "table_kind": np.asarray(sim.table.kind), "seed": np.int64(sim.cfg.run.seed),
+        "periodic_x": np.bool_(sim.cfg.packing.periodic_x),
+    }
+    for key, a in fields.items():
+        arrays[FIELD_PREFIX + key] = a
+    for key, value in (extra or {}).items():
+        arrays["extra." + key] = np.asarray(value)
+    return atomic_savez(path, {**arrays, **_meta(CHECKPOINT_FORMAT, sim.cfg, CHECKPOINT_VERSION)})
+
+
+_CHECKPOINT_KEYS = {"pos": 2, "vel": 2, "omega": 1, "radius": 1, "box": 1, "step": 0,
+                    "time": 0, "gravity": 1, "material_toml": 0, "precision": 0, "mode": 0,
+                    "table_kind": 0}
+
+
+def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
+    """Read and check a checkpoint (format, version, keys, shapes, finite disks); text
+    scalars (``config_toml``, ``material_toml``, ``precision``, ``mode``, ``table_kind``) come
+    back as str, ``periodic_x`` as a 0-d bool (as in :func:`load_state`)."""
+    arrays = _load(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION)
+    name = str(path)
+    for key, ndim in _CHECKPOINT_KEYS.items():
+        a = arrays.get(key)
+        if a is None or a.ndim != ndim:
+            raise ConfigError(f"{name!r}: checkpoint lacks {key!r} or has it in the wrong shape "
+                              f"({'missing' if a is None else a.shape}): the file is damaged")
+    for key in ("material_toml", "precision", "mode", "table_kind"):
+        arrays[key] = str(_scalar(arrays, key, "U", path))
+    n = arrays["radius"].shape[0]
+    for key, shape in (("pos", (n, 2)), ("vel", (n, 2)), ("omega", (n,)), ("box", (2,)),
+                       ("gravity", (2,))):
+        a = arrays[key]
+        if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
+            raise ConfigError(f"{name!r}: checkpoint {key!r} must be finite floats of shape "
+                              f"{shape}, got {a.dtype} {a.shape}: the file is damaged")
+    if arrays["radius"].dtype.kind != "f" or not np.all(arrays["radius"] > 0):
+        raise ConfigError(f"{name!r}: checkpoint radii must be positive floats: the file is "
+                          f"damaged")
+    _scalar(arrays, "step", "i", path)
+    _read_periodic_flag(arrays, path)
+    if not any(k.startswith(FIELD_PREFIX) for k in arrays):
+        raise ConfigError(f"{name!r}: checkpoint holds no fields: the file is damaged")
+    return arrays
+
+
+def restore(sim, ck: dict[str, np.ndarray]) -> None:
+    """Overwrite a freshly built Simulation (same config and disks) with a checkpoint. A
+    checkpoint of another mode (its table of the other kind) is converted: the continuation
+    then differs from an uninterrupted run by round-off (another summation order), not in
+    the physics."""
+    from ..engine.simulation import RunState
+
+    if ck["pos"].shape[0] != sim.n:
+        raise ConfigError(f"checkpoint holds {ck['pos'].shape[0]} disks, the scene {sim.n}")
+    if str(ck["precision"]) != sim.rt.precision:
+        raise ConfigError(f"checkpoint was written in precision {str(ck['precision'])!r}; "
+                          f"resume with --precision {str(ck['precision'])}")
+    fields = {k[len(FIELD_PREFIX):]: v for k, v in ck.items() if k.startswith(FIELD_PREFIX)}
+    sim.load_fields(fields, str(ck["table_kind"]))
+    sim.restore_run_state(RunState(int(ck["step"]), float(ck["time"]),
+                                   tuple(float(g) for g in ck["gravity"]),
+                                   loads_toml(str(ck["material_toml"])).material))
+
+
+def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:
+    """The ``extra`` values given to :func:`save_checkpoint`, as Python scalars where 0-d."""
+    return {k[len("extra."):]: (v.item() if v.ndim == 0 else v) for k, v in ck.items()
+            if k.startswith("extra.")}
+
+
+def field_by_id(ck: dict[str, np.ndarray], key: str) -> np.ndarray:
+    """The checkpoint's per-disk field ``key`` (``"<part>.<name>"``, e.g. ``"state.active"``)
+    in the order of the disks' ids, as ``pos`` beside it (the fields are in memory order)."""
+    rows = ck[FIELD_PREFIX + key]
+    ids = ck.get(FIELD_PREFIX + "order.ids")
+    return rows if ids is None else rows[inverse(ids)]
+
+
+def parked_of_checkpoint(ck: dict[str, np.ndarray]) -> np.ndarray:
+    """Ids of the checkpoint's parked disks (left through an orifice), for
+    ``Simulation(..., parked=...)``: they lie outside the grid and must not be binned."""
+    active = ck.get(FIELD_PREFIX + "state.active")
+    if active is None:
+        return np.zeros(0, np.int64)
+    ids = ck.get(FIELD_PREFIX + "order.ids")  # the fields are in memory order
+    return np.sort(np.flatnonzero(active == 0) if ids is None else ids[active == 0]
+                   ).astype(np.int64)
+
+
+def disks_of_checkpoint(ck: dict[str, np.ndarray]):
+    from ..setup.scene import Disks
+
+    return Disks(ck["pos"].astype(np.float64), ck["vel"].astype(np.float64),
+                 ck["omega"].astype(np.float64), ck["radius"].astype(np.float64),
+                 tuple(float(b) for b in ck["box"]))
+
+
+def jsonable(obj):
+    """obj for ``json.dumps``: NumPy scalars as Python numbers, NaN and infinities as null (JSON
+    has neither), dicts, lists and tuples converted throughout."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj

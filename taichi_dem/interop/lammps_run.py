@@ -1,0 +1,109 @@
+"""Running LAMMPS on a deck written by :mod:`taichi_dem.interop.lammps_deck`, and reading what it
+leaves: the log's timings, memory and thermo rows (:func:`parse_log`) and the final dump
+(:func:`read_dump`)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .lammps_deck import lmp_path
+
+
+@dataclass
+class LammpsRun:
+    ranks: int
+    wall_s: float  # the whole process (start, read_data, setup, run, dump)
+    cpu_s: float  # CPU time of all its processes (user + system)
+    loop_s: float  # LAMMPS's "Loop time": the run itself
+    steps: int
+    atoms: int
+    memory_mb_per_rank: float  # "Per MPI rank memory allocation" (avg)
+    cpu_use_percent: float  # LAMMPS's own "% CPU use"
+    neighbor_builds: int
+    timing: dict  # "MPI task timing breakdown": section -> avg time (s)
+    thermo: list  # rows of the thermo output (step, atoms, ke, contacts)
+    folder: Path
+
+
+def command(deck: Path, ranks: int, log: str = "log.lammps") -> list[str]:
+    exe = lmp_path() or "lmp"
+    base = [exe, "-in", deck.name, "-log", log, "-screen", "none", "-nocite"]
+    if ranks == 1:
+        return base
+    mpi = ["mpirun", "-np", str(ranks)]
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        mpi.append("--allow-run-as-root")
+    return mpi + base
+
+
+def run(deck: str | Path, ranks: int = 2, timeout: float | None = None) -> LammpsRun:
+    """Run LAMMPS on ``deck`` in its folder; raise RuntimeError with the log's ERROR line."""
+    deck = Path(deck)
+    folder = deck.parent
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    before = os.times()
+    t0 = time.perf_counter()
+    done = subprocess.run(command(deck, ranks), cwd=folder, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    log_path = folder / "log.lammps"
+    log = log_path.read_text() if log_path.exists() else ""
+    if done.returncode != 0 or "Loop time" not in log:
+        err = [ln for ln in log.splitlines() if ln.startswith("ERROR")]
+        tail = (done.stdout + done.stderr).strip().splitlines()[-5:]
+        raise RuntimeError(f"LAMMPS failed (exit {done.returncode}) in {folder}: "
+                           + (err[0] if err else " | ".join(tail)))
+    return parse_log(log, ranks, wall, cpu, folder)
+
+
+def parse_log(log: str, ranks: int, wall: float, cpu: float, folder: Path) -> LammpsRun:
+    loop = re.search(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms",
+                     log)
+    mem = re.findall(r"Per MPI rank memory allocation \(min/avg/max\) = "
+                     r"([\d.]+) \| ([\d.]+) \| ([\d.]+) Mbytes", log)
+    use = re.search(r"([\d.]+)% CPU use with", log)
+    builds = re.search(r"Neighbor list builds = (\d+)", log)
+    timing = {}
+    for sec in ("Pair", "Neigh", "Comm", "Modify", "Output", "Other"):
+        hit = re.search(rf"^{sec}\s+\|\s+([\d.eE+-]+)\s+\|\s+([\d.eE+-]+)\s+\|", log, re.M)
+        if hit:
+            timing[sec] = float(hit.group(2))
+    thermo = []
+    rows = re.findall(r"^\s+(\d+)\s+(\d+)\s+([\d.eE+-]+)\s+([\d.eE+-]+)\s*$", log, re.M)
+    for step, atoms, ke, contacts in rows:
+        thermo.append((int(step), int(atoms), float(ke), float(contacts)))
+    return LammpsRun(
+        ranks=ranks, wall_s=wall, cpu_s=cpu, loop_s=float(loop.group(1)),
+        steps=int(loop.group(3)), atoms=int(loop.group(4)),
+        memory_mb_per_rank=float(mem[-1][1]) if mem else float("nan"),
+        cpu_use_percent=float(use.group(1)) if use else float("nan"),
+        neighbor_builds=int(builds.group(1)) if builds else -1, timing=timing,
+        thermo=thermo, folder=folder)
+
+
+def read_dump(path: str | Path) -> dict[str, np.ndarray]:
+    """A ``write_dump ... custom id type x y vx vy omegaz radius mass`` file, sorted by id
+    (read by the import's parser, :func:`taichi_dem.interop.lammps_dump.read_frame`)."""
+    from .lammps_dump import read_frame
+
+    frame = read_frame(path)
+    get = {c: frame.column(c, "the benchmark's final state")
+           for c in ("id", "x", "y", "vx", "vy", "omegaz", "radius", "mass")}
+    order = np.argsort(get["id"])
+    return {
+        "pos": np.column_stack([get["x"], get["y"]])[order],
+        "vel": np.column_stack([get["vx"], get["vy"]])[order],
+        "omega": get["omegaz"][order],
+        "radius": get["radius"][order],
+        "mass": get["mass"][order],
+    }

@@ -1,0 +1,1 @@
+"""A whole run: deposition with its outputs, stages in sequence, output cadence."""

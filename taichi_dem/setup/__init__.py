@@ -1,0 +1,1 @@
+"""The initial scene, before any kernel: seeded or read disks, masses, stable time steps."""
