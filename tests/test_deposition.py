@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from taichi_dem import config
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
+from taichi_dem.setup.scene import disks_of_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,11 +41,11 @@ def test_restart_is_bit_identical(rt, tmp_path):
     cfg = config.preset("small").replace(packing={"n_columns": 10, "n_rows": 10})
     a = Simulation(cfg, rt)
     a.advance(50_000)  # landing: many sliding and sticking contacts
-    path = io.save_checkpoint(tmp_path / "ck.npz", a)
+    path = save_checkpoint(tmp_path / "ck.npz", a)
     a.advance(10_000)
     ck = io.load_checkpoint(path)
-    b = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
-    io.restore(b, ck)
+    b = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    restore_checkpoint(b, ck)
     b.advance(10_000)
     sa, sb = a.snapshot(), b.snapshot()
     assert np.count_nonzero(np.linalg.norm(sa["contact_force"], axis=1)) > 50

@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_dem.engine.physics.params import hertz_moduli
+from taichi_dem.config.material import hertz_moduli
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import mass_and_inertia
 

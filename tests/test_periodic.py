@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.checkpoint import save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 from taichi_dem.setup.scene import mass_and_inertia
@@ -63,7 +64,7 @@ def test_pair_across_the_seam_feels_what_it_feels_away_from_it(rt, tmp_path):
     assert sim.snapshot()["periodic_x"]
     assert io.load_state(io.save_state(tmp_path / "final.npz", sim.snapshot(), cfg))[
         "periodic_x"]
-    assert io.load_checkpoint(io.save_checkpoint(tmp_path / "checkpoint.npz", sim))[
+    assert io.load_checkpoint(save_checkpoint(tmp_path / "checkpoint.npz", sim))[
         "periodic_x"]
 
 

@@ -312,7 +312,8 @@ def test_a_snapshot_without_the_flag_is_saved_with_the_scenes(tmp_path):
 
 def _old_file(path, cfg, fmt=io.STATE_FORMAT, version=io.FORMAT_VERSION, extra=None):
     """A file as taichi_dem wrote it before the flag: the same keys, no periodic_x."""
-    return io.atomic_savez(path, {**_snapshot(), **(extra or {}), **io._meta(fmt, cfg, version)})
+    meta = io.format_meta(fmt, cfg, version)
+    return io.atomic_savez(path, {**_snapshot(), **(extra or {}), **meta})
 
 
 def test_old_files_read_as_walled_unless_their_config_says_periodic(tmp_path):

@@ -124,7 +124,7 @@ def _fake_checkpoint(path, **changes):
               "material_toml": np.asarray("x"), "precision": np.asarray("f64"),
               "mode": np.asarray("serial"), "table_kind": np.asarray("half"),
               "field.state.pos": np.zeros((2, 2))}
-    arrays.update(io._meta(io.CHECKPOINT_FORMAT, cfg, io.CHECKPOINT_VERSION))
+    arrays.update(io.format_meta(io.CHECKPOINT_FORMAT, cfg, io.CHECKPOINT_VERSION))
     for k, v in changes.items():
         if v is None:
             arrays.pop(k)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from taichi_dem.core.errors import SimulationError
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 
@@ -46,7 +47,7 @@ def test_nan_escape_and_overlap_guards_name_the_cause(rt, tmp_path):
     cfg = scene(run={"dt": 1e-6}, numerics={"check_every": 500})
     r = 0.008
     sim = Simulation(cfg, rt, disks([[0.3, 0.3], [0.6, r]]))
-    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     calls = []
     real = sim._guard
     sim._guard = lambda: calls.append(sim.step) or real()
@@ -54,7 +55,7 @@ def test_nan_escape_and_overlap_guards_name_the_cause(rt, tmp_path):
     assert calls == [500, 1000, 1500, 2000, 2500, 3000]  # never per step
 
     def fault(field, index, value):
-        io.restore(sim, ck)
+        restore_checkpoint(sim, ck)
         a = getattr(sim.state, field).to_numpy()
         a[sim.slots_of([index])[0]] = value  # the fields are in memory order (sorted by cell)
         getattr(sim.state, field).from_numpy(a)

@@ -15,9 +15,11 @@ import pytest
 
 from taichi_dem import config
 from taichi_dem.core.errors import ConfigError
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 from taichi_dem.runs.deposition import Options, deposit
+from taichi_dem.setup.scene import disks_of_checkpoint
 
 from .test_reliability_scenes import ROOT, app_cmd, run_app, write_scene
 
@@ -133,12 +135,12 @@ def test_crash_during_a_checkpoint_write_keeps_the_previous_one(rt, tmp_path, mo
     cfg = config.load_toml(write_scene(tmp_path, steps=3000))
     sim = Simulation(cfg, rt)
     sim.advance(1000)
-    path = io.save_checkpoint(tmp_path / "checkpoint.npz", sim)
+    path = save_checkpoint(tmp_path / "checkpoint.npz", sim)
     before = path.read_bytes()
     sim.advance(1000)
     monkeypatch.setattr(np, "savez_compressed", _broken_savez(np.savez_compressed))
     with pytest.raises(OSError, match="No space left"):
-        io.save_checkpoint(path, sim)
+        save_checkpoint(path, sim)
     monkeypatch.undo()
     assert path.read_bytes() == before and int(io.load_checkpoint(path)["step"]) == 1000
     assert io.stale_temporaries(tmp_path) == []  # the half-written temporary was removed
@@ -191,7 +193,7 @@ def test_checkpoint_holds_every_field_and_the_history_matters(rt, tmp_path):
     cfg = config.load_toml(write_scene(tmp_path, steps=8000))
     sim = Simulation(cfg, rt)
     sim.advance(6000)
-    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     assert {k[len(io.FIELD_PREFIX):] for k in ck if k.startswith(io.FIELD_PREFIX)} \
         == set(sim.fields())
     assert int(ck["step"]) == 6000 and int(ck["seed"]) == cfg.run.seed
@@ -200,21 +202,21 @@ def test_checkpoint_holds_every_field_and_the_history_matters(rt, tmp_path):
     assert springs and any(np.abs(ck[k]).max() > 0 for k in springs)
     sim.advance(2000)
     straight = sim.snapshot()
-    io.restore(sim, ck)
+    restore_checkpoint(sim, ck)
     assert sim.step == 6000
     sim.advance(777)  # other kernel calls than the straight run's 8 x 250: the same steps
     sim.run(1223)
     resumed = sim.snapshot()
     for key in ("pos", "vel", "omega", "contact_force", "wall_force"):
         np.testing.assert_array_equal(resumed[key], straight[key], err_msg=key)
-    io.restore(sim, dict(ck, **{k: np.zeros_like(ck[k]) for k in springs}))
+    restore_checkpoint(sim, dict(ck, **{k: np.zeros_like(ck[k]) for k in springs}))
     sim.advance(2000)
     assert not np.array_equal(sim.snapshot()["pos"], straight["pos"])
 
     other = Simulation(cfg.replace(numerics={"contact_slots": 5}), rt,
-                       io.disks_of_checkpoint(ck))
+                       disks_of_checkpoint(ck))
     with pytest.raises(ConfigError, match="checkpoint field table.* this scene needs"):
-        io.restore(other, ck)
+        restore_checkpoint(other, ck)
     renamed = {("field.table.renamed" if k == springs[0] else k): v for k, v in ck.items()}
     with pytest.raises(ConfigError, match="fields differ from this engine's .*renamed"):
-        io.restore(sim, renamed)
+        restore_checkpoint(sim, renamed)

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from taichi_dem.engine import reorder
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
+from taichi_dem.setup.scene import disks_of_checkpoint
 
 from .test_resume_modes import _pile
 
@@ -122,12 +124,12 @@ def test_renumbered_run_continues_as_the_unrenumbered_one(rt, mode):
 
 def test_ids_survive_renumbering_in_checkpoints_and_controls(rt, tmp_path):
     sim, _ = _run(rt, "serial", True)
-    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     assert np.array_equal(ck["pos"], sim.snapshot()["pos"])  # readers see ids in order
     cfg, _ = _pile()
     again = Simulation(cfg.replace(numerics={"mode": "serial", "sort_every": 0}), rt,
-                       io.disks_of_checkpoint(ck))
-    io.restore(again, ck)
+                       disks_of_checkpoint(ck))
+    restore_checkpoint(again, ck)
     for s in (sim, again):
         s.advance(50)
     for key in ("pos", "vel", "omega", "contact_force"):

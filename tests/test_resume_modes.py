@@ -12,8 +12,10 @@ to round-off (another summation order), the tangential springs included.
 import numpy as np
 import pytest
 
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
+from taichi_dem.setup.scene import disks_of_checkpoint
 
 from .helpers import disks, scene
 
@@ -40,7 +42,7 @@ def test_a_checkpoint_resumes_in_the_other_mode(rt, tmp_path, first, second):
     cfg, d = _pile()
     sim = Simulation(cfg.replace(numerics={"mode": first}), rt, d)
     sim.advance(3000)
-    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     springs = sim.snapshot()
     assert len(springs["contact_i"]) >= 10 and len(springs["wall_contact_i"]) >= 4
     xi = sim.table.xi.to_numpy()
@@ -51,7 +53,7 @@ def test_a_checkpoint_resumes_in_the_other_mode(rt, tmp_path, first, second):
     assert int(sim.table.n_builds[None]) == builds  # the reference step did not rebuild
 
     other = Simulation(cfg.replace(numerics={"mode": second}), rt, d)
-    io.restore(other, ck)
+    restore_checkpoint(other, ck)
     assert other.table.kind != str(ck["table_kind"])
     restored = other.snapshot()  # the contact list as it was, before any step
     for key in ("contact_i", "contact_j", "contact_force", "wall_contact_i", "wall_force"):
@@ -86,9 +88,9 @@ def test_a_team_checkpoint_resumes_bit_for_bit_with_its_work_split(rt, tmp_path)
     sim.advance(3000)
     lo = sim.team.lo.to_numpy()
     assert lo.tolist() != [0, 10, 20], "the split is the even one: the test would be vacuous"
-    ck = io.load_checkpoint(io.save_checkpoint(tmp_path / "ck.npz", sim))
-    again = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
-    io.restore(again, ck)
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
+    again = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    restore_checkpoint(again, ck)
     assert again.team.lo.to_numpy().tolist() == lo.tolist()
     for s in (sim, again):
         s.advance(500)

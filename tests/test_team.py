@@ -9,10 +9,11 @@ import taichi as ti
 from taichi_dem import config
 from taichi_dem.core.errors import ConfigError
 from taichi_dem.engine.backend import runtime
+from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
 from taichi_dem.engine.neighbours.contacts import neighbour_bound
 from taichi_dem.engine.schedules.team import Team, handshake
 from taichi_dem.engine.simulation import Simulation
-from taichi_dem.setup.scene import touching_pairs
+from taichi_dem.setup.scene import disks_of_checkpoint, touching_pairs
 
 
 def small():
@@ -115,19 +116,19 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
     cfg = small()
     sim = Simulation(cfg, rt)
     sim.advance(1200)
-    path = io.save_checkpoint(tmp_path / "ck.npz", sim)
+    path = save_checkpoint(tmp_path / "ck.npz", sim)
     sim.advance(1500)
     straight = sim.snapshot()
     ck = io.load_checkpoint(path)
-    again = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
-    io.restore(again, ck)
+    again = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    restore_checkpoint(again, ck)
     again.advance(1500)
     resumed = again.snapshot()
     for key in ("pos", "vel", "omega", "contact_force"):
         np.testing.assert_array_equal(resumed[key], straight[key], err_msg=key)
     # another mode: the team's split is not needed, the physics goes on
-    serial = Simulation(cfg.replace(numerics={"mode": "serial"}), rt, io.disks_of_checkpoint(ck))
-    io.restore(serial, ck)
+    serial = Simulation(cfg.replace(numerics={"mode": "serial"}), rt, disks_of_checkpoint(ck))
+    restore_checkpoint(serial, ck)
     serial.advance(300)
     assert serial.step == 1500 and np.all(np.isfinite(serial.snapshot()["pos"]))
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.schedules.cpu_load import cpu_busy_seconds
 from ..setup.scene import Disks
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -250,18 +251,6 @@ def relaxed_pile(cfg, spec, folder: str | Path, threads: int = 2, log=print):
             "relax_builds": res.n_builds, **{f"relaxed_{k}": v for k, v in res.stats.items()}}
     piles.save_disks(path, disks, **meta)
     return disks, meta
-
-
-def cpu_busy_seconds() -> float:
-    """CPU seconds all processes of the machine have used since boot (/proc/stat), or NaN."""
-    try:
-        with open("/proc/stat") as fh:
-            fields = [float(v) for v in fh.readline().split()[1:]]
-    except OSError:  # pragma: no cover - not on Linux
-        return float("nan")
-    # user nice system idle iowait irq softirq steal ...: all but idle and iowait are busy
-    busy = sum(fields[:3]) + sum(fields[5:8])
-    return busy / os.sysconf("SC_CLK_TCK")
 
 
 def wait_for_quiet(below_cores: float, max_wait_s: float, probe_s: float = 2.0) -> float:

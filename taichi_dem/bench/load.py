@@ -21,7 +21,8 @@ import sys
 import time
 from pathlib import Path
 
-from . import TaichiJob, cpu_busy_seconds, median, run_in_subprocess, wait_for_quiet, write_scene
+from ..engine.schedules.cpu_load import cpu_busy_seconds
+from . import TaichiJob, median, run_in_subprocess, wait_for_quiet, write_scene
 
 MODES = ("auto", "serial", "team")
 BUSY = "while True: pass"  # one core of other load

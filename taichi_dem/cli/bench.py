@@ -32,7 +32,6 @@ from pathlib import Path
 from .. import config
 from ..bench import (
     TaichiJob,
-    cpu_busy_seconds,
     engine_fingerprint,
     load_average,
     median,
@@ -42,6 +41,7 @@ from ..bench import (
     wait_for_quiet,
     write_scene,
 )
+from ..engine.schedules.cpu_load import cpu_busy_seconds
 from ..interop import lammps_deck as lammps
 from ..interop import lammps_run
 from ..setup.scene import initial_disks

@@ -38,8 +38,10 @@ def configure(p) -> None:
 def main(args) -> int:
     from ..config import loads_toml
     from ..engine.backend.runtime import init
+    from ..engine.checkpoint import restore_checkpoint
     from ..engine.simulation import Simulation
     from ..files import io
+    from ..setup.scene import disks_of_checkpoint
     from ..study import wall_friction
 
     ck_path = Path(args.source) / "checkpoint.npz"
@@ -49,8 +51,8 @@ def main(args) -> int:
     ck = io.load_checkpoint(ck_path)
     cfg = loads_toml(ck["config_toml"])
     rt = init("cpu", str(ck["precision"]), args.threads)
-    sim = Simulation(cfg, rt, io.disks_of_checkpoint(ck))
-    io.restore(sim, ck)
+    sim = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    restore_checkpoint(sim, ck)
     settle_ke = cfg.run.settle_ke or 1e-14
     snapshot_shift = 0.0
     if args.method == "floor":

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from .reorder import inverse
+from ..core.permutation import inverse
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.permutation import inverse
+
 # Slot arrays of the contact table (n, slots[, 2]) whose value for pair (i, j) seen from j is
 # minus the value seen from i (the half table keeps each pair once, on the side of min(i, j)).
 TABLE_SIGNED = ("xi", "f_pair", "roll")
@@ -31,12 +33,6 @@ def cell_order(pos: np.ndarray, active: np.ndarray, nx: int, ny: int, cell_w: fl
     cy = np.clip(np.floor(pos[:, 1] / cell_h), 0, ny - 1).astype(np.int64)
     key = np.where(np.asarray(active) != 0, cy * nx + cx, nx * ny)
     return np.argsort(key, kind="stable")
-
-
-def inverse(perm: np.ndarray) -> np.ndarray:
-    inv = np.empty_like(perm)
-    inv[perm] = np.arange(len(perm), dtype=perm.dtype)
-    return inv
 
 
 def permute_table(arrays: dict[str, np.ndarray], perm: np.ndarray, half: bool

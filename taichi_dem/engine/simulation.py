@@ -15,6 +15,7 @@ import taichi as ti
 
 from ..config import Material, SceneConfig, lid_height
 from ..core.errors import ConfigError, SimulationError
+from ..core.permutation import inverse
 from ..core.walls import WALL_BOTTOM
 from ..setup.scene import Disks, initial_disks, mass_and_inertia
 from ..setup.stability import (
@@ -259,7 +260,7 @@ class Simulation:
         id), its inverse ``_slot_of``, and ``_sorted_at``."""
         ids = self.order.ids.to_numpy()
         self._ids = None if np.array_equal(ids, np.arange(self.n)) else ids
-        self._slot_of = None if self._ids is None else reorder.inverse(ids)
+        self._slot_of = None if self._ids is None else inverse(ids)
         self._sorted_at = int(self.order.sorted_at[None])
 
     def _sort_due(self) -> bool:

@@ -8,7 +8,6 @@ and a file of another format, or of a newer format version, is refused with Conf
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import tempfile
@@ -19,7 +18,7 @@ import numpy as np
 from .. import __version__
 from ..config import SceneConfig, loads_toml, to_toml
 from ..core.errors import ConfigError
-from ..engine.reorder import inverse
+from ..core.permutation import inverse
 
 STATE_FORMAT = "taichi_dem.state"
 CHECKPOINT_FORMAT = "taichi_dem.checkpoint"
@@ -85,7 +84,9 @@ def stale_temporaries(folder: str | Path) -> list[Path]:
                   and "." in f.name[: -len(TMP_SUFFIX)])
 
 
-def _meta(fmt: str, cfg: SceneConfig, version: int = FORMAT_VERSION) -> dict[str, np.ndarray]:
+def format_meta(fmt: str, cfg: SceneConfig, version: int = FORMAT_VERSION
+                ) -> dict[str, np.ndarray]:
+    """The keys every file of ours carries: its format and version, ours, the scene."""
     return {"format": np.asarray(fmt), "format_version": np.int64(version),
             "taichi_dem_version": np.asarray(__version__), "config_toml": np.asarray(to_toml(cfg))}
 
@@ -100,7 +101,7 @@ def save_state(path: str | Path, snapshot: dict[str, np.ndarray], cfg: SceneConf
     """Write a ``final.npz``-style snapshot (from ``Simulation.snapshot()``), with its
     ``periodic_x`` flag (the snapshot's, or the scene's where the snapshot has none)."""
     return atomic_savez(path, {**snapshot, **_periodic_flag(snapshot, cfg),
-                               **_meta(STATE_FORMAT, cfg)})
+                               **format_meta(STATE_FORMAT, cfg)})
 
 
 def _read_periodic_flag(arrays: dict[str, np.ndarray], path) -> None:
@@ -185,45 +186,8 @@ def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
 # springs, the grid, the walls), so a resumed run repeats the arithmetic of the uninterrupted
 # one, plus the host-side state (Simulation.run_state(): step, time, live material and
 # gravity), the contact table's kind and the configuration. A field the engine adds is saved
-# with no change here.
-
-def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
-    """Everything a run needs to continue bit-identically on the same backend and mode.
-
-    Holds: ``pos, vel, omega, radius`` (f64 copies for readers, in the order of the disks'
-    ids; the fields are in memory order, ``field.order.ids`` naming each slot's disk),
-    ``box``, ``step``, ``time``, ``gravity``, ``material_toml`` (the live material:
-    set_material changes survive), ``precision``, ``mode``, ``table_kind`` (``half`` or
-    ``full``), ``seed``, ``periodic_x`` (the box wraps in x), ``config_toml``, the format and
-    version, every Taichi field as ``field.<owner>.<name>``, and ``extra.<key>`` for the
-    caller's own values (the deposition stores its movie and settle state there).
-
-    RNG state: the run itself draws no random numbers; the only randomness is the seeded
-    initial lattice (``run.seed``, stored as ``seed``), which a resume does not rebuild. So the
-    seed is the whole RNG state.
-    """
-    rs = sim.run_state()
-    fields = sim.field_arrays()
-    by_id = sim.by_id
-    arrays = {
-        "pos": by_id(fields["state.pos"].astype(np.float64)),
-        "vel": by_id(fields["state.vel"].astype(np.float64)),
-        "omega": by_id(fields["state.omega"].astype(np.float64)),
-        "radius": by_id(fields["props.radius"].astype(np.float64)),
-        "box": np.asarray(sim.disks.box, dtype=np.float64), "step": np.int64(rs.step),
-        "time": np.float64(rs.time), "gravity": np.asarray(rs.gravity, dtype=np.float64),
-        "material_toml": np.asarray(to_toml(sim.cfg.replace(
-            material=dataclasses.asdict(rs.material)))),
-        "precision": np.asarray(sim.rt.precision), "mode": np.asarray(sim.mode),
-        "table_kind": np.asarray(sim.table.kind), "seed": np.int64(sim.cfg.run.seed),
-        "periodic_x": np.bool_(sim.cfg.packing.periodic_x),
-    }
-    for key, a in fields.items():
-        arrays[FIELD_PREFIX + key] = a
-    for key, value in (extra or {}).items():
-        arrays["extra." + key] = np.asarray(value)
-    return atomic_savez(path, {**arrays, **_meta(CHECKPOINT_FORMAT, sim.cfg, CHECKPOINT_VERSION)})
-
+# with no change here. Writing one from a Simulation and loading it back into one is
+# taichi_dem.engine.checkpoint; this module reads and checks the file.
 
 _CHECKPOINT_KEYS = {"pos": 2, "vel": 2, "omega": 1, "radius": 1, "box": 1, "step": 0,
                     "time": 0, "gravity": 1, "material_toml": 0, "precision": 0, "mode": 0,
@@ -260,27 +224,9 @@ def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
     return arrays
 
 
-def restore(sim, ck: dict[str, np.ndarray]) -> None:
-    """Overwrite a freshly built Simulation (same config and disks) with a checkpoint. A
-    checkpoint of another mode (its table of the other kind) is converted: the continuation
-    then differs from an uninterrupted run by round-off (another summation order), not in
-    the physics."""
-    from ..engine.simulation import RunState
-
-    if ck["pos"].shape[0] != sim.n:
-        raise ConfigError(f"checkpoint holds {ck['pos'].shape[0]} disks, the scene {sim.n}")
-    if str(ck["precision"]) != sim.rt.precision:
-        raise ConfigError(f"checkpoint was written in precision {str(ck['precision'])!r}; "
-                          f"resume with --precision {str(ck['precision'])}")
-    fields = {k[len(FIELD_PREFIX):]: v for k, v in ck.items() if k.startswith(FIELD_PREFIX)}
-    sim.load_fields(fields, str(ck["table_kind"]))
-    sim.restore_run_state(RunState(int(ck["step"]), float(ck["time"]),
-                                   tuple(float(g) for g in ck["gravity"]),
-                                   loads_toml(str(ck["material_toml"])).material))
-
-
 def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:
-    """The ``extra`` values given to :func:`save_checkpoint`, as Python scalars where 0-d."""
+    """The ``extra`` values given to :func:`taichi_dem.engine.checkpoint.save_checkpoint`, as
+    Python scalars where 0-d."""
     return {k[len("extra."):]: (v.item() if v.ndim == 0 else v) for k, v in ck.items()
             if k.startswith("extra.")}
 
@@ -302,14 +248,6 @@ def parked_of_checkpoint(ck: dict[str, np.ndarray]) -> np.ndarray:
     ids = ck.get(FIELD_PREFIX + "order.ids")  # the fields are in memory order
     return np.sort(np.flatnonzero(active == 0) if ids is None else ids[active == 0]
                    ).astype(np.int64)
-
-
-def disks_of_checkpoint(ck: dict[str, np.ndarray]):
-    from ..setup.scene import Disks
-
-    return Disks(ck["pos"].astype(np.float64), ck["vel"].astype(np.float64),
-                 ck["omega"].astype(np.float64), ck["radius"].astype(np.float64),
-                 tuple(float(b) for b in ck["box"]))
 
 
 def jsonable(obj):

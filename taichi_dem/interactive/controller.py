@@ -138,9 +138,11 @@ class Controller:
 
     def reset(self) -> None:
         """The initial disks again, without recompiling: the step-0 checkpoint restored into
-        the same fields (io.restore), poured disks parked, drained ones back. The controls
+        the same fields (restore_checkpoint), poured disks parked, drained ones back. The controls
         (friction, restitution, tilt, steps per frame, colours) keep their values; the
         orifice closes and the mouse lets go."""
+        from ..engine.checkpoint import restore_checkpoint
+
         sim, ck = self.sim, self._initial
         self.release()
         if self.orifice is not None:
@@ -149,7 +151,7 @@ class Controller:
         sim.activate(scene, ck["pos"][scene], radius=ck["radius"][scene])  # radius, mass, on
         if sim.n > self.n_scene:
             sim.park(np.arange(self.n_scene, sim.n))
-        io.restore(sim, ck)  # positions, velocities, forces, history, step, time
+        restore_checkpoint(sim, ck)  # positions, velocities, forces, history, step, time
         sim.state.ext_force.fill(0)
         sim.request_rebuild()  # the neighbour table of these disks
         self._active = sim.state.active.to_numpy().astype(bool)
@@ -406,7 +408,9 @@ class Controller:
 
 def _checkpoint(sim) -> dict:
     """The simulation's state as a checkpoint dict in memory (io's format, via a temp file)."""
+    from ..engine.checkpoint import save_checkpoint
+
     with tempfile.TemporaryDirectory(prefix="taichi_dem_") as tmp:
         path = Path(tmp) / "initial.npz"
-        io.save_checkpoint(path, sim)
+        save_checkpoint(path, sim)
         return io.load_checkpoint(path)

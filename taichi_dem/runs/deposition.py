@@ -33,6 +33,7 @@ from ..core.errors import ConfigError, SimulationError
 from ..engine.backend.runtime import ARCHS
 from ..engine.backend.runtime import init as init_runtime
 from ..files import io
+from ..setup.scene import disks_of_checkpoint
 from . import stages
 from .cadence import cadence
 
@@ -195,6 +196,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     Raises ConfigError (bad input, nothing run), SimulationError (a run-time guard stopped the
     run; the message names the last good checkpoint) or OSError (a file could not be written).
     """
+    from ..engine.checkpoint import restore_checkpoint
     from ..engine.simulation import Simulation
     from ..render.run_movie import MOVIE_TMP
 
@@ -208,7 +210,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
         if opts.precision != str(ck["precision"]):
             log(f"resuming in precision {str(ck['precision'])!r}, the checkpoint's")
         opts.precision = str(ck["precision"])
-        disks = io.disks_of_checkpoint(ck)
+        disks = disks_of_checkpoint(ck)
     else:
         if not isinstance(cfg, SceneConfig):
             raise ConfigError(f"deposit needs a SceneConfig, not {type(cfg).__name__}")
@@ -227,7 +229,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
     sim = Simulation(cfg, rt, disks,
                      parked=io.parked_of_checkpoint(ck) if ck is not None else None)
     if ck is not None:
-        io.restore(sim, ck)
+        restore_checkpoint(sim, ck)
         ck_lo = ck.get(io.FIELD_PREFIX + "team.lo")
         ck_threads = 0 if ck_lo is None else ck_lo.shape[0] - 1
         threads = sim.team.threads if sim.team is not None else 0
@@ -277,6 +279,7 @@ def _describe(sim, cfg, rt) -> str:
 
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
+    from ..engine.checkpoint import save_checkpoint
     from ..render import figures
     from ..render.run_movie import open_movie
     from ..trajectory.recorder import Recorder
@@ -293,7 +296,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
     step_at_launch = sim.step
 
     def checkpoint(s, **more):
-        io.save_checkpoint(ck_path, s, extra={
+        save_checkpoint(ck_path, s, extra={
             "frames_written": movie.n_frames if movie is not None else 0,
             "wall_time_s": wall_before + time.perf_counter() - start, **runner.extra(),
             **more})

@@ -131,7 +131,7 @@ class StageRunner:
         return None if self.complete else self.plans[self.index]
 
     def extra(self) -> dict:
-        """The runner's position, for ``io.save_checkpoint(extra=...)``."""
+        """The runner's position, for ``save_checkpoint(extra=...)``."""
         p = self.progress
         out = {"stage_index": self.index, "stage_started": p is not None,
                "stage_results": json.dumps(self.results),

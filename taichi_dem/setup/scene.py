@@ -88,6 +88,13 @@ def seeded(cfg: SceneConfig) -> Disks:
 _NPZ_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")  # a zip archive (npz), possibly empty
 
 
+def disks_of_checkpoint(ck: dict[str, np.ndarray]) -> Disks:
+    """The disks of a loaded checkpoint (``io.load_checkpoint``), in the order of their ids."""
+    return Disks(ck["pos"].astype(np.float64), ck["vel"].astype(np.float64),
+                 ck["omega"].astype(np.float64), ck["radius"].astype(np.float64),
+                 tuple(float(b) for b in ck["box"]))
+
+
 def read_particle_file(path: str | Path) -> dict[str, np.ndarray]:
     """Read x, y, vx, vy, omega, radius from CSV (header row) or npz, with no code execution.
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Material
+from ..config.material import hertz_moduli, tsuji_factor
 from .scene import inertia_factor
 
 
@@ -129,8 +130,6 @@ def expected_overlap(material: Material, mass: np.ndarray, radius: np.ndarray,
     columns = max(1.0, box_width / (2.0 * float(np.mean(radius))))
     load = 0.5 * float(np.sum(mass)) * gravity / columns
     if material.hertz:
-        from ..engine.physics.params import hertz_moduli
-
         e_star, _ = hertz_moduli(material.youngs_modulus, material.poisson_ratio)
         r_star = float(np.mean(radius)) / 2.0
         return (load / (4.0 / 3.0 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)
@@ -161,8 +160,6 @@ def hertz_reference_overlap(cfg, mass: np.ndarray, radius: np.ndarray,
     initial speed plus a fall through the box height) and the static load of half a column's
     weight. Hertz theory: delta = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) and
     f = (4/3) E* sqrt(R*) delta^(3/2)."""
-    from ..engine.physics.params import hertz_moduli
-
     m = cfg.material
     e_star, _ = hertz_moduli(m.youngs_modulus, m.poisson_ratio)
     i = int(np.argmin(mass))
@@ -187,8 +184,6 @@ def linearised(cfg, mass: np.ndarray, radius: np.ndarray | None,
     m = cfg.material
     if not m.hertz:
         return m
-    from ..engine.physics.params import hertz_moduli, tsuji_factor
-
     if radius is None or box_width is None:
         raise ValueError("the step limits of a Hertz-Mindlin scene need the disks' radii")
     delta = hertz_reference_overlap(cfg, mass, radius, box_width)

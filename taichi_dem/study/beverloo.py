@@ -5,7 +5,7 @@ through slots of several widths, measure each steady mass flow rate and fit the 
 The scene's first stage fills the silo; its first stage with an orifice gives the
 discharge's step budget (the widths replace its orifice). One Taichi runtime and one
 :class:`~taichi_dem.engine.simulation.Simulation` serve every width: the settled state is saved
-(``settled.npz``, a checkpoint) and loaded back before each discharge (``io.restore``), so
+(``settled.npz``, a checkpoint) and loaded back before each discharge (``restore_checkpoint``), so
 each discharge starts from the same disks and no kernel compiles twice. Each discharge
 runs until :data:`~taichi_dem.analysis.discharge.WINDOW`\\[1] of the disks have left (the end
 of the steady window), until an arch clogs the slot (no disk out for ``clog_s``), or until
@@ -115,6 +115,7 @@ def run(cfg: SceneConfig, rt, out: Path, widths=WIDTHS, clog_s: float = CLOG_S,
 
 def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
     """Fill and settle once (``settled<tag>.npz``), then one discharge per width from it."""
+    from ..engine.checkpoint import restore_checkpoint, save_checkpoint
     from ..engine.simulation import Simulation
     from ..render.figures import save_disks
 
@@ -130,7 +131,7 @@ def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
     every = cfg.numerics.check_every
     log(f"fill with run.seed = {cfg.run.seed}")
     StageRunner(sim, _with_stage(cfg, fill), log).run(callback_every=every, progress=progress)
-    io.save_checkpoint(out / f"settled{tag}.npz", sim)
+    save_checkpoint(out / f"settled{tag}.npz", sim)
     settled = sim.snapshot()
     save_disks(settled, out / f"settled{tag}.png", f"{cfg.name}: settled, {sim.n} disks "
                f"(t = {sim.time:.3f} s, seed {cfg.run.seed})")
@@ -143,7 +144,7 @@ def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
 
     runs, snaps = [], {}
     for w in widths:
-        io.restore(sim, ck)
+        restore_checkpoint(sim, ck)
         stage = dataclasses.replace(template, name=f"D={w:g}d", orifice=(),
                                     orifice_diameters=w,
                                     stop_fraction_out=discharge.WINDOW[1])

@@ -5,6 +5,8 @@ import math
 
 import taichi as ti
 
+from ...config.material import hertz_moduli, tsuji_factor
+
 
 def params_type(real):
     """The struct type, built after ``ti.init`` (its members take the run's precision)."""
@@ -12,21 +14,6 @@ def params_type(real):
                            c_n=real, c_t=real, c_wall=real, gamma_t=real, gamma_r=real,
                            gx=real, gy=real, any_gap=ti.i32, hz_kn=real, hz_kt=real,
                            hz_c=real, roll_k=real, mu_roll=real, zeta_roll=real)
-
-
-def hertz_moduli(youngs_modulus: float, poisson_ratio: float) -> tuple[float, float]:
-    """(E*, G*) of two bodies of one material (docs/MODEL.md, 3.7): 1/E* = 2 (1 - nu^2) / E,
-    1/G* = 2 (2 - nu) / G with G = E / (2 (1 + nu)). A wall is of the disks' material."""
-    e, nu = youngs_modulus, poisson_ratio
-    g = e / (2.0 * (1.0 + nu))
-    return e / (2.0 * (1.0 - nu * nu)), g / (2.0 * (2.0 - nu))
-
-
-def tsuji_factor(restitution: float) -> float:
-    """2 sqrt(5/6) |beta|, beta = ln e / sqrt(ln^2 e + pi^2): the dashpot b = factor
-    sqrt(S m*) for a contact stiffness S (docs/MODEL.md, 3.7). 0 for e = 1."""
-    ln_e = math.log(restitution)
-    return 2.0 * math.sqrt(5.0 / 6.0) * abs(ln_e) / math.sqrt(ln_e * ln_e + math.pi**2)
 
 
 def physical_params(P, material, gravity, dt: float, any_gap: bool):

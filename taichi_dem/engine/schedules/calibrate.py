@@ -26,8 +26,8 @@ import os
 import time
 from dataclasses import asdict, dataclass
 
-from ...bench import cpu_busy_seconds
 from . import team as team_mode
+from .cpu_load import cpu_busy_seconds
 
 BARRIERS = 2_000  # about 1 ms on an idle machine
 # A barrier slower than this means the team's threads do not run at once: at 5 barriers a
