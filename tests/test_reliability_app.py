@@ -26,8 +26,8 @@ def test_a_bad_scene_file_in_a_real_process(tmp_path):
     done = run_app("--scene", bad, "--out", tmp_path / "out")
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1] == (
-        "error: material.zeta_n = 1.2: must lie in [0.0, 1.0) (a damping ratio; restitution e "
-        "gives zeta = |ln e|/sqrt(pi^2+ln^2 e))")
+        f"error: scene file {str(bad)!r}: material.zeta_n = 1.2: must lie in [0.0, 1.0) (a "
+        "damping ratio; restitution e gives zeta = |ln e|/sqrt(pi^2+ln^2 e))")
     assert "Traceback" not in done.stderr and not (tmp_path / "out").exists()
 
 

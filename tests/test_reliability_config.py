@@ -31,7 +31,7 @@ def _message(doc) -> str:
     ({"run": {"dt": -5e-6}}, ["run.dt = -5e-06", "> 0 s"]),
     ({"run": {"dt": float("nan")}}, ["run.dt = nan", "finite"]),
     # friction < 0 (mu: test_config)
-    ({"material": {"mu_wall": -0.3}}, ["material.mu_wall = -0.3", ">= 0"]),
+    ({"material": {"mu_wall": -0.3}}, ["material.mu_wall = -0.3", "[0.0, 10.0]"]),
     # damping ratio outside [0, 1) (1.0 and -0.2: test_config)
     ({"material": {"zeta_n": 1.5}}, ["material.zeta_n = 1.5", "[0.0, 1.0)", "restitution"]),
     ({"material": {"zeta_t": float("nan")}}, ["material.zeta_t = nan", "finite"]),

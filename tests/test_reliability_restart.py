@@ -152,10 +152,13 @@ def test_crash_of_a_checkpoint_mid_run_names_the_last_good_one(make_rt, tmp_path
     out = tmp_path / "run"
     lines = []
     monkeypatch.setattr(np, "savez_compressed", _broken_savez(np.savez_compressed, 1))
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(OSError, match="No space left") as err:
         deposit(cfg, out, Options(progress=False, checkpoint_every=1000), log=lines.append)
     monkeypatch.undo()
-    assert f"the last good checkpoint is {out / 'checkpoint.npz'} (step 0)" in lines
+    assert err.value.filename == str(out / "checkpoint.npz")
+    assert err.value.strerror == (f"No space left on device (could not write "
+                                  f"{out / 'checkpoint.npz'}); the last good checkpoint is "
+                                  f"{out / 'checkpoint.npz'} (step 0)")
     assert int(io.load_checkpoint(out / "checkpoint.npz")["step"]) == 0
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..files.io import atomic_savefig
+
 
 def report(s: dict) -> str:
     """Markdown tables of the medians, the ratios and the profiles."""
@@ -75,5 +77,5 @@ def plot(s: dict, path: Path) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)

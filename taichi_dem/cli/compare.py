@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..files.io import jsonable
+from ..files.io import atomic_savefig, jsonable
 from . import EXIT_OK, runlog
 
 HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
@@ -206,7 +206,7 @@ def figure_networks(path, state, data, image, extent):
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
 
 
 def figure_pdfs(path, data, q):
@@ -245,7 +245,7 @@ def figure_pdfs(path, data, q):
             ax.set_xlabel(f"f / <f>  (<f>: {how})")
             ax.set_ylabel("P(f)")
             ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
 
 
 def figure_bottom(path, data):
@@ -262,7 +262,7 @@ def figure_bottom(path, data):
     ax.set_xlabel("x, m")
     ax.set_ylabel("floor force / mean")
     ax.legend()
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
 
 
 
@@ -271,6 +271,10 @@ def main(args) -> int:
     if args.state and args.scene:
         raise ConfigError(f"--scene {args.scene!r} is for the DEM run made without --state; "
                           f"give one of --state and --scene")
+    if not args.state:  # the scene is checked before its output folder is made
+        from ..config import load_scene
+
+        load_scene(args.scene or "small")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     paths = ([Path(p) for p in args.state] if args.state else

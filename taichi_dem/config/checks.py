@@ -52,6 +52,17 @@ def _check_text(key: str, value: Any, what: str) -> None:
         _fail(key, value, f"must be {what} of valid Unicode (it holds a lone surrogate)")
 
 
+def _check_name(key: str, value: Any) -> None:
+    """A name that becomes a folder or file name (``out/<name>``, ``dem_<name>``): one plain
+    path component, so that no output is ever written outside the folder it belongs in."""
+    _check_text(key, value, "a string")
+    if not value.strip():
+        _fail(key, value, "must not be empty", 'name the scene, e.g. name = "pile"')
+    if any(c in value for c in "/\\\0") or value in (".", ".."):
+        _fail(key, value, "is a path, not a name: outputs named by it would be written "
+                          "outside their folder", "use letters, digits, '-', '_' and '.'")
+
+
 def _positive(key: str, value: Any, unit: str = "", integer: bool = False,
               max_int: int = I64_MAX) -> None:
     _check_number(key, value, integer=integer, max_int=max_int)

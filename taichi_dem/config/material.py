@@ -10,6 +10,9 @@ from .checks import _check_number, _choice, _fail, _in_range, _positive
 LAWS = ("linear", "hertz_mindlin")
 ROLLING_MODELS = ("none", "epsd")
 MASS_MODELS = ("sphere", "disc")
+# Friction coefficients above this are no material's: a typo (1e300) or a unit slip. Ten
+# times the roughest grains' mu keeps every sticking experiment (mu -> large) possible.
+MU_MAX = 10.0
 
 def hertz_moduli(youngs_modulus: float, poisson_ratio: float) -> tuple[float, float]:
     """(E*, G*) of two bodies of one material (docs/MODEL.md, 3.7): 1/E* = 2 (1 - nu^2) / E,
@@ -73,7 +76,10 @@ class Material:
     def __post_init__(self):
         for key in ("density", "k_n", "k_t", "k_wall", "thickness"):
             _positive(f"material.{key}", getattr(self, key))
-        for key in ("mu", "mu_wall", "gamma_t", "gamma_r"):
+        for key in ("mu", "mu_wall"):
+            _in_range(f"material.{key}", getattr(self, key), 0.0, MU_MAX,
+                      unit="(a friction coefficient: measured ones lie below 2)")
+        for key in ("gamma_t", "gamma_r"):
             _check_number(f"material.{key}", getattr(self, key))
             if getattr(self, key) < 0:
                 _fail(f"material.{key}", getattr(self, key), "must be >= 0")
@@ -106,9 +112,8 @@ class Material:
 
     def _check_rolling(self) -> None:
         _choice("material.rolling", self.rolling, ROLLING_MODELS)
-        _check_number("material.mu_roll", self.mu_roll)
-        if self.mu_roll < 0:
-            _fail("material.mu_roll", self.mu_roll, "must be >= 0")
+        _in_range("material.mu_roll", self.mu_roll, 0.0, MU_MAX,
+                  unit="(a rolling friction coefficient: measured ones lie below 1)")
         _in_range("material.zeta_roll", self.zeta_roll, 0.0, 1.0, hi_open=True,
                   unit="(a damping ratio)")
         if self.rolling == "none" and self.mu_roll != 0.0:

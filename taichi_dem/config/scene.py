@@ -11,7 +11,7 @@ from typing import Any
 
 from ..core.errors import ConfigError
 from ..core.sizes import scene_bound
-from .checks import I32_MAX, _as_float, _check_text, _fail, _show
+from .checks import I32_MAX, _as_float, _check_name, _fail, _show
 from .material import Material
 from .packing import Packing
 from .run import Model, Numerics, Output, Run
@@ -38,7 +38,7 @@ class SceneConfig:
     stages: tuple[Stage, ...] = ()  # none: one stage of run.steps with run.settle_ke
 
     def __post_init__(self):
-        _check_text("name", self.name, "a string")
+        _check_name("name", self.name)
         for key, cls in _GROUPS.items():
             if not isinstance(getattr(self, key), cls):
                 _fail(key, getattr(self, key), f"must be a {cls.__name__} ([{key}] in TOML)")
@@ -280,17 +280,28 @@ def _toml_value(v: Any) -> str:
     return str(v)
 
 
-def loads_toml(text: str, name: str = "custom", base_dir: Path | None = None) -> SceneConfig:
+def loads_toml(text: str, name: str = "custom", base_dir: Path | None = None,
+               source: str | None = None) -> SceneConfig:
+    """A scene from TOML text; ``source`` (the file's path) names it in every error, and an
+    empty file is refused: it would silently run the defaults, the paper's whole scene."""
+    where = f"scene file {source!r}: " if source else ""
     if not isinstance(text, str):
         raise ConfigError(f"a scene must be TOML text, not {type(text).__name__}")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}") from None
+        raise ConfigError(f"{where}not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses into nested arrays and inline tables
-        raise ConfigError("not valid TOML for a scene: arrays or tables nested too deeply"
-                          ) from None
-    cfg = from_dict(doc, name=name)
+        raise ConfigError(f"{where}not valid TOML for a scene: arrays or tables nested too "
+                          "deeply") from None
+    if source and not doc:
+        raise ConfigError(f"{where}sets nothing (empty, or comments only): to run a preset, "
+                          f"name it (--scene {' or --scene '.join(PRESETS)}), or begin the "
+                          'file with preset = "paper" and change what differs')
+    try:
+        cfg = from_dict(doc, name=name)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}{exc}") from None
     pf = cfg.packing.particle_file
     if pf and base_dir is not None and not Path(pf).is_absolute():
         cfg = cfg.replace(packing={"particle_file": str((base_dir / pf).resolve())})
@@ -306,7 +317,7 @@ def load_toml(path: str | Path) -> SceneConfig:
         raise ConfigError(f"cannot read scene file {str(path)!r}: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"scene file {str(path)!r} is not UTF-8 text") from None
-    return loads_toml(text, name=path.stem, base_dir=path.parent)
+    return loads_toml(text, name=path.stem, base_dir=path.parent, source=str(path))
 
 
 def preset(name: str) -> SceneConfig:

@@ -10,6 +10,7 @@ jams near 0.547: Hinrichsen, Feder & Jossang, J. Stat. Phys. 44, 793, 1986).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -17,15 +18,19 @@ from .errors import ConfigError
 
 FIRST_BATCH, BATCH = 4, 64  # candidate centres tested at once: first, then each later time
 MAX_TRIES = 4096  # candidates per disk before the placement gives up
+PROGRESS_S = 5.0  # seconds between progress messages of a long placement
 RSA_JAMMING = 0.547  # random sequential placement of equal disks jams here
 HEXAGONAL = math.pi / (2.0 * math.sqrt(3.0))  # the densest packing of equal disks, 0.9069
 
 
 def random_sequential(diameters: np.ndarray, width: float, height: float,
-                      rng: np.random.Generator, max_tries: int = MAX_TRIES) -> np.ndarray:
+                      rng: np.random.Generator, max_tries: int = MAX_TRIES,
+                      progress=None) -> np.ndarray:
     """Centres (N, 2) of non-overlapping disks of ``diameters`` (N,) in [0, width] x
     [0, height] m, touching neither each other nor the walls (contact allowed), drawn from
-    ``rng``. Raises ConfigError when a disk finds no room in ``max_tries`` candidates."""
+    ``rng``. Raises ConfigError when a disk finds no room in ``max_tries`` candidates.
+    ``progress(message)``, if given, hears how far the placement is every PROGRESS_S seconds
+    (a million disks take tens of seconds: disks are placed one at a time)."""
     d = np.asarray(diameters, dtype=np.float64)
     r = 0.5 * d
     n = len(d)
@@ -42,7 +47,12 @@ def random_sequential(diameters: np.ndarray, width: float, height: float,
                           f"than any packing of disks reaches ({HEXAGONAL:.4f}); {fix}")
     grid = _CellGrid(width, height, float(d.max()), float(d.min()))
     pos = np.zeros((n, 2))
+    start = last = time.monotonic()
     for placed, i in enumerate(np.argsort(-d, kind="stable")):
+        if progress is not None and placed % 1024 == 0 and time.monotonic() - last > PROGRESS_S:
+            last = time.monotonic()
+            progress(f"placing disks at random: {placed} of {n} ({placed / n:.0%}) in "
+                     f"{last - start:.0f} s")
         spot = _find_spot(r[i], r, pos, grid, width, height, rng, max_tries)
         if spot is None:
             raise ConfigError(

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import loads_toml, to_toml
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, SimulationError
 from ..files import io
 from .simulation import RunState
 
@@ -34,6 +34,10 @@ def save_checkpoint(path: str | Path, sim, extra: dict | None = None) -> Path:
     """
     rs = sim.run_state()
     fields = sim.field_arrays()
+    for key, a in fields.items():  # a damaged state is never written over a good checkpoint
+        if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            raise SimulationError(f"the state at step {rs.step} holds NaN or infinite values "
+                                  f"in {key}: not written to {path}")
     by_id = sim.by_id
     arrays = {
         "pos": by_id(fields["state.pos"].astype(np.float64)),

@@ -17,6 +17,7 @@ from ..config import Material, SceneConfig, lid_height
 from ..core.errors import ConfigError, SimulationError
 from ..core.permutation import inverse
 from ..core.walls import WALL_BOTTOM
+from ..setup.memory import check_memory
 from ..setup.scene import Disks, initial_disks, mass_and_inertia
 from ..setup.stability import (
     check_time_step,
@@ -101,6 +102,7 @@ class Simulation:
         slots = slots_needed(d.pos[:self.n_scene][in_play], d.radius[:self.n_scene][in_play],
                              self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
                              cfg.numerics.contact_slots)
+        check_memory(n, slots, rt.precision)  # before the contact table, the largest part
         self.model = model_switches(cfg)
         periodic = cfg.packing.periodic_x
         if periodic and self.grid.nx < 3:

@@ -57,6 +57,10 @@ def _atomic_write(path: str | Path, write) -> Path:
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be shared
         os.replace(tmp, path)
+    except OSError as exc:  # disk full, say: name the file meant, not the temporary
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -68,6 +72,13 @@ def _atomic_write(path: str | Path, write) -> Path:
 def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     """np.savez_compressed to a temporary file beside ``path``, then rename over it."""
     return _atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def atomic_savefig(fig, path: str | Path, **kwargs) -> Path:
+    """A matplotlib figure saved atomically (no empty or cut-off picture on a full disk), in
+    the format of ``path``'s suffix; ``kwargs`` go to ``fig.savefig``."""
+    fmt = Path(path).suffix.lstrip(".") or "png"
+    return _atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, **kwargs))
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -221,7 +232,38 @@ def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
     _read_periodic_flag(arrays, path)
     if not any(k.startswith(FIELD_PREFIX) for k in arrays):
         raise ConfigError(f"{name!r}: checkpoint holds no fields: the file is damaged")
+    _check_run_values(arrays, name)
+    _check_fields(arrays, name)
     return arrays
+
+
+def _check_run_values(arrays: dict[str, np.ndarray], name: str) -> None:
+    """The step and the time are where a run can be. (Whether the disks are the scene's is
+    the resumed run's question: a script's Simulation takes disks the scene does not name.)"""
+    step, t = int(arrays["step"]), arrays["time"]
+    if step < 0:
+        raise ConfigError(f"{name!r}: checkpoint step = {step}: a run's step is >= 0; the "
+                          f"file is damaged")
+    if t.dtype.kind != "f" or not (np.isfinite(t) and t >= 0):
+        raise ConfigError(f"{name!r}: checkpoint time = {t!r}: must be a finite float >= 0 s; "
+                          f"the file is damaged")
+
+
+def _check_fields(arrays: dict[str, np.ndarray], name: str) -> None:
+    """Every field the engine would load is finite, and every disk in play has a radius > 0:
+    a NaN restored into the fields would run until a guard stopped it."""
+    for key, a in arrays.items():
+        if key.startswith(FIELD_PREFIX) and a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            bad = int(np.count_nonzero(~np.isfinite(a)))
+            raise ConfigError(f"{name!r}: checkpoint field {key[len(FIELD_PREFIX):]!r} holds "
+                              f"{bad} value(s) that are NaN or infinite: the file is damaged")
+    radius = arrays.get(FIELD_PREFIX + "props.radius")
+    active = arrays.get(FIELD_PREFIX + "state.active")
+    if radius is not None:
+        in_play = radius if active is None or active.shape != radius.shape else radius[active != 0]
+        if in_play.size and not np.all(in_play > 0):
+            raise ConfigError(f"{name!r}: checkpoint field 'props.radius' holds a radius <= 0 "
+                              f"(smallest {float(in_play.min()):.3g} m): the file is damaged")
 
 
 def extra_of(ck: dict[str, np.ndarray]) -> dict[str, object]:

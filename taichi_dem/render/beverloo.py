@@ -17,6 +17,8 @@ from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from taichi_dem.render.frames import WALL_COLOUR, add_disks
 
+from ..files.io import atomic_savefig
+
 DPI = 110
 
 
@@ -64,7 +66,7 @@ def _save(fig, path) -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, facecolor="white")
+    atomic_savefig(fig, path, dpi=DPI, facecolor="white")
     return path
 
 

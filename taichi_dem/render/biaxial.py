@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..files.io import atomic_savefig
+
 
 def curves(runs: dict[str, list[dict]], path: str | Path, title: str = "") -> Path:
     """``runs``: {label: rows of study.biaxial.shear}; writes a two-panel PNG."""
@@ -29,6 +31,6 @@ def curves(runs: dict[str, list[dict]], path: str | Path, title: str = "") -> Pa
         ax.legend()
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)

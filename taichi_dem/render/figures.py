@@ -32,6 +32,8 @@ from taichi_dem.analysis.structure import bottom_profile
 from taichi_dem.render.frames import add_disks, clip_to_box, disk_colour_values, draw_box, tiled
 from taichi_dem.render.network import draw_force_network
 
+from ..files.io import atomic_savefig
+
 DPI = 150
 # Light fills for a few distinct sizes: with dark edges on white, voids stand out as white.
 _SIZE_PALETTE = ("#a6cee3", "#fdbf6f", "#b2df8a", "#fb9a99")
@@ -51,7 +53,7 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
 def _save(fig: Figure, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, bbox_inches="tight", facecolor="white")
+    atomic_savefig(fig, path, dpi=DPI, bbox_inches="tight", facecolor="white")
     return path
 
 

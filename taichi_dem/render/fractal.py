@@ -10,6 +10,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullLocator
 
+from ..files.io import atomic_savefig
+
 _TICKS = (0.25, 0.5, 1, 2, 4, 8, 16, 32)  # sizes in grain diameters
 _NULL_STYLE = {"shuffled": ("--", "shuffled forces"), "random": (":", "random segments")}
 
@@ -70,5 +72,5 @@ def save_local_slopes(path, rows_by_model: dict, labels: dict, colours: dict,
     for style, name in _NULL_STYLE.values():
         axes[0].plot([], [], style, color="grey", label=f"{name} null (band: range over seeds)")
     fig.legend(loc="outside lower center", ncol=6, fontsize=8)
-    fig.savefig(path, dpi=dpi)
+    atomic_savefig(fig, path, dpi=dpi)
     return Path(path)

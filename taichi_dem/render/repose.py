@@ -11,6 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from taichi_dem.analysis.repose import ReposeAngle
+from taichi_dem.files.io import atomic_savefig
 from taichi_dem.render.frames import add_disks
 
 DPI = 150
@@ -20,7 +21,7 @@ _FACE, _EDGE, _FIT, _BASE = "#a6cee3", "0.2", "#d62728", "0.55"
 def _save(fig: Figure, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, bbox_inches="tight", facecolor="white")
+    atomic_savefig(fig, path, dpi=DPI, bbox_inches="tight", facecolor="white")
     return path
 
 

@@ -90,16 +90,23 @@ def check_options(opts: Options) -> None:
         bad("--fps/frame size", (opts.fps, opts.frame_size), "must be positive")
 
 
-def preflight(cfg: SceneConfig, opts: Options):
-    """Check the options, build the scene's initial disks and check dt against the critical
-    step of the stiffest contact (normal, tangential, wall), all before Taichi starts.
+def preflight(cfg: SceneConfig, opts: Options, log=None):
+    """Check the options and the memory the scene needs, build the scene's initial disks
+    (``log`` hears how a long placement goes) and check dt against the critical step of the
+    stiffest contact (normal, tangential, wall), all before Taichi starts.
 
     Returns the disks (so a particle file is read once)."""
+    from ..setup.memory import check_memory, scene_slots
     from ..setup.scene import initial_disks, mass_and_inertia
     from ..setup.stability import check_time_step
 
     check_options(opts)
-    disks = initial_disks(cfg)
+    p = cfg.packing
+    if not p.particle_file:  # before placement, which takes minutes for millions of disks
+        check_memory(p.n_columns * p.n_rows, scene_slots(cfg), opts.precision)
+    disks = initial_disks(cfg, progress=log)
+    if p.particle_file:
+        check_memory(disks.n, scene_slots(cfg, disks.radius), opts.precision)
     check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0], disks.radius,
                     disks.box[0])
     stages.plan(cfg, disks.radius, disks.box[0])  # every stage's orifice on the floor
@@ -215,7 +222,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
         if not isinstance(cfg, SceneConfig):
             raise ConfigError(f"deposit needs a SceneConfig, not {type(cfg).__name__}")
         check_out_dir(out, opts.overwrite)
-        disks = preflight(cfg, opts)
+        disks = preflight(cfg, opts, log)
     out.mkdir(parents=True, exist_ok=True)  # an unwritable --out fails before Taichi starts
     rt = init_runtime(opts.arch, opts.precision, opts.threads)
     for stale in io.stale_temporaries(out) + sorted(out.glob("*" + MOVIE_TMP)):
@@ -258,6 +265,11 @@ def _resume_checkpoint(out: Path) -> dict:
     extra = io.extra_of(ck)
     cfg = loads_toml(ck["config_toml"])
     step = int(ck["step"])
+    p, n = cfg.packing, ck["radius"].shape[0]
+    if not p.particle_file and n != p.n_columns * p.n_rows:  # a deposition has no spare slots
+        raise ConfigError(f"--resume {str(out)!r}: the checkpoint holds {n} disks, its scene "
+                          f"{p.n_columns} x {p.n_rows} = {p.n_columns * p.n_rows}: the file is "
+                          f"damaged")
     if extra.get("finished") or step >= cfg.max_steps:
         why = "settled" if extra.get("settled") else "done"
         raise ConfigError(f"--resume {str(out)!r}: the run is complete ({why} at step {step} "
@@ -361,6 +373,11 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             stop.flush()
         except SimulationError as exc:
             error = exc
+        except OSError as exc:  # a full disk: no cut-off movie, the message says what is safe
+            movie, failed = None, movie
+            if failed is not None:
+                failed.discard()
+            raise _write_failed(exc, ck_path, last_ck) from None
         except BaseException:
             log(_last_good(ck_path, last_ck))
             raise
@@ -375,25 +392,29 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         interrupted = not runner.complete
         settled = bool(runner.complete and runner.results[-1]["ended_by"] == "settled")
         result = RunResult(sim.step - step_at_launch, wall, settled, interrupted)
-        recorder.finish(sim, finished=not interrupted)
-        checkpoint(sim, finished=not interrupted, settled=result.settled)
-        snap = sim.snapshot()
-        io.save_state(out / "final.npz", snap, cfg)
-        figures.save_disks(snap, out / "settled.png",
-                           f"{cfg.name}: after {sim.step} steps (t = {sim.time:.3f} s)")
-        figures.save_force_chains(snap, out / "force_chains.png")
-        figures.save_force_pdf(snap, out / "force_pdf.png")
-        figures.save_bottom_forces(snap, out / "bottom_forces.png")
-        summary = _summary(sim, snap, result, wall)
-        summary.update(interrupted=interrupted, interrupted_by=stop.name if interrupted else None,
-                       resumed_from_step=int(ck["step"]) if ck is not None else None,
-                       wall_time_total_s=wall_before + wall, checkpoint=CHECKPOINT,
-                       movie_frames=movie.n_frames if movie is not None else 0,
-                       trajectory_frames=recorder.frames, thermo_rows=recorder.rows)
-        if cfg.stages:
-            summary.update(stages=io.jsonable(runner.results),
-                           discharge_table=stages.DISCHARGE_CSV if runner.rows else None)
-        io.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        try:  # the outputs: a failed write names its file and the last good checkpoint
+            recorder.finish(sim, finished=not interrupted)
+            checkpoint(sim, finished=not interrupted, settled=result.settled)
+            snap = sim.snapshot()
+            io.save_state(out / "final.npz", snap, cfg)
+            figures.save_disks(snap, out / "settled.png",
+                               f"{cfg.name}: after {sim.step} steps (t = {sim.time:.3f} s)")
+            figures.save_force_chains(snap, out / "force_chains.png")
+            figures.save_force_pdf(snap, out / "force_pdf.png")
+            figures.save_bottom_forces(snap, out / "bottom_forces.png")
+            summary = _summary(sim, snap, result, wall)
+            summary.update(interrupted=interrupted,
+                           interrupted_by=stop.name if interrupted else None,
+                           resumed_from_step=int(ck["step"]) if ck is not None else None,
+                           wall_time_total_s=wall_before + wall, checkpoint=CHECKPOINT,
+                           movie_frames=movie.n_frames if movie is not None else 0,
+                           trajectory_frames=recorder.frames, thermo_rows=recorder.rows)
+            if cfg.stages:
+                summary.update(stages=io.jsonable(runner.results),
+                               discharge_table=stages.DISCHARGE_CSV if runner.rows else None)
+            io.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        except OSError as exc:
+            raise _write_failed(exc, ck_path, last_ck) from None
     log(("interrupted" if interrupted else "settled" if result.settled else "done")
         + f" at step {sim.step} after {wall:.1f} s: {out}"
         + (f" (continue with --resume {out})" if interrupted else ""))
@@ -402,6 +423,13 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
 def _file_safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40]
+
+
+def _write_failed(exc: OSError, ck_path: Path, last_ck: dict) -> OSError:
+    """The error of a write that failed, naming the file and the last good checkpoint."""
+    what = f"could not write {exc.filename}" if exc.filename else "a write failed"
+    return OSError(exc.errno, f"{exc.strerror or exc} ({what}); {_last_good(ck_path, last_ck)}",
+                   exc.filename)
 
 
 def _last_good(ck_path: Path, last_ck: dict) -> str:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import I32_MAX, Material, SceneConfig
+from ..config import I32_MAX, Material, SceneConfig, lid_height
 from ..core.errors import ConfigError
 from ..core.placement import random_sequential
 from ..core.sizes import draw_diameters
@@ -54,7 +54,7 @@ def mass_and_inertia(radius: np.ndarray, material: Material) -> tuple[np.ndarray
     return m, inertia_factor(material) * m * r**2
 
 
-def seeded(cfg: SceneConfig) -> Disks:
+def seeded(cfg: SceneConfig, progress=None) -> Disks:
     """Seeded disks: sizes drawn from ``packing.sizes``, placed on the lattice (with gaps) or
     at random, random initial velocities; one seeded generator draws them all, in this order:
     the diameters, the random positions (if any), the speeds, the directions.
@@ -71,7 +71,7 @@ def seeded(cfg: SceneConfig) -> Disks:
     width = p.box_width or p.n_columns * p.pitch
     top = p.n_rows * p.pitch
     if p.placement == "random":
-        pos = random_sequential(diameters, width, top, rng)
+        pos = random_sequential(diameters, width, top, rng, progress=progress)
     else:
         col, row = np.meshgrid(np.arange(p.n_columns), np.arange(p.n_rows))
         pos = np.stack([(col.ravel() + 0.5) * p.pitch, (row.ravel() + 0.5) * p.pitch], axis=1)
@@ -291,11 +291,12 @@ def from_file(cfg: SceneConfig) -> Disks:
     return Disks(pos, vel, cols["omega"].copy(), r.copy(), (float(width), float(height)))
 
 
-def initial_disks(cfg: SceneConfig) -> Disks:
+def initial_disks(cfg: SceneConfig, progress=None) -> Disks:
     """The scene's initial disks, checked against the box, for overlaps, for masses the
-    arithmetic can hold, and for the capacities of the fields."""
+    arithmetic can hold, and for the capacities of the fields. ``progress(message)`` hears
+    how far a long random placement is."""
     try:
-        disks = from_file(cfg) if cfg.packing.particle_file else seeded(cfg)
+        disks = from_file(cfg) if cfg.packing.particle_file else seeded(cfg, progress)
     except MemoryError:
         p = cfg.packing
         raise ConfigError(f"packing: the initial disks do not fit in memory (n_columns * n_rows "
@@ -329,6 +330,12 @@ def check_disks(d: Disks, cfg: SceneConfig | None = None) -> None:
         i = outside[0]
         raise ConfigError(f"initial disk {i} at ({x[i]:.6g}, {y[i]:.6g}) m with radius "
                           f"{r[i]:.6g} m lies outside the box [0, {w:.6g}] x [0, {h:.6g}] m")
+    lid = lid_height(cfg) if cfg is not None else None
+    if lid is not None and np.any(y + r > lid + OVERLAP_TOLERANCE * r):
+        i = int(np.argmax(y + r))
+        raise ConfigError(f"walls: the lid (wall = \"top\", position = {lid:.6g} m) cuts the "
+                          f"initial disks: disk {i} reaches {y[i] + r[i]:.6g} m; place the lid "
+                          f"above {y[i] + r[i]:.6g} m, or place fewer disks below it")
     i, j, overlap = _worst_overlap(d.pos, r)
     if i >= 0 and overlap > OVERLAP_TOLERANCE * min(r[i], r[j]):
         raise ConfigError(f"initial disks {i} and {j} overlap by {overlap:.3g} m "

@@ -31,6 +31,11 @@ class StabilityWarning(UserWarning):
 
 
 WARN_FRACTION = 0.8  # warn from this fraction of the stability limit on
+# The smallest step a run may take: one so small that the scene's own time (a fall through
+# the box, or a thousand critical steps without gravity) would need more than a year of
+# computing at the fastest rate measured here (20 ns a disk-step, docs/PERFORMANCE.md).
+YEAR_S = 365.25 * 86400.0
+FASTEST_DISK_STEP_S = 20e-9
 # Gear-5's measured stability limit, dt_fail / dt_crit against the damping ratio zeta_n =
 # zeta_t (docs/SPEED_ACCURACY.md, stability table, f64; the paper's material, whose stuck
 # tangential spring fails first). Interpolated linearly; beyond zeta = 0.5 it falls as
@@ -210,6 +215,25 @@ def hertz_unstable_ratio(cfg, mass: np.ndarray, radius: np.ndarray,
     return delta * (stable.dt / cfg.run.dt) ** 4 / float(np.min(radius))
 
 
+def _check_not_too_small(cfg, dt: float, n: int, dt_crit: float, box_width) -> None:
+    """ConfigError for a step so small that the scene's time would take over a year."""
+    from ..core.errors import ConfigError
+
+    g, height = cfg.run.gravity, max(float(box_width or 0.0), cfg.packing.box_height)
+    if g > 0 and height > 0:
+        scene_time, what = math.sqrt(2.0 * height / g), "a fall through the box"
+    else:
+        scene_time, what = 1000.0 * dt_crit, "a thousand critical steps"
+    steps = scene_time / dt
+    years = steps * n * FASTEST_DISK_STEP_S / YEAR_S
+    if years > 1.0:
+        raise ConfigError(
+            f"run.dt = {dt:g} s: so small that {what} ({scene_time:.3g} s) would take "
+            f"{steps:.3g} steps, {years:.3g} years for {n} disks at "
+            f"{FASTEST_DISK_STEP_S * 1e9:g} ns a disk-step; use a step near the critical "
+            f"step {dt_crit:.3g} s (run.dt = {0.1 * dt_crit:.2g} is a tenth of it)")
+
+
 def check_time_step(cfg, mass: np.ndarray, radius: np.ndarray | None = None,
                     box_width: float | None = None) -> tuple[StepLimit, StableStep]:
     """The scene's :class:`StepLimit` and :class:`StableStep` after checking run.dt against
@@ -233,6 +257,7 @@ def check_time_step(cfg, mass: np.ndarray, radius: np.ndarray | None = None,
         raise ConfigError(
             f"run.dt = {dt:g} s: {head}, dt/dt_crit = {ratio:.2f}; {what}; lower run.dt "
             f"below {stable.dt:.3g} s or set run.allow_unstable_dt = true")
+    _check_not_too_small(cfg, dt, len(mass), limit.dt_crit, box_width)
     if WARN_FRACTION * stable.dt < dt <= stable.dt:  # (forced above it: the run says so)
         warnings.warn(f"run.dt = {dt:g} s is {dt / stable.dt:.2f} of the stability limit: "
                       f"{what}; a stiffer moment of the run may blow up", StabilityWarning,

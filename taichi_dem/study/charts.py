@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..files.io import atomic_savefig
 from .tradeoff import LABELS, OUTCOMES, TOLERANCE, pareto_front
 
 DPI = 130
@@ -26,7 +27,7 @@ PRECISION_LINE = {"f64": "-", "mixed": "-.", "f32": ":"}
 
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=DPI)
+    atomic_savefig(fig, path, dpi=DPI)
     return path
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..analysis.periodic import pair_separation
 from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP, planes_of
+from ..files.io import atomic_savefig
 
 COLUMNS = ("step", "time", "n_disks", "ke_trans", "ke_rot", "ke_trimmed_per_disk",
            "n_contacts", "n_wall_contacts", "floor_fx", "floor_fy", "left_fx", "left_fy",
@@ -128,6 +129,6 @@ def plot_energy(csv: str | Path, png: str | Path, title: str = "") -> Path:
     ax.legend(lines[0] + more[0], lines[1] + more[1], loc="lower left", fontsize=8)
     ax.set_title(title or "settling")
     fig.subplots_adjust(left=0.11, right=0.89, bottom=0.12, top=0.91)  # tight_layout: 4 s
-    fig.savefig(png)
+    atomic_savefig(fig, png)
     plt.close(fig)
     return Path(png)
