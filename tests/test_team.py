@@ -2,6 +2,12 @@
 half loop split over them. The physics tests that run in every mode are parametrized with it (grid,
 rotation, golden); here what is particular to it."""
 
+import os
+import subprocess
+import sys
+import time
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import taichi as ti
@@ -168,4 +174,34 @@ def test_the_probe_picks_serial_for_slow_barriers():
     p = calibrate.Probe("serial", float("inf"), 2, 1.0, 2)
     assert "give up" in p.describe() and "'serial' reproduces" in p.describe()
     assert "used 1.00 of 2 cores" in p.describe()
-    assert 0.0 <= calibrate.others_cores(0.05) <= 64
+
+
+def test_the_load_look_sees_a_busy_process_and_the_probe_picks_serial(monkeypatch):
+    """The load look for real (its other test mocks it): a subprocess spinning
+    ``while True: pass`` holds one core. others_cores must see it, at least 0.5 core (it
+    spins all 0.2 s of the window, so ~1.0 core; /proc/stat counts clock ticks of 10 ms,
+    +-0.1 core over the window, and our own process sleeps: the 0.5 leaves room for a busy
+    loop the OS shares a core with), and no more than the machine has (+1 for the ticks).
+
+    The probe is then asked for a team of as many threads as the machine has cores, so that
+    one busy core is more than LOAD_SLACK (0.5) on any machine, and its barrier look is made
+    to pass (1e-7 s per barrier: the barrier look alone cannot see load, module docstring):
+    only the load look can make the verdict serial. With the load look forced to "not
+    loaded" the probe says team."""
+    from taichi_dem.engine.schedules import calibrate
+
+    cores = os.cpu_count() or 1
+    monkeypatch.setattr(calibrate.team_mode, "barrier_seconds", lambda *args: 1e-7)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)  # the interpreter started and spinning
+        others = calibrate.others_cores()
+        verdict = calibrate.probe(SimpleNamespace(threads=cores))
+    finally:
+        busy.kill()
+        busy.wait()
+    print(f"others' load {others:.2f} cores of {cores}; {verdict.describe()}")
+    assert 0.5 <= others <= cores + 1.0
+    assert verdict.others_cores >= 0.5
+    assert verdict.barrier_s == 1e-7 and verdict.threads == cores
+    assert verdict.mode == "serial", verdict.describe()
