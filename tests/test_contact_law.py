@@ -6,6 +6,11 @@ sqrt(pi^2 + ln^2 e)/w0 and restores e = exp(-pi zeta / sqrt(1 - zeta^2)). With t
 (f_n >= 0) the force ends earlier, when k delta + b delta' = 0, i.e. at tan(w_d t) =
 -2 zeta sqrt(1-zeta^2) / (1 - 2 zeta^2), and e = -delta'(t_end)/v0 from the same solution;
 the disks then drift apart force-free, so the overlap lasts delta(t_end)/|delta'(t_end)| more.
+
+m_eff is the pair's m_i m_j / (m_i + m_j) (docs/MODEL.md 2.3): w0 and the dashpot
+b = 2 zeta sqrt(k m_eff) both use it, so the damping ratio is zeta for every pair. The
+equal-disk collisions cannot tell m_eff from m_i / 2; the unequal pair (radius ratio 2, mass
+ratio 8) can: a dashpot sized with m_i / 2 (either disk's) gives it another zeta.
 """
 
 import math
@@ -85,3 +90,58 @@ def test_euler_integrator_also_matches(rt):
     t, e = collide(rt, 0.175, True, wall=False, integrator="euler")
     assert t == pytest.approx(t_ref, rel=0.02)
     assert e == pytest.approx(e_ref, rel=0.03)  # first order: larger error at the same dt
+
+
+def collide_unequal(rt, zeta, clamp, radii, mode):
+    """A head-on impact of two disks of ``radii`` (disk 0 first) at a relative speed of
+    0.5 m/s, in their centre-of-mass frame; returns (overlap duration * w0, restitution of
+    the relative velocity, total momentum after / (m_0 |v_0|)), w0 = sqrt(k_n / m_eff)."""
+    v_rel = 0.5
+    mat = {"zeta_n": zeta, "zeta_t": 0.0, "mu": 0.0, "mu_wall": 0.0, "clamp_normal": clamp}
+    cfg0 = scene(material=mat, numerics={"mode": mode})
+    r = np.asarray(radii, dtype=float)
+    m, _ = mass_and_inertia(r, cfg0.material)
+    m_eff = m[0] * m[1] / (m[0] + m[1])
+    w0 = math.sqrt(cfg0.material.k_n / m_eff)
+    dt = math.pi / w0 / STEPS_PER_CONTACT
+    cfg = cfg0.replace(run={"dt": dt})
+    v = np.array([v_rel * m[1], -v_rel * m[0]]) / (m[0] + m[1])  # zero total momentum
+    gap = 2.0 * v_rel * dt  # touching from the second step
+    d = disks([[0.5 - r[0] - gap / 2, 0.5], [0.5 + r[1] + gap / 2, 0.5]],
+              [[v[0], 0.0], [v[1], 0.0]], radius=r)
+    sim = Simulation(cfg, rt, d)
+    assert sim.mode == mode
+    steps = 0
+    for _ in range(10 * STEPS_PER_CONTACT):
+        sim.advance(1)
+        if in_contact_pair(sim):
+            steps += 1
+        elif steps:
+            break
+    u = sim.state.vel.to_numpy()[:, 0]
+    momentum = (m[0] * u[0] + m[1] * u[1]) / (m[0] * abs(v[0]))
+    return steps * dt * w0, (u[1] - u[0]) / v_rel, momentum
+
+
+@pytest.mark.parametrize("mode, clamp, radii", [
+    ("serial", True, (0.008, 0.016)),
+    ("serial", False, (0.016, 0.008)),
+    ("parallel", True, (0.008, 0.016)),
+], ids=["serial-clamped-small-first", "serial-unclamped-large-first",
+        "parallel-clamped-small-first"])
+def test_unequal_disks_collide_with_the_pair_effective_mass(rt, mode, clamp, radii):
+    """Radius ratio 2 (sphere masses: ratio 8), m_eff = 8/9 of the small disk's mass.
+    Tolerances as for equal disks: the duration counts whole steps (1 % of a contact: 2 %),
+    the restitution 1 % (measured 0.2 to 0.45 %). Both disks' dashpots sized with the small
+    disk's m_i / 2 give zeta = 0.75 x 0.175, with the large one's 2.1 x 0.175 (e 10 % and 40 %
+    off); the serial mode evaluates the pair in disk 0's row, so the radii come in both
+    orders. The parallel mode evaluates it in both rows: momentum is conserved only if they
+    agree (1e-9 of m_0 v_0: round-off of the two rows' sums)."""
+    zeta = 0.175
+    t_ref, e_ref = (clamped_reference if clamp else unclamped_reference)(zeta)
+    t, e, momentum = collide_unequal(rt, zeta, clamp, radii, mode)
+    print(f"{mode} clamp={clamp} radii={radii}: e = {e:.4f} against {e_ref:.4f}, "
+          f"t_c w0 = {t:.4f} against {t_ref:.4f}, momentum {momentum:.1e}")
+    assert t == pytest.approx(t_ref, rel=0.02)
+    assert e == pytest.approx(e_ref, rel=0.01)
+    assert abs(momentum) < 1e-9
