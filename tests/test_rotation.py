@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from taichi_dem.core.walls import box_planes
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import mass_and_inertia
 
@@ -60,6 +61,16 @@ def test_newtons_third_law(rt, mode):
     multiply-adds round the two sides differently in the last bit). Either way the disk
     forces sum to gravity plus the wall forces.
 
+    Torques too (docs/MODEL.md 3.4): every disk's torque is the sum over its contacts of
+    R cross2(n, F_t), n from it towards the other body and F_t the tangential force on it;
+    for a pair (i, j) both disks get R cross2(n_ij, F_t) with their own R (j's share, in
+    serial and team modes, reaches it by reaction or through a cross buffer). Rebuilt here
+    in NumPy from the contact list, to 1e-12 of the sum of |R F_t| (round-off). And the
+    angular-momentum balance about the origin: sum over disks of x x F + tau is the moment of
+    gravity and of the wall forces at their contact points, plus, per pair, the lever-arm
+    mismatch delta cross2(n, F_t) (friction acts at x_i + R_i n on i and at x_j - R_j n on j,
+    delta apart), to 1e-12 of the sum of |x| |F| + |R F_t|.
+
     The run must really use the mode asked for (no silent fallback to serial), and it is long
     enough to rebuild the table: the overlaps of the start push the disks out past skin/2
     within a few steps. In team mode every rebuild also rebalances the threads' index ranges
@@ -100,6 +111,7 @@ def test_newtons_third_law(rt, mode):
     scale = np.abs(s["contact_force"]).sum()
     np.testing.assert_allclose(total, weight + s["wall_force"].sum(axis=0), rtol=0,
                                atol=1e-12 * scale)
+    _check_torques(sim, s)
     if mode == "parallel":
         t = sim.table
         count, partner = t.count.to_numpy(), t.partner.to_numpy()
@@ -108,6 +120,41 @@ def test_newtons_third_law(rt, mode):
                  if on[i, k]}
         for (i, j), fij in pairs.items():
             np.testing.assert_allclose(fij, -pairs[(j, i)], rtol=0, atol=1e-14 * scale)
+
+
+def _cross2(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _check_torques(sim, s):
+    """The torque checks of test_newtons_third_law (its docstring), on snapshot ``s``."""
+    pos, rad = s["pos"], s["radius"]
+    torque = sim.by_id(sim.state.torque.to_numpy())
+    force = sim.by_id(sim.state.force.to_numpy())
+    i, j, f = s["contact_i"], s["contact_j"], s["contact_force"]
+    d = pos[j] - pos[i]
+    r = np.linalg.norm(d, axis=1)
+    n = d / r[:, None]
+    f_t = f - np.sum(f * n, axis=1)[:, None] * n
+    arm = _cross2(n, f_t)
+    wi, fw = s["wall_contact_i"], s["wall_force"]
+    nw = box_planes(float(s["box"][0]))[1][s["wall_id"]]
+    want = np.zeros(len(pos))
+    np.add.at(want, i, rad[i] * arm)
+    np.add.at(want, j, rad[j] * arm)
+    np.add.at(want, wi, rad[wi] * _cross2(nw, fw))
+    t_scale = np.sum((rad[i] + rad[j]) * np.abs(arm)) + np.sum(rad[wi] * np.abs(fw).sum(axis=1))
+    assert np.abs(arm).max() > 1e-3 * np.abs(f).max()  # friction is at work: not vacuous
+    np.testing.assert_allclose(torque, want, rtol=0, atol=1e-12 * t_scale)
+    # the angular-momentum balance about the origin
+    got = np.sum(_cross2(pos, force) + torque)
+    gravity = np.array([0.0, -9.81]) * s["mass"][:, None]
+    moments = (np.sum(_cross2(pos, gravity)) + np.sum(_cross2(pos[wi] + rad[wi, None] * nw, fw))
+               + np.sum((rad[i] + rad[j] - r) * arm))
+    l_scale = np.sum(np.linalg.norm(pos, axis=1) * np.linalg.norm(force, axis=1)) + t_scale
+    print(f"torques: largest error {np.abs(torque - want).max() / t_scale:.1e} of the scale, "
+          f"balance {abs(got - moments) / l_scale:.1e}")
+    assert abs(got - moments) < 1e-12 * l_scale
 
 
 def team_split(count, old_count, old_touching, threads):
