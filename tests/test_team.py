@@ -116,7 +116,26 @@ def test_no_packing_exceeds_the_neighbour_bound():
         assert _most_neighbours(pos, radius, skin) <= bound
 
 
+def _kinetic_energy(s) -> float:
+    return 0.5 * float(np.sum(s["mass"] * np.sum(s["vel"] ** 2, axis=1)))
+
+
 def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_path):
+    """A team checkpoint (step 1200) resumed in team mode is the straight run to the bit;
+    resumed in serial mode it is the same physics, summed in another order:
+
+    - after 1500 steps, the serial continuation matches the team one to the tolerances of
+      test_team_mode_matches_the_serial_mode_before_chaos_sets_in (the same horizon):
+      1e-10 m, 1e-7 m/s, forces 1e-6 relative. The two differ by the order in which a disk's
+      forces are summed, round-off that collisions amplify: measured 0 here (compiled as
+      the suite compiles, tests/conftest.py; 1e-16 m/s compiled for production), while a
+      1e-15 m nudge of one disk grows to 1.2e-9 m/s in this time;
+    - from 10,000 to 20,000 steps after the checkpoint chaos has set in (the runs end
+      0.4 m/s apart, checked > 1e-3 m/s): statistics then, averaged over 10 snapshots 1000
+      steps apart. Four serial runs whose starts differ by a nudge of one disk (0, +-1e-15,
+      3e-15 m) spread by 0.55 % in the kinetic energy and 7.4e-4 in the mean height:
+      tolerances 3 % and 3e-3, 4 to 5 times that (the team run, measured: 0.7 % and 3e-4
+      from the serial one)."""
     from taichi_dem.files import io
 
     cfg = small()
@@ -135,8 +154,30 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
     # another mode: the team's split is not needed, the physics goes on
     serial = Simulation(cfg.replace(numerics={"mode": "serial"}), rt, disks_of_checkpoint(ck))
     restore_checkpoint(serial, ck)
-    serial.advance(300)
-    assert serial.step == 1500 and np.all(np.isfinite(serial.snapshot()["pos"]))
+    assert serial.mode == "serial" and serial.step == 1200
+    serial.advance(1500)
+    assert serial.step == again.step == 2700
+    short = serial.snapshot()
+    for key, tol in (("pos", 1e-10), ("vel", 1e-7)):
+        np.testing.assert_allclose(short[key], resumed[key], rtol=0, atol=tol, err_msg=key)
+    np.testing.assert_allclose(short["contact_force"], resumed["contact_force"], rtol=1e-6,
+                               atol=1e-9)
+    for s in (serial, again):
+        s.advance(8500)  # 10,000 steps after the checkpoint
+    stats = {"team": [], "serial": []}
+    for _ in range(10):
+        for name, s in (("team", again), ("serial", serial)):
+            s.advance(1000)
+            snap = s.snapshot()
+            stats[name].append((_kinetic_energy(snap), snap["pos"][:, 1].mean()))
+    apart = np.abs(again.snapshot()["vel"] - serial.snapshot()["vel"]).max()
+    (ke_a, y_a), (ke_b, y_b) = (np.mean(stats[k], axis=0) for k in ("team", "serial"))
+    print(f"steps 10,000 to 20,000 after the checkpoint: kinetic energy {ke_a:.5f} (team), "
+          f"{ke_b:.5f} (serial) J; mean height {y_a:.6f}, {y_b:.6f} m; the runs end "
+          f"{apart:.1e} m/s apart")
+    assert apart > 1e-3  # the trajectories have parted: this compares statistics
+    assert ke_b == pytest.approx(ke_a, rel=0.03)
+    assert y_b == pytest.approx(y_a, rel=3e-3)
 
 
 @pytest.mark.parametrize("limit, verdict", [(float("inf"), "team"), (0.0, "serial")])
