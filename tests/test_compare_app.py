@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from taichi_dem.cli import EXIT_INPUT
 from taichi_dem.models import run_alpha_model
 from taichi_dem.models.alpha_model import BOND, FLOOR_GRAIN, LATERAL
 
@@ -187,6 +188,8 @@ def test_bad_input_is_one_clear_message(tmp_path, content):
         path.write_bytes(content)
     proc = subprocess.run([sys.executable, str(APP), "--state", str(path), "--out",
                            str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
-    assert proc.returncode != 0
+    # bad input (a missing, unreadable or foreign state file) is exit code 2, EXIT_INPUT: not
+    # 1 (an internal error), 4 (the system refused) or any other failure
+    assert proc.returncode == EXIT_INPUT == 2, proc.stderr
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("error:") and len(proc.stderr.strip().splitlines()) == 1
