@@ -2,8 +2,13 @@
 TOML text), particle files (CSV text, bytes, npz archives) and damaged checkpoints. The one
 property: a valid result or ConfigError, never another exception.
 
-Hypothesis runs derandomized (the same examples on every run, so a failure reproduces);
-``COUNTS`` records how many inputs each reader saw, and each test asserts it saw them all.
+Hypothesis runs derandomized (the same examples on every run, so a failure reproduces). Each
+test drives its own Hypothesis loop (an inner ``@given`` function) and then checks, by itself
+and in any order or subset of the tests, that its reader saw every input and *accepted* at
+least ``MIN_ACCEPTED`` of them: a reader that refused everything with ConfigError would
+otherwise pass. The minima are about half the counts accepted today (derandomized: the same
+every run), so a change of the strategies does not break them but a reader gone strict does;
+the reader of random bytes accepts only the valid files mixed into its inputs.
 """
 
 import dataclasses
@@ -21,23 +26,39 @@ from taichi_dem.core.errors import ConfigError
 from taichi_dem.files import io
 from taichi_dem.setup.scene import PARTICLE_COLUMNS, initial_disks, read_particle_file
 
-COUNTS: dict[str, int] = {}
 FUZZ = dict(deadline=None, derandomize=True, database=None,
-            suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                   HealthCheck.function_scoped_fixture])
+            suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 N_DICTS, N_TOML, N_CSV, N_BYTES, N_NPZ, N_CHECKPOINT = 1200, 1000, 800, 400, 400, 300
 N_SIZES = 400
+# Accepted today (derandomized): 22 of 1200 scene dicts, 95 of 400 size distributions, 26 of
+# 1000 TOML texts, 383 of 800 CSV texts, 2 of 400 byte strings (the valid CSV as .csv and
+# .txt; as .npz it is refused), 181 of 400 npz archives, 12 of 300 damaged checkpoints
+# (edits that hit no checked byte). The minima: about half, at least 1.
+MIN_ACCEPTED = {"scene dicts": 10, "size distributions": 45, "scene TOML texts": 12,
+                "particle CSV texts": 190, "particle files of random bytes": 1,
+                "particle npz archives": 90, "damaged checkpoints": 5}
 
 
-def _tally(name: str) -> None:
-    COUNTS[name] = COUNTS.get(name, 0) + 1
+class Tally:
+    """Inputs seen and accepted by one reader."""
+
+    def __init__(self, name: str):
+        self.name, self.seen, self.accepted = name, 0, 0
+
+    def check(self, expected: int) -> None:
+        print(f"\nfuzzed {self.name}: {self.seen} inputs, {self.accepted} accepted")
+        assert self.seen >= expected, (self.name, self.seen)
+        assert self.accepted >= MIN_ACCEPTED[self.name], (self.name, self.accepted)
 
 
-def _accepts_or_config_error(fn, *args):
+def _accepts_or_config_error(fn, *args, tally: Tally | None = None):
     try:
-        return fn(*args)
+        result = fn(*args)
     except ConfigError:
         return None
+    if tally is not None:
+        tally.accepted += 1
+    return result
 
 
 # -- scene documents ----------------------------------------------------------------------------
@@ -78,19 +99,25 @@ def scene_docs(draw):
     return doc
 
 
-@settings(max_examples=N_DICTS, **FUZZ)
-@given(doc=st.one_of(scene_docs(), values))
-def test_fuzz_scene_dicts(doc):
-    _tally("scene dicts")
-    cfg = _accepts_or_config_error(from_dict, doc)
-    if cfg is not None:
-        assert isinstance(cfg, SceneConfig)
-        assert loads_toml(config.to_toml(cfg)) == cfg  # what is accepted round-trips
-        p = cfg.packing
-        if not p.particle_file and p.n_columns * p.n_rows <= 2000:
-            disks = _accepts_or_config_error(initial_disks, cfg)
-            if disks is not None:
-                assert np.all(np.isfinite(disks.pos)) and math.isfinite(disks.box[1])
+def test_fuzz_scene_dicts():
+    tally = Tally("scene dicts")
+
+    @settings(max_examples=N_DICTS, **FUZZ)
+    @given(doc=st.one_of(scene_docs(), values))
+    def fuzz(doc):
+        tally.seen += 1
+        cfg = _accepts_or_config_error(from_dict, doc, tally=tally)
+        if cfg is not None:
+            assert isinstance(cfg, SceneConfig)
+            assert loads_toml(config.to_toml(cfg)) == cfg  # what is accepted round-trips
+            p = cfg.packing
+            if not p.particle_file and p.n_columns * p.n_rows <= 2000:
+                disks = _accepts_or_config_error(initial_disks, cfg)
+                if disks is not None:
+                    assert np.all(np.isfinite(disks.pos)) and math.isfinite(disks.box[1])
+
+    fuzz()
+    tally.check(N_DICTS)
 
 
 # No subnormal floats in the size strategies: once Taichi has initialised in this process
@@ -147,23 +174,30 @@ def size_docs(draw):
     return doc
 
 
-@settings(max_examples=N_SIZES, **FUZZ)
-@given(doc=size_docs())
-def test_fuzz_size_distributions(doc):
+def test_fuzz_size_distributions():
     """Every accepted distribution round-trips through TOML, and its disks, when they fit,
-    have the asked-for count and lie within the distribution's diameter range."""
-    _tally("size distributions")
-    cfg = _accepts_or_config_error(from_dict, doc)
-    if cfg is None:
-        return
-    assert loads_toml(config.to_toml(cfg)) == cfg
-    p = cfg.packing
-    disks = _accepts_or_config_error(initial_disks, cfg)
-    if disks is not None:
-        lo, hi = p.diameter_range
-        d = 2.0 * disks.radius
-        assert disks.n == p.n_columns * p.n_rows
-        assert np.all(d >= lo * (1 - 1e-12)) and np.all(d <= hi * (1 + 1e-12))
+    have the asked-for count and lie within the distribution's diameter range (accepted:
+    the scene and its disks)."""
+    tally = Tally("size distributions")
+
+    @settings(max_examples=N_SIZES, **FUZZ)
+    @given(doc=size_docs())
+    def fuzz(doc):
+        tally.seen += 1
+        cfg = _accepts_or_config_error(from_dict, doc)
+        if cfg is None:
+            return
+        assert loads_toml(config.to_toml(cfg)) == cfg
+        p = cfg.packing
+        disks = _accepts_or_config_error(initial_disks, cfg, tally=tally)
+        if disks is not None:
+            lo, hi = p.diameter_range
+            d = 2.0 * disks.radius
+            assert disks.n == p.n_columns * p.n_rows
+            assert np.all(d >= lo * (1 - 1e-12)) and np.all(d <= hi * (1 + 1e-12))
+
+    fuzz()
+    tally.check(N_SIZES)
 
 
 def _toml_value(v) -> str:
@@ -197,13 +231,19 @@ def toml_texts(draw):
     return text
 
 
-@settings(max_examples=N_TOML, **FUZZ)
-@given(text=st.one_of(toml_texts(), st.text(max_size=80),
-                      st.integers(1, 3000).map(lambda n: "a = " + "[" * n + "]" * n)))
-def test_fuzz_scene_toml(text):
-    _tally("scene TOML texts")
-    cfg = _accepts_or_config_error(loads_toml, text)
-    assert cfg is None or isinstance(cfg, SceneConfig)
+def test_fuzz_scene_toml():
+    tally = Tally("scene TOML texts")
+
+    @settings(max_examples=N_TOML, **FUZZ)
+    @given(text=st.one_of(toml_texts(), st.text(max_size=80),
+                          st.integers(1, 3000).map(lambda n: "a = " + "[" * n + "]" * n)))
+    def fuzz(text):
+        tally.seen += 1
+        cfg = _accepts_or_config_error(loads_toml, text, tally=tally)
+        assert cfg is None or isinstance(cfg, SceneConfig)
+
+    fuzz()
+    tally.check(N_TOML)
 
 
 # -- particle files -----------------------------------------------------------------------------
@@ -230,13 +270,31 @@ def csv_texts(draw):
     return "\n".join(rows) + draw(st.sampled_from(["", "\n", "\r\n"]))
 
 
-def _read(tmp_path, name, data):
+finite = st.floats(min_value=-1.0, max_value=1.0, allow_subnormal=False)
+radii = st.floats(min_value=1e-4, max_value=0.05)
+
+
+@st.composite
+def valid_csv_texts(draw):
+    """Well-formed files (the six columns in any order, maybe with extra ones, 1 to 5 rows of
+    finite numbers and positive radii, comments and blank lines): the reader must accept
+    these, so the accepting path is fuzzed too."""
+    cols = draw(st.permutations(list(PARTICLE_COLUMNS) + draw(st.sampled_from([[], ["id"]]))))
+    rows = [",".join(draw(st.sampled_from([c, f" {c} "])) for c in cols)]
+    for _ in range(draw(st.integers(1, 5))):
+        rows.append(",".join(repr(draw(radii if c == "radius" else finite)) for c in cols))
+    if draw(st.booleans()):
+        rows.insert(draw(st.integers(1, len(rows))), draw(st.sampled_from(["", "# c"])))
+    return "\n".join(rows) + draw(st.sampled_from(["", "\n", "\r\n"]))
+
+
+def _read(tmp_path, name, data, tally: Tally):
     path = tmp_path / name
     if isinstance(data, str):
         path.write_text(data, encoding="utf-8", errors="surrogatepass")
     else:
         path.write_bytes(data)
-    cols = _accepts_or_config_error(read_particle_file, path)
+    cols = _accepts_or_config_error(read_particle_file, path, tally=tally)
     if cols is not None:
         assert set(cols) == set(PARTICLE_COLUMNS)
         n = len(cols["x"])
@@ -244,25 +302,43 @@ def _read(tmp_path, name, data):
         assert all(np.all(np.isfinite(c)) for c in cols.values()) and np.all(cols["radius"] > 0)
 
 
-@settings(max_examples=N_CSV, **FUZZ)
-@given(text=st.one_of(csv_texts(), st.text(max_size=60)))
-def test_fuzz_particle_csv(tmp_path, text):
-    _tally("particle CSV texts")
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        return  # lone surrogates: not text a file can hold
-    _read(tmp_path, "disks.csv", text)
+def test_fuzz_particle_csv(tmp_path):
+    tally = Tally("particle CSV texts")
+
+    @settings(max_examples=N_CSV, **FUZZ)
+    @given(text=st.one_of(csv_texts(), st.text(max_size=60), valid_csv_texts()))
+    def fuzz(text):
+        tally.seen += 1
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError:
+            return  # lone surrogates: not text a file can hold
+        _read(tmp_path, "disks.csv", text, tally)
+
+    fuzz()
+    tally.check(N_CSV)
 
 
-@settings(max_examples=N_BYTES, **FUZZ)
-@given(data=st.one_of(st.binary(max_size=200),
-                      st.binary(max_size=200).map(lambda b: b"PK\x03\x04" + b),
-                      st.binary(max_size=200).map(lambda b: b"\x93NUMPY" + b)),
-       suffix=st.sampled_from([".csv", ".npz", ".txt"]))
-def test_fuzz_particle_bytes(tmp_path, data, suffix):
-    _tally("particle files of random bytes")
-    _read(tmp_path, "disks" + suffix, data)
+VALID_CSV = b"x,y,vx,vy,omega,radius\n0.1,0.1,0,0,0,0.008\n0.2,0.1,0.5,0,1,0.009\n"
+
+
+def test_fuzz_particle_bytes(tmp_path):
+    """Random bytes, and the bytes of one valid CSV file (1 input in 20, the reader must
+    accept those), with every suffix."""
+    tally = Tally("particle files of random bytes")
+
+    @settings(max_examples=N_BYTES, **FUZZ)
+    @given(data=st.one_of(st.binary(max_size=200),
+                          st.binary(max_size=200).map(lambda b: b"PK\x03\x04" + b),
+                          st.binary(max_size=200).map(lambda b: b"\x93NUMPY" + b),
+                          st.just(VALID_CSV)),
+           suffix=st.sampled_from([".csv", ".npz", ".txt"]))
+    def fuzz(data, suffix):
+        tally.seen += 1
+        _read(tmp_path, "disks" + suffix, data, tally)
+
+    fuzz()
+    tally.check(N_BYTES)
 
 
 dtypes = st.sampled_from([np.float64, np.float32, np.int64, np.uint8, np.bool_, np.complex128,
@@ -293,18 +369,39 @@ def npz_members(draw):
     return members
 
 
-@settings(max_examples=N_NPZ, **FUZZ)
-@given(members=npz_members(), cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
-def test_fuzz_particle_npz(tmp_path, members, cut):
+@st.composite
+def valid_npz_members(draw):
+    """The six columns, 1-D, of one length and a numeric dtype, finite, positive radii
+    (maybe an extra member): a well-formed archive, accepted unless truncated."""
+    n = draw(st.integers(1, 4))
+    dtype = draw(st.sampled_from([np.float64, np.float32]))
+    members = {c: np.asarray(draw(st.lists(radii if c == "radius" else finite, min_size=n,
+                                           max_size=n)), dtype=dtype)
+               for c in PARTICLE_COLUMNS}
+    if draw(st.booleans()):
+        members["extra"] = np.zeros(3)
+    return members
+
+
+def test_fuzz_particle_npz(tmp_path):
     """Random members (every dtype, object arrays that need pickle, 0-d and 2-D columns,
-    differing lengths), sometimes truncated."""
-    _tally("particle npz archives")
-    path = tmp_path / "disks.npz"
-    np.savez(path, **members) if members else path.write_bytes(b"")
-    data = path.read_bytes()
-    if cut is not None:
-        data = data[: int(len(data) * cut)]
-    _read(tmp_path, "disks.npz", data)
+    differing lengths) and well-formed archives, sometimes truncated."""
+    tally = Tally("particle npz archives")
+
+    @settings(max_examples=N_NPZ, **FUZZ)
+    @given(members=st.one_of(npz_members(), valid_npz_members()),
+           cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
+    def fuzz(members, cut):
+        tally.seen += 1
+        path = tmp_path / "disks.npz"
+        np.savez(path, **members) if members else path.write_bytes(b"")
+        data = path.read_bytes()
+        if cut is not None:
+            data = data[: int(len(data) * cut)]
+        _read(tmp_path, "disks.npz", data, tally)
+
+    fuzz()
+    tally.check(N_NPZ)
 
 
 # -- checkpoints --------------------------------------------------------------------------------
@@ -316,33 +413,25 @@ def checkpoint_bytes(tmp_path_factory):
     return _fake_checkpoint(tmp_path_factory.mktemp("ck") / "ck.npz").read_bytes()
 
 
-@settings(max_examples=N_CHECKPOINT, **FUZZ)
-@given(edits=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 255)), min_size=1,
-                      max_size=8),
-       cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
-def test_fuzz_checkpoint_reader(tmp_path, checkpoint_bytes, edits, cut):
+def test_fuzz_checkpoint_reader(tmp_path, checkpoint_bytes):
     """Bytes overwritten at random places and random truncations of a checkpoint."""
-    _tally("damaged checkpoints")
-    data = bytearray(checkpoint_bytes)
-    for where, byte in edits:
-        data[min(int(where * len(data)), len(data) - 1)] = byte
-    if cut is not None:
-        data = data[: int(len(data) * cut)]
-    path = tmp_path / "checkpoint.npz"
-    path.write_bytes(bytes(data))
-    ck = _accepts_or_config_error(io.load_checkpoint, path)
-    assert ck is None or ck["pos"].shape == (2, 2)
+    tally = Tally("damaged checkpoints")
 
+    @settings(max_examples=N_CHECKPOINT, **FUZZ)
+    @given(edits=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 255)), min_size=1,
+                          max_size=8),
+           cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
+    def fuzz(edits, cut):
+        tally.seen += 1
+        data = bytearray(checkpoint_bytes)
+        for where, byte in edits:
+            data[min(int(where * len(data)), len(data) - 1)] = byte
+        if cut is not None:
+            data = data[: int(len(data) * cut)]
+        path = tmp_path / "checkpoint.npz"
+        path.write_bytes(bytes(data))
+        ck = _accepts_or_config_error(io.load_checkpoint, path, tally=tally)
+        assert ck is None or ck["pos"].shape == (2, 2)
 
-def test_every_reader_saw_all_its_inputs():
-    """Runs after the fuzz tests above (file order): the counts the docs report."""
-    expected = {"scene dicts": N_DICTS, "size distributions": N_SIZES,
-                "scene TOML texts": N_TOML,
-                "particle CSV texts": N_CSV, "particle files of random bytes": N_BYTES,
-                "particle npz archives": N_NPZ, "damaged checkpoints": N_CHECKPOINT}
-    ran = {k: v for k, v in COUNTS.items() if k in expected}
-    if len(ran) < len(expected):
-        pytest.skip("run with the fuzz tests above (e.g. the whole file)")
-    print("\nfuzzed inputs:", ran, "total", sum(ran.values()))
-    for name, n in expected.items():
-        assert ran[name] >= n, (name, ran[name])
+    fuzz()
+    tally.check(N_CHECKPOINT)
