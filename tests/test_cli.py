@@ -50,6 +50,22 @@ def test_top_level_help_lists_subcommands_and_exit_codes(capsys):
         assert re.search(rf"^\s+{value}\s+\S", out, re.M), value
 
 
+def test_every_subcommand_of_the_table_is_in_this_build():
+    """The help test below skips a subcommand whose module does not import (a branch built
+    without it); in this build every entry of SUBCOMMANDS must import, with the three names
+    a subcommand module exposes (docs/ARCHITECTURE.md, "The command"), so an import that
+    breaks fails here instead of skipping there."""
+    import importlib
+
+    broken = {name: main._missing(name) for name in main.SUBCOMMANDS if main._missing(name)}
+    assert not broken, broken
+    assert PRESENT == list(main.SUBCOMMANDS)
+    for name, path in main.SUBCOMMANDS.items():
+        module = importlib.import_module(path)
+        assert isinstance(module.HELP, str) and "\n" not in module.HELP.strip(), name
+        assert callable(module.configure) and callable(module.main), name
+
+
 @pytest.mark.parametrize("name", main.SUBCOMMANDS)
 def test_subcommand_help_lists_its_options(capsys, name):
     if name not in PRESENT:
