@@ -1,11 +1,19 @@
 """Taichi on the CPU backend, initialised and reset around every test (fields made before a
-ti.reset fail after it, so each test builds its own state)."""
+ti.reset fail after it, so each test builds its own state).
+
+Where the optional tools must be there (``TAICHI_DEM_REQUIRE_TOOLS=1``, which .ci/run sets,
+or ``CI=true``), a test skipped for a missing tool (LAMMPS's ``lmp``, ``mpirun``, Xvfb, a
+Vulkan driver, the ovito or vtk package: the reasons in ``helpers.TOOL_SKIP``) fails instead,
+with the skip's reason: CI installs all of them, and a skip there would pass green over a
+part of the suite that never ran. Other skips stay skips."""
 
 import os
 
 import matplotlib
 import pytest
 import taichi as ti
+
+from .helpers import TOOL_SKIP, tools_required
 
 matplotlib.use("Agg")
 
@@ -41,3 +49,21 @@ def make_rt():
 
     yield make
     ti.reset()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A skip for a missing tool becomes a failure where the tools are required (a skip in
+    setup, from a skipif mark or a fixture, then reads as an error, in the test as a
+    failure: both fail the run). An xfail is left alone."""
+    outcome = yield
+    report = outcome.get_result()
+    if not report.skipped or hasattr(report, "wasxfail") or not tools_required():
+        return
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    if TOOL_SKIP.search(reason):
+        report.outcome = "failed"
+        report.longrepr = (f"{reason}\n(a required tool is missing: TAICHI_DEM_REQUIRE_TOOLS=1 "
+                           "or CI=true make this skip a failure; install the tool, or unset "
+                           "both to let it skip)")

@@ -2,8 +2,10 @@
 
 import contextlib
 import os
+import re
 
 import numpy as np
+import pytest
 
 from taichi_dem import config
 from taichi_dem.setup.scene import Disks
@@ -48,3 +50,28 @@ def production_compile():
             os.environ.pop(key, None)
         else:
             os.environ[key] = old
+
+
+# The skip reasons of a missing tool, as the tests word them (grep -rn "skip" tests):
+# test_bench_lammps.py, test_interop_lammps.py (lammps_deck.skip_reason), test_trajectory.py
+# (LAMMPS, the ovito and vtk packages), test_interactive_window.py (Xvfb, Vulkan),
+# test_vulkan.py, test_ggui_renderer.py (Vulkan); mpirun for LAMMPS runs on several ranks.
+TOOL_SKIP = re.compile(r"LAMMPS not found|LAMMPS \(lmp\) is not installed|\bmpirun\b|Xvfb"
+                       r"|no Vulkan driver|the Vulkan probe|the (ovito|vtk) package is not "
+                       r"installed")
+
+
+def tools_required() -> bool:
+    """Whether a missing optional tool fails the suite instead of skipping:
+    TAICHI_DEM_REQUIRE_TOOLS=1 (.ci/run) or CI=true (tests/conftest.py)."""
+    return (os.environ.get("TAICHI_DEM_REQUIRE_TOOLS") == "1"
+            or os.environ.get("CI", "").lower() == "true")
+
+
+def tool_part_missing(reason: str) -> None:
+    """A part of a test that needs a missing tool (``reason``): where the tools are required
+    it fails, else it is reported and left out (the caller returns)."""
+    if tools_required():
+        pytest.fail(f"{reason} (a required tool is missing: TAICHI_DEM_REQUIRE_TOOLS=1 or "
+                    "CI=true)")
+    print(f"part skipped: {reason}")

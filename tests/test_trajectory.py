@@ -20,6 +20,8 @@ from taichi_dem.trajectory import lammps_dump, thermo, vtk_xml
 from taichi_dem.trajectory.frame import disk_contact_force, frame_of
 from taichi_dem.trajectory.recorder import Recorder
 
+from .helpers import tool_part_missing
+
 
 def _missing(module: str) -> str | None:
     return None if importlib.util.find_spec(module) else f"the {module} package is not installed"
@@ -324,7 +326,7 @@ def test_real_run_thermo_and_dumps_match_the_final_state(runs):
     assert last["max_overlap_ratio"] == pytest.approx(summary["max_overlap_ratio"], rel=1e-9)
     assert (out / "energy.png").stat().st_size > 0
     if _missing("ovito"):
-        print(f"OVITO part skipped: {_missing('ovito')}")
+        tool_part_missing(f"OVITO part: {_missing('ovito')}")
         return
     from ovito.io import import_file
     from ovito.modifiers import LoadTrajectoryModifier
@@ -364,7 +366,7 @@ def test_real_run_resumed_drops_what_came_after_its_checkpoint_and_appends(runs)
     assert [(float(d.get("timestep")), d.get("file")) for d in sets] == [
         (pytest.approx(k * 5e-6, rel=1e-12), f"frame.{k:010d}.vtp") for k in steps]
     if _missing("vtk"):
-        print(f"VTK part skipped: {_missing('vtk')}")
+        tool_part_missing(f"VTK part: {_missing('vtk')}")
         return
     state = io.load_state(out / "final.npz")
     poly, get = _read_vtp(folder / f"frame.{STEPS:010d}.vtp")
