@@ -135,7 +135,8 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
       steps apart. Four serial runs whose starts differ by a nudge of one disk (0, +-1e-15,
       3e-15 m) spread by 0.55 % in the kinetic energy and 7.4e-4 in the mean height:
       tolerances 3 % and 3e-3, 4 to 5 times that (the team run, measured: 0.7 % and 3e-4
-      from the serial one)."""
+      from the serial one; compiled for production the nudged runs spread by 1.6 % and
+      1.7e-3, the team run 0.16 % and 7e-5 from the serial one)."""
     from taichi_dem.files import io
 
     cfg = small()
