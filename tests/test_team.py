@@ -2,6 +2,12 @@
 half loop split over them. The physics tests that run in every mode are parametrized with it (grid,
 rotation, golden); here what is particular to it."""
 
+import os
+import subprocess
+import sys
+import time
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import taichi as ti
@@ -110,7 +116,27 @@ def test_no_packing_exceeds_the_neighbour_bound():
         assert _most_neighbours(pos, radius, skin) <= bound
 
 
+def _kinetic_energy(s) -> float:
+    return 0.5 * float(np.sum(s["mass"] * np.sum(s["vel"] ** 2, axis=1)))
+
+
 def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_path):
+    """A team checkpoint (step 1200) resumed in team mode is the straight run to the bit;
+    resumed in serial mode it is the same physics, summed in another order:
+
+    - after 1500 steps, the serial continuation matches the team one to the tolerances of
+      test_team_mode_matches_the_serial_mode_before_chaos_sets_in (the same horizon):
+      1e-10 m, 1e-7 m/s, forces 1e-6 relative. The two differ by the order in which a disk's
+      forces are summed, round-off that collisions amplify: measured 0 here (compiled as
+      the suite compiles, tests/conftest.py; 1e-16 m/s compiled for production), while a
+      1e-15 m nudge of one disk grows to 1.2e-9 m/s in this time;
+    - from 10,000 to 20,000 steps after the checkpoint chaos has set in (the runs end
+      0.4 m/s apart, checked > 1e-3 m/s): statistics then, averaged over 10 snapshots 1000
+      steps apart. Four serial runs whose starts differ by a nudge of one disk (0, +-1e-15,
+      3e-15 m) spread by 0.55 % in the kinetic energy and 7.4e-4 in the mean height:
+      tolerances 3 % and 3e-3, 4 to 5 times that (the team run, measured: 0.7 % and 3e-4
+      from the serial one; compiled for production the nudged runs spread by 1.6 % and
+      1.7e-3, the team run 0.16 % and 7e-5 from the serial one)."""
     from taichi_dem.files import io
 
     cfg = small()
@@ -129,8 +155,30 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
     # another mode: the team's split is not needed, the physics goes on
     serial = Simulation(cfg.replace(numerics={"mode": "serial"}), rt, disks_of_checkpoint(ck))
     restore_checkpoint(serial, ck)
-    serial.advance(300)
-    assert serial.step == 1500 and np.all(np.isfinite(serial.snapshot()["pos"]))
+    assert serial.mode == "serial" and serial.step == 1200
+    serial.advance(1500)
+    assert serial.step == again.step == 2700
+    short = serial.snapshot()
+    for key, tol in (("pos", 1e-10), ("vel", 1e-7)):
+        np.testing.assert_allclose(short[key], resumed[key], rtol=0, atol=tol, err_msg=key)
+    np.testing.assert_allclose(short["contact_force"], resumed["contact_force"], rtol=1e-6,
+                               atol=1e-9)
+    for s in (serial, again):
+        s.advance(8500)  # 10,000 steps after the checkpoint
+    stats = {"team": [], "serial": []}
+    for _ in range(10):
+        for name, s in (("team", again), ("serial", serial)):
+            s.advance(1000)
+            snap = s.snapshot()
+            stats[name].append((_kinetic_energy(snap), snap["pos"][:, 1].mean()))
+    apart = np.abs(again.snapshot()["vel"] - serial.snapshot()["vel"]).max()
+    (ke_a, y_a), (ke_b, y_b) = (np.mean(stats[k], axis=0) for k in ("team", "serial"))
+    print(f"steps 10,000 to 20,000 after the checkpoint: kinetic energy {ke_a:.5f} (team), "
+          f"{ke_b:.5f} (serial) J; mean height {y_a:.6f}, {y_b:.6f} m; the runs end "
+          f"{apart:.1e} m/s apart")
+    assert apart > 1e-3  # the trajectories have parted: this compares statistics
+    assert ke_b == pytest.approx(ke_a, rel=0.03)
+    assert y_b == pytest.approx(y_a, rel=3e-3)
 
 
 @pytest.mark.parametrize("limit, verdict", [(float("inf"), "team"), (0.0, "serial")])
@@ -168,4 +216,34 @@ def test_the_probe_picks_serial_for_slow_barriers():
     p = calibrate.Probe("serial", float("inf"), 2, 1.0, 2)
     assert "give up" in p.describe() and "'serial' reproduces" in p.describe()
     assert "used 1.00 of 2 cores" in p.describe()
-    assert 0.0 <= calibrate.others_cores(0.05) <= 64
+
+
+def test_the_load_look_sees_a_busy_process_and_the_probe_picks_serial(monkeypatch):
+    """The load look for real (its other test mocks it): a subprocess spinning
+    ``while True: pass`` holds one core. others_cores must see it, at least 0.5 core (it
+    spins all 0.2 s of the window, so ~1.0 core; /proc/stat counts clock ticks of 10 ms,
+    +-0.1 core over the window, and our own process sleeps: the 0.5 leaves room for a busy
+    loop the OS shares a core with), and no more than the machine has (+1 for the ticks).
+
+    The probe is then asked for a team of as many threads as the machine has cores, so that
+    one busy core is more than LOAD_SLACK (0.5) on any machine, and its barrier look is made
+    to pass (1e-7 s per barrier: the barrier look alone cannot see load, module docstring):
+    only the load look can make the verdict serial. With the load look forced to "not
+    loaded" the probe says team."""
+    from taichi_dem.engine.schedules import calibrate
+
+    cores = os.cpu_count() or 1
+    monkeypatch.setattr(calibrate.team_mode, "barrier_seconds", lambda *args: 1e-7)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)  # the interpreter started and spinning
+        others = calibrate.others_cores()
+        verdict = calibrate.probe(SimpleNamespace(threads=cores))
+    finally:
+        busy.kill()
+        busy.wait()
+    print(f"others' load {others:.2f} cores of {cores}; {verdict.describe()}")
+    assert 0.5 <= others <= cores + 1.0
+    assert verdict.others_cores >= 0.5
+    assert verdict.barrier_s == 1e-7 and verdict.threads == cores
+    assert verdict.mode == "serial", verdict.describe()
