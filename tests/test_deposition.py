@@ -79,3 +79,26 @@ def test_deposit_app_writes_every_output(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 2 and "--overwrite" in again.stderr
     assert "Traceback" not in again.stderr
+
+
+def test_the_kernel_compile_is_announced_and_timed(rt, tmp_path):
+    """A cold kernel cache makes the first run compile for tens of seconds: the Simulation
+    says so before its first kernel and says when they are ready, through the log it is
+    given (none: silent); deposit passes its own log."""
+    import re
+
+    from taichi_dem.runs.deposition import Options, deposit
+
+    from .test_reliability_scenes import write_scene
+
+    cfg = config.load_toml(write_scene(tmp_path, steps=500, frames=0))
+    lines = []
+    Simulation(cfg, rt, log=lines.append)
+    assert lines[0] == "compiling kernels (first run only)..."
+    assert re.fullmatch(r"kernels ready in \d+\.\d s", lines[1]), lines
+    assert len(lines) == 2
+    Simulation(cfg, rt)  # no log: nothing said
+    lines.clear()
+    deposit(cfg, tmp_path / "run", Options(progress=False), log=lines.append)
+    at = lines.index("compiling kernels (first run only)...")
+    assert re.fullmatch(r"kernels ready in \d+\.\d s", lines[at + 1]), lines

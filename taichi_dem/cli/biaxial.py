@@ -66,7 +66,7 @@ def main(args) -> int:
         t0 = time.perf_counter()
         rt = init("cpu", "f64", args.threads)
         try:
-            sim = Simulation(biaxial.scene(b), rt)
+            sim = Simulation(biaxial.scene(b), rt, log=log)
             steps = biaxial.consolidate(sim, b, log)
             log(f"{name}: consolidated in {steps} steps")
             rows = biaxial.shear(sim, b, log)

@@ -101,7 +101,7 @@ def main(args) -> int:
     cfg = load_scene(args.scene or "small")
     rt = runtime.init(args.arch, args.precision, args.threads)
     ctl = Controller(cfg, rt, spare=args.spare, steps_per_frame=args.steps_per_frame,
-                     out_dir=args.out)
+                     out_dir=args.out, log=log)
     ctl.colour_mode, ctl.overlay = args.colour, args.overlay
     if args.advance > 0:
         log(f"advancing {args.advance} steps first ...")

@@ -51,7 +51,7 @@ def main(args) -> int:
     ck = io.load_checkpoint(ck_path)
     cfg = loads_toml(ck["config_toml"])
     rt = init("cpu", str(ck["precision"]), args.threads)
-    sim = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    sim = Simulation(cfg, rt, disks_of_checkpoint(ck), log=runlog.log_function())
     restore_checkpoint(sim, ck)
     settle_ke = cfg.run.settle_ke or 1e-14
     snapshot_shift = 0.0

@@ -40,6 +40,9 @@ from .schedules import loops as schedules
 from .walls.fields import Walls
 from .walls.motion import ServoWalls
 
+# The line a log hears before the first kernel launch (a cold cache compiles for tens of s).
+COMPILING = "compiling kernels (first run only)..."
+
 
 @dataclass
 class RunResult:
@@ -66,13 +69,17 @@ class Simulation:
     ``stable`` (the integrator's stability limit)."""
 
     def __init__(self, cfg: SceneConfig, rt: Runtime, disks: "Disks | None" = None,
-                 spare: int = 0, parked=None, orifice_edges: bool | None = None):
+                 spare: int = 0, parked=None, orifice_edges: bool | None = None,
+                 log=None):
         """``spare`` parked slots are allocated beyond the scene's disks, for :meth:`activate`
         to pour new disks into (no radius larger than the scene's largest). ``parked``: the
         indices of ``disks`` that are parked from the start (a checkpoint's disks that left
         through an orifice: below the floor, outside the grid, never binned).
         ``orifice_edges``: compile the floor gap's corners in (docs/MODEL.md 3.5), needed by
-        :meth:`set_orifice`; default: whether the scene's ``[[stages]]`` open an orifice."""
+        :meth:`set_orifice`; default: whether the scene's ``[[stages]]`` open an orifice.
+        ``log``: a ``log(msg)`` callable that hears when the kernels start compiling (from a
+        cold kernel cache, tens of seconds of silence otherwise) and how long they took to be
+        ready; None says nothing."""
         self.cfg, self.rt = cfg, rt
         d = disks if disks is not None else initial_disks(cfg)
         self.n_scene = d.n
@@ -124,6 +131,11 @@ class Simulation:
                                   n_walls=self.walls.n)
         self.servo = ServoWalls(cfg.walls, self.walls, d.box)
         self.flags = Flags()
+        # The first kernel launch (the team's handshake, or load_box below) to the priming
+        # pass: compiles, or loads from Taichi's kernel cache, nearly every kernel of a run.
+        if log is not None:
+            log(COMPILING)
+        compile_start = time.perf_counter()
         self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
         self.mode_probe = None  # auto's verdict between team and serial, if it had to choose
         if cfg.numerics.mode == "auto" and self.team is not None:
@@ -160,6 +172,8 @@ class Simulation:
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
+        if log is not None:
+            log(f"kernels ready in {time.perf_counter() - compile_start:.1f} s")
         self.servo.lead(cfg.run.dt)
         guards.raise_flags(self)
 

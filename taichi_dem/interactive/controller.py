@@ -43,7 +43,8 @@ def default_steps_per_frame(n: int) -> int:
 class Controller:
     """One live simulation. ``Controller(cfg, rt, spare=K)``; then ``frame()`` once per drawn
     frame, and the actions below. ``sim`` is the engine's Simulation (``spare`` parked slots
-    are the capacity for pouring; ``disks``: initial disks instead of the scene's).
+    are the capacity for pouring; ``disks``: initial disks instead of the scene's; ``log``: told
+    when the kernels compile, as Simulation's).
     Attributes read by the window: ``paused``, ``steps_per_frame``, ``colour_mode``,
     ``overlay``, ``friction``, ``restitution``, ``tilt`` (degrees), ``orifice`` ((x0, x1) m or
     None), ``grabbed``, ``drained``, ``message``.
@@ -51,7 +52,7 @@ class Controller:
 
     def __init__(self, cfg: SceneConfig, rt, spare: int | None = None,
                  steps_per_frame: int | None = None, out_dir="out/interactive", seed: int = 0,
-                 disks=None, clock=time.perf_counter):
+                 disks=None, clock=time.perf_counter, log=None):
         from ..engine.simulation import Simulation
 
         disks = initial_disks(cfg) if disks is None else disks
@@ -63,7 +64,7 @@ class Controller:
         # The window picks, pours and drains by memory slot: no sorting by cell under it.
         cfg = cfg.replace(numerics={"sort_every": 0})
         self.cfg, self.rt = cfg, rt
-        self.sim = Simulation(cfg, rt, disks, spare=spare, orifice_edges=True)
+        self.sim = Simulation(cfg, rt, disks, spare=spare, orifice_edges=True, log=log)
         self.box = tuple(float(b) for b in self.sim.disks.box)
         radii = self.sim.disks.radius[: self.n_scene]
         self.r_min, self.r_max = float(radii.min()), float(radii.max())

@@ -234,7 +234,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
         for stale in out.glob(STAGE_FIGURES):
             stale.unlink()
     sim = Simulation(cfg, rt, disks,
-                     parked=io.parked_of_checkpoint(ck) if ck is not None else None)
+                     parked=io.parked_of_checkpoint(ck) if ck is not None else None, log=log)
     if ck is not None:
         restore_checkpoint(sim, ck)
         ck_lo = ck.get(io.FIELD_PREFIX + "team.lo")

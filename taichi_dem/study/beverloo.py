@@ -121,7 +121,7 @@ def _one_fill(cfg, rt, out, widths, clog_s, progress, log, tag) -> dict:
 
     fill, template = stages_of(cfg)
     t_start = time.perf_counter()
-    sim = Simulation(cfg, rt)
+    sim = Simulation(cfg, rt, log=log)
     d = mean_diameter(sim.disks.radius[:sim.n_scene])
     box_w = float(sim.disks.box[0])
     for w in widths:  # every slot on the floor, before the fill is paid for

@@ -145,7 +145,7 @@ def pour_heap(cfg: SceneConfig, rt, log=print, pour: Pour = Pour(), rough: bool 
     first = Disks(np.concatenate([base_pos, pos]), np.concatenate([np.zeros((nb, 2)), vel]),
                   np.zeros(nb + per), np.concatenate([base_r, radius[:per]]),
                   (p.box_width, p.box_height))
-    sim = Simulation(cfg, rt, first, spare=n - per)
+    sim = Simulation(cfg, rt, first, spare=n - per, log=log)
     sim.hold(np.arange(nb))
     poured = per
     while poured < n and sim.step < cfg.run.steps:
