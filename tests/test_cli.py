@@ -95,6 +95,28 @@ def test_bad_input_exits_2_with_one_message(capsys, tmp_path):
     assert code == 2 and "not allowed with argument" in err
 
 
+def test_deposit_thermo_every_sets_the_output_table(capsys, monkeypatch, tmp_path):
+    """--thermo-every N sets output.thermo_every, as --dump-every sets output.dump_every;
+    a resumed run keeps its checkpoint's, so the option is refused there."""
+    from taichi_dem.runs import deposition
+
+    seen = {}
+
+    def fake_deposit(cfg, out, opts, resume=False, log=None):
+        seen["output"] = cfg.output
+        return {}
+
+    monkeypatch.setattr(deposition, "deposit", fake_deposit)
+    code, _, err = _cli(capsys, "deposit", "--dump-every", "20000", "--thermo-every", "500",
+                        "--out", tmp_path / "o", "-q")
+    assert code == EXIT_OK, err
+    assert seen["output"].dump_every == 20_000 and seen["output"].thermo_every == 500
+    code, _, err = _cli(capsys, "deposit", "--thermo-every", "-1", "--out", tmp_path / "o")
+    assert code == EXIT_INPUT and "output.thermo_every = -1: must be >= 0 steps" in err
+    code, _, err = _cli(capsys, "deposit", "--resume", tmp_path, "--thermo-every", "10")
+    assert code == EXIT_INPUT and "drop --thermo-every" in err
+
+
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")

@@ -253,9 +253,25 @@ def test_output_table_round_trips_and_old_scenes_load():
     assert config.loads_toml(config.to_toml(cfg)) == cfg and cfg.output.formats == ("vtk",)
     old = config.loads_toml('preset = "small"\n[run]\nsteps = 100\n')  # no [output]
     assert old.output == config.Output() and old.output.dump_every == 0
-    # automatic thermo cadence: at every dump, else ~200 rows in multiples of the callback's
-    assert cfg.replace(output={"thermo_every": 0}).output.thermo_cadence(10**5, 1000) == 500
+    # automatic thermo cadence: ~200 rows in multiples of the callback's, dumps or not
+    assert cfg.replace(output={"thermo_every": 0}).output.thermo_cadence(10**5, 1000) == 1000
     assert old.output.thermo_cadence(300_000, 1000) == 2000
+
+
+def test_dumps_do_not_thin_the_thermo_log():
+    """The small scene's 120,000 steps log 121 thermo rows; --dump-every 20000 once cut
+    them to 7 (the automatic cadence was the dump's). Rows and dumps keep their own
+    cadences, and the callback comes at both."""
+    from taichi_dem.runs.cadence import cadence, thermo_every
+
+    plain = config.preset("small")
+    dumped = plain.replace(output={"dump_every": 20_000})
+    assert thermo_every(plain) == thermo_every(dumped) == 1000  # 121 rows, steps 0 .. 120,000
+    assert cadence(dumped)[1] == 1000
+    odd = plain.replace(output={"dump_every": 1500})
+    assert thermo_every(odd) == 1000 and cadence(odd)[1] == 500  # lands on both
+    assert thermo_every(plain.replace(output={"dump_every": 20_000, "thermo_every": 4000})) \
+        == 4000  # the user's cadence is kept
 
 
 def test_callback_cadence_lands_on_every_dump_and_row():
@@ -278,13 +294,14 @@ STEPS, DUMP = 24_000, 8000
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """The small scene, 24,000 steps, dumps every 8000, stopped by a SIGTERM at its step-8000
-    checkpoint, left with a frame and a row of step 12,000 (as a run killed after writing
-    them leaves them), then resumed to the end. Two Taichi runs: kernel compiles dominate."""
+    """The small scene, 24,000 steps, dumps and thermo rows every 8000, stopped by a
+    SIGTERM at its step-8000 checkpoint, left with a frame and a row of step 12,000 (as a run
+    killed after writing them leaves them), then resumed to the end. Two Taichi runs: kernel
+    compiles dominate."""
     from taichi_dem.runs.deposition import Options, deposit
 
-    cfg = config.preset("small").replace(run={"steps": STEPS, "frames": 0},
-                                         output={"dump_every": DUMP})
+    cfg = config.preset("small").replace(run={"steps": STEPS, "frames": 0},  # a row each dump
+                                         output={"dump_every": DUMP, "thermo_every": DUMP})
     out = tmp_path_factory.mktemp("traj") / "run"
     opts = Options(progress=False, threads=2, checkpoint_every=DUMP)
 

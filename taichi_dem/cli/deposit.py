@@ -27,7 +27,7 @@ from . import EXIT_OK, EXIT_SIGNAL, runlog
 HELP = "run a deposition: a pile settling under gravity, movie, figures, checkpoints"
 # Options that define the run: a resumed run takes them from its checkpoint.
 RUN_OPTIONS = ("scene", "steps", "dt", "integrator", "frames", "seed", "settle_ke",
-               "dump_every")
+               "dump_every", "thermo_every")
 
 
 def configure(p) -> None:
@@ -41,6 +41,9 @@ def configure(p) -> None:
                    help="stop once the trimmed kinetic energy per disk is below this, J")
     p.add_argument("--dump-every", type=int, help="steps between trajectory dumps: LAMMPS "
                    "and VTK files in OUT/trajectory (0: none; sets output.dump_every)")
+    p.add_argument("--thermo-every", type=int, help="steps between thermo.csv rows (0: about "
+                   "200 rows a run, the default, whatever --dump-every; sets "
+                   "output.thermo_every)")
     p.add_argument("--out", default=None, help="output folder (default: out/<scene>)")
     p.add_argument("--renderer", default="mpl", choices=("mpl", "ggui"))
     p.add_argument("--colour-by", default="size", choices=("size", "speed"))
@@ -78,8 +81,10 @@ def _run(args, log) -> dict:
                              ("settle_ke", args.settle_ke)) if v is not None}
     if run:
         cfg = cfg.replace(run=run)
-    if args.dump_every is not None:
-        cfg = cfg.replace(output={"dump_every": args.dump_every})
+    output = {k: v for k, v in (("dump_every", args.dump_every),
+                                ("thermo_every", args.thermo_every)) if v is not None}
+    if output:
+        cfg = cfg.replace(output=output)
     out = Path(args.out) if args.out else Path("out") / cfg.name
     runlog.use_folder(out)
     return deposit(cfg, out, opts, log=log)

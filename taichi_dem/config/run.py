@@ -123,8 +123,8 @@ class Output:
     """What a deposition writes while it runs, besides the movie (docs/FORMATS.md).
 
     ``dump_every`` steps between trajectory frames (0: none), each in every one of
-    ``formats``; ``thermo_every`` steps between rows of thermo.csv (0: automatic, at every
-    dump when dumps are on, else about 200 rows a run: see :meth:`thermo_cadence`)."""
+    ``formats``; ``thermo_every`` steps between rows of thermo.csv (0: automatic, about 200
+    rows a run whether dumps are on or not: see :meth:`thermo_cadence`)."""
 
     dump_every: int = 0
     thermo_every: int = 0
@@ -150,11 +150,11 @@ class Output:
         object.__setattr__(self, "formats", tuple(self.formats))  # TOML gives a list
 
     def thermo_cadence(self, steps: int, callback_every: int) -> int:
-        """Steps between thermo rows, the automatic choice resolved: at every dump, or with
-        dumps off the multiple of the run's callback cadence (``numerics.check_every``, or
-        the movie's frame spacing where that is shorter) nearest to ``steps / 200``: rows
-        land on callbacks the run makes anyway."""
-        return (self.thermo_every or self.dump_every
-                or callback_every * max(1, round(steps / (200 * callback_every))))
+        """Steps between thermo rows, the automatic choice resolved: the multiple of the
+        run's callback cadence before dumps (``numerics.check_every``, or the movie's frame
+        spacing where that is shorter) nearest to ``steps / 200``, so rows land on callbacks
+        the run makes anyway. Dumps do not change it: a sparse trajectory once thinned the
+        thermo log to its frames (121 rows of the small scene to 7)."""
+        return self.thermo_every or callback_every * max(1, round(steps / (200 * callback_every)))
 
 

@@ -16,11 +16,18 @@ def cadence(cfg: SceneConfig) -> tuple[int, int]:
     least every ``numerics.check_every`` steps. Frames keep their spacing
     ``run.steps // run.frames`` when its gcd with check_every is not tiny; else the spacing
     is rounded to a multiple of check_every (chunks of a few steps would cost a guard
-    reduction each). ``output.dump_every`` and ``output.thermo_every`` are kept exactly: the
-    callback comes at their gcd with the rest (docs/FORMATS.md says to pick divisors)."""
+    reduction each). ``output.dump_every`` and the thermo cadence (:func:`thermo_every`)
+    are kept exactly: the callback comes at their gcd with the rest (docs/FORMATS.md says
+    to pick divisors)."""
     frame_every, every = _movie_cadence(cfg)
-    o = cfg.output
-    return frame_every, math.gcd(every, o.dump_every, o.thermo_cadence(cfg.max_steps, every))
+    return frame_every, math.gcd(every, cfg.output.dump_every, thermo_every(cfg))
+
+
+def thermo_every(cfg: SceneConfig) -> int:
+    """Steps between thermo rows: ``output.thermo_every``, or (0) the automatic cadence,
+    a multiple of the callbacks the movie and the checks need, whatever the dumps'
+    (:meth:`taichi_dem.config.Output.thermo_cadence`)."""
+    return cfg.output.thermo_cadence(cfg.max_steps, _movie_cadence(cfg)[1])
 
 
 def _movie_cadence(cfg: SceneConfig) -> tuple[int, int]:

@@ -35,7 +35,7 @@ from ..engine.backend.runtime import init as init_runtime
 from ..files import io
 from ..setup.scene import disks_of_checkpoint
 from . import stages
-from .cadence import cadence
+from .cadence import cadence, thermo_every
 
 OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force_pdf.png",
            "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
@@ -336,7 +336,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius,
                                  cfg.packing.periodic_x)
         recorder = Recorder(out, cfg, callback_every, int(ck["step"]) if ck is not None
-                            else None, log)
+                            else None, log, thermo_every=thermo_every(cfg))
 
         def frame(s):
             if movie is not None:

@@ -30,13 +30,14 @@ _STEP_FILE = re.compile(r"^(dump\.particles|dump\.contacts|frame)\.(\d+)\.(txt|v
 
 class Recorder:
     def __init__(self, out: Path, cfg: SceneConfig, callback_every: int,
-                 resume_step: int | None, log=print):
+                 resume_step: int | None, log=print, thermo_every: int | None = None):
         """``callback_every``: the run's callback cadence (:func:`.cadence.cadence`), which
-        the automatic thermo cadence is a multiple of."""
+        the automatic thermo cadence is a multiple of; ``thermo_every``: the run's thermo
+        cadence as resolved there (:func:`.cadence.thermo_every`), instead."""
         o = cfg.output
         self.cfg, self.log = cfg, log
         self.dump_every = o.dump_every
-        self.thermo_every = o.thermo_cadence(cfg.max_steps, callback_every)
+        self.thermo_every = thermo_every or o.thermo_cadence(cfg.max_steps, callback_every)
         self.formats = o.formats if o.dump_every else ()
         self.folder = Path(out) / FOLDER
         self.thermo_path = Path(out) / THERMO
