@@ -108,6 +108,23 @@ def test_save_force_chains_not_blank(pile, tmp_path):
     assert std > 20 and dark > 0.02 and coloured > 0.3
 
 
+def test_force_chains_title_counts_disk_and_wall_contacts_apart(pile, tmp_path, monkeypatch):
+    """summary.json's n_contacts counts disk-disk contacts; the figure draws the wall
+    contacts too: its title says which is which, the disk-disk count matching the summary."""
+    from taichi_dem.analysis import summarise
+    from taichi_dem.render import figures
+
+    shown = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: shown.append(fig) or path)
+    save_force_chains(pile, tmp_path / "chains.png")
+    title = shown[0].axes[0].get_title()
+    n_pairs, n_walls = len(pile["contact_i"]), len(pile["wall_contact_i"])
+    assert n_pairs == summarise(pile)["n_contacts"] and n_walls > 0
+    assert f"{n_pairs} disk-disk contacts + {n_walls} wall contacts" in title, title
+    save_force_chains(no_contacts(pile), tmp_path / "none.png")
+    assert "0 disk-disk contacts + 0 wall contacts" in shown[1].axes[0].get_title()
+
+
 def test_save_force_pdf_and_bottom_not_blank(pile, tmp_path):
     for save in (save_force_pdf, save_bottom_forces):
         std, dark, coloured = pixel_stats(save(pile, tmp_path / f"{save.__name__}.png"))

@@ -25,6 +25,7 @@ from taichi_dem.analysis.forces import (
     force_pdf,
     normalise_by_depth,
     normalise_global,
+    state_array,
 )
 from taichi_dem.analysis.network import contact_segments
 from taichi_dem.analysis.periodic import is_periodic, period_x, split_at_seam
@@ -162,7 +163,9 @@ def chain_pieces(state):
 def save_force_chains(state, path) -> Path:
     """Force network over faint disks (Fig. 7): one segment per contact, walls included,
     centre to centre (or centre to wall contact point), width proportional to |F|; in a
-    periodic state a contact across the seam is two pieces, each from its disk to the edge."""
+    periodic state a contact across the seam is two pieces, each from its disk to the edge.
+    The title counts the disk-disk contacts (summary.json's ``n_contacts``) and the wall
+    contacts apart."""
     fig, ax = _pile_axes(state)
     _tiled_disks(ax, state, facecolors="0.93", edgecolors="0.75", linewidth=0.3, zorder=1)
     p0, p1, f, owner = chain_pieces(state)
@@ -170,10 +173,13 @@ def save_force_chains(state, path) -> Path:
         lines = draw_force_network(ax, p0, p1, f, max_width=_line_width_pt(fig, ax, state))
         if is_periodic(state):  # round caps stop at the seam
             clip_to_box(ax, lines, period_x(state))
-    n_contacts = int(owner.max()) + 1 if owner.size else 0
+    # Counted apart: summary.json's n_contacts is the disk-disk count, the lines include
+    # the wall contacts.
+    n_pairs = np.size(state_array(state, "contact_i"))
+    n_walls = np.size(state_array(state, "wall_contact_i"))
     f_max = f.max() if f.size else float("nan")
-    ax.set_title(f"Force chains: {n_contacts} contacts, width proportional to |F| "
-                 f"(max {f_max:.3g} N)")
+    ax.set_title(f"Force chains: {n_pairs} disk-disk contacts + {n_walls} wall contacts\n"
+                 f"width proportional to |F| (max {f_max:.3g} N)")
     return _save(fig, path)
 
 
