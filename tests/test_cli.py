@@ -71,6 +71,26 @@ def test_help_of_one_subcommand_does_not_import_taichi():
     assert done.stdout.strip().endswith("NO_TAICHI"), done.stdout + done.stderr
 
 
+def test_quiet_is_quiet_taichi_included(tmp_path):
+    """-q: nothing on stdout, nothing on stderr for a run that went well: neither Taichi's
+    banner on import ("[Taichi] version ...") nor its "[Taichi] Starting on arch=x64" line
+    at ti.init, in this process or in the ones it starts (an environment variable)."""
+    from .test_reliability_scenes import write_scene
+
+    scene = write_scene(tmp_path, steps=200, frames=0)
+    done = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--scene", scene,
+                           "--out", tmp_path / "o", "-q"], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "" and done.stderr == "", done.stdout + done.stderr
+    loud = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--scene", scene,
+                           "--out", tmp_path / "o", "--overwrite", "--no-progress"],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert loud.returncode == 0 and "[Taichi] version" in loud.stdout  # only -q hides it
+    assert "done at step 200" in loud.stdout
+
+
 def test_version_everywhere(capsys):
     want = f"taichi_dem {taichi_dem.__version__}"
     assert _cli(capsys, "--version")[:2] == (0, want + "\n")

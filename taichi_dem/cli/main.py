@@ -13,6 +13,9 @@ interactive, compare) also ``--scene`` and ``--arch``, ``--precision``, ``--thre
 lists of configurations to time, the study chooses its own scenes, export takes its scene as
 a positional argument. A module may redefine a shared option (its own wins).
 
+``-q`` also silences Taichi's own lines, its banner on import and "Starting on arch=..." at
+``ti.init`` (taichi_dem.core.quiet: an environment variable set before Taichi is imported).
+
 Exceptions a subcommand raises become exit codes here (``EXIT_CODES``, and the table in
 README.md): ConfigError 2, SimulationError 3, OSError 4, KeyboardInterrupt 130, anything
 else 1 with the traceback in run.log.
@@ -24,6 +27,7 @@ import argparse
 import importlib
 import sys
 
+from ..core.quiet import silence_taichi
 from . import (
     EXIT_CODES,
     EXIT_INPUT,
@@ -114,8 +118,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
     loud.add_argument("-v", "--verbose", action="store_true",
                       help="also debug messages on the console")
     loud.add_argument("-q", "--quiet", action="store_true",
-                      help="only warnings and errors on the console (no progress line); "
-                           "run.log still gets everything")
+                      help="only warnings and errors on the console (no progress line, no "
+                           "Taichi banner); run.log still gets everything")
     common.add_argument("--version", action="version", version=_version())
     scene = argparse.ArgumentParser(add_help=False)
     scene.add_argument("--scene", default=None,
@@ -235,7 +239,10 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "out", None):
             session.use_folder(args.out)
         log.debug(f"arguments: {vars(args)}")
-        code = run(args._module, args, log)
+        # -q silences Taichi too: its banner is printed when Taichi is first imported, which
+        # a subcommand does only inside its main (docs/ARCHITECTURE.md, "Lazy imports").
+        with silence_taichi(args.quiet):
+            code = run(args._module, args, log)
         session.file_only(f"exit code {code}")
         return code
     finally:

@@ -11,7 +11,8 @@ The file is appended to (a resumed or repeated run adds its own section). It is 
 once its folder exists, which the subcommand itself creates: records logged before then are
 held and written when it opens, so a run refused before it made its folder writes no file
 (its error is on the console only). Taichi's own banner and the progress line are written
-by Taichi and by taichi_dem.engine.progress straight to the console, not here.
+by Taichi and by taichi_dem.engine.progress straight to the console, not here; ``-q`` turns
+both off (taichi_dem.core.quiet, and no progress line).
 """
 
 from __future__ import annotations

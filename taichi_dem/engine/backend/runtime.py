@@ -11,13 +11,17 @@ section 5.4; measured in docs/PERFORMANCE.md, paper scene):
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import sys
 from dataclasses import dataclass
 
 import taichi as ti
 
 from ...config import PRECISIONS
 from ...core.errors import ConfigError
+from ...core.quiet import taichi_silenced
 from . import frontend_cache
 
 ARCHS = {
@@ -79,7 +83,7 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
         kwargs["cpu_max_num_threads"] = threads
     if "TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES" not in os.environ:
         kwargs["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
-    ti.init(**kwargs)
+    _init_taichi(kwargs)
     frontend_cache.install()  # the kernels' source excerpts formatted once, not per kernel
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
     if arch not in ("cpu", "x64", "arm64") and actual in _CPU_ARCHS:
@@ -88,6 +92,21 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
                           f"the CPU); available here: {', '.join(available_archs())}")
     return Runtime(arch=actual, requested_arch=arch, precision=precision, real=real,
                    pos_real=pos_real, threads=threads)
+
+
+def _init_taichi(kwargs: dict) -> None:
+    """``ti.init``, without its "[Taichi] Starting on arch=..." line when Taichi's banner is
+    switched off (``taichi-dem -q``: taichi_dem.core.quiet); anything else it prints stays."""
+    if not taichi_silenced():
+        ti.init(**kwargs)
+        return
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(said):
+            ti.init(**kwargs)
+    finally:
+        sys.stdout.write("".join(line for line in said.getvalue().splitlines(keepends=True)
+                                 if not line.startswith("[Taichi] Starting on arch")))
 
 
 def available_archs() -> list[str]:
