@@ -137,6 +137,20 @@ def test_deposit_thermo_every_sets_the_output_table(capsys, monkeypatch, tmp_pat
     assert code == EXIT_INPUT and "drop --thermo-every" in err
 
 
+def test_export_honours_quiet(capsys, tmp_path):
+    """export's messages go through the run's log like every subcommand's: -q hides them,
+    errors still come, one line, with their exit code."""
+    code, out, err = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000", "-q")
+    assert code == EXIT_OK and (tmp_path / "e" / "in.deposit").is_file()
+    assert out == "" and err == "", out + err
+    code, out, err = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000")
+    assert code == EXIT_INPUT and out == "" and err.count("\n") == 1
+    assert err.startswith("error: ") and "--overwrite" in err
+    code, out, _ = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000",
+                        "--overwrite")
+    assert code == EXIT_OK and out.startswith("wrote ")
+
+
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")

@@ -4,13 +4,17 @@ DIR gets ``in.deposit`` (the deck: the same law and walls as taichi_dem, its dif
 comments), ``data.deposit``, ``scene.toml``, ``export.json`` and a README with the
 ``mpirun`` line; LAMMPS then writes the dumps of particles, pair forces and wall forces,
 restart files and its log there. ``taichi-dem import DIR --out OUT`` reads the run back.
+
+Exit status: 0 done; 2 bad input (a scene, an option, DIR holding an export already); 3
+LAMMPS failed (--run); 4 a file could not be written.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from . import EXIT_OK, EXIT_RUN, runlog
 
 HELP = "write a scene as a LAMMPS run (deck, data, dumps of pair and wall forces) for a cluster"
 
@@ -37,36 +41,30 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="replace an earlier export in DIR")
 
 
-def _error(message: str, code: int) -> int:
-    print(f"error: {message}", file=sys.stderr)
-    return code
-
-
 def main(args: argparse.Namespace) -> int:
+    """Errors raise (ConfigError 2, OSError 4: cli.main maps them); LAMMPS failing under
+    --run is exit 3. Messages go through the run's log (-q hides them)."""
     from ..config import load_scene
     from ..core.errors import ConfigError
     from ..interop import lammps_export, lammps_layout
 
+    log = runlog.log_function()
     folder = Path(args.folder)
-    try:
-        cfg = load_scene(args.scene)
-        if (folder / lammps_layout.DECK).exists() and not args.overwrite:
-            raise ConfigError(f"{str(folder)!r} already holds an export "
-                              f"({lammps_layout.DECK}); choose another DIR or pass --overwrite")
-        opt = lammps_export.ExportOptions(
-            steps=args.steps, dump_every=args.dump_every, thermo_every=args.thermo_every,
-            restart_every=args.restart_every, ranks=args.ranks)
-        deck = lammps_export.export(cfg, folder, opt)
-        print(f"wrote {deck} and its data, scene and README; on a cluster: cd {folder} && "
-              f"mpirun -np {args.ranks} lmp -in {lammps_layout.DECK}")
-        if args.run:
+    cfg = load_scene(args.scene)
+    if (folder / lammps_layout.DECK).exists() and not args.overwrite:
+        raise ConfigError(f"{str(folder)!r} already holds an export "
+                          f"({lammps_layout.DECK}); choose another DIR or pass --overwrite")
+    opt = lammps_export.ExportOptions(
+        steps=args.steps, dump_every=args.dump_every, thermo_every=args.thermo_every,
+        restart_every=args.restart_every, ranks=args.ranks)
+    deck = lammps_export.export(cfg, folder, opt)
+    log(f"wrote {deck} and its data, scene and README; on a cluster: cd {folder} && "
+        f"mpirun -np {args.ranks} lmp -in {lammps_layout.DECK}")
+    if args.run:
+        try:
             wall = lammps_export.run_here(folder, args.ranks)
-            print(f"LAMMPS ran in {wall:.1f} s; import with: taichi-dem import {folder} "
-                  f"--out OUT")
-    except ConfigError as exc:
-        return _error(str(exc), 2)
-    except RuntimeError as exc:  # LAMMPS itself failed
-        return _error(str(exc), 3)
-    except OSError as exc:
-        return _error(f"{exc.filename or folder}: {exc.strerror or exc}", 4)
-    return 0
+        except RuntimeError as exc:  # LAMMPS itself failed
+            runlog.logger().error(str(exc))
+            return EXIT_RUN
+        log(f"LAMMPS ran in {wall:.1f} s; import with: taichi-dem import {folder} --out OUT")
+    return EXIT_OK
