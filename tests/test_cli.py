@@ -151,6 +151,25 @@ def test_export_honours_quiet(capsys, tmp_path):
     assert code == EXIT_OK and out.startswith("wrote ")
 
 
+@pytest.mark.parametrize("argv, option", [
+    (["import", "{missing}", "--out", "{out}"], "DIR"),
+    (["stress", "--state", "{missing}", "--out", "{out}"], "--state"),
+    (["janssen", "--from", "{missing}", "--out", "{out}"], "--from"),
+    (["compare", "--state", "{missing}", "--out", "{out}"], "--state"),
+    (["deposit", "--resume", "{missing}"], "--resume"),
+    (["interactive", "--offscreen", "--script", "{missing}"], "--script"),
+])
+def test_a_missing_input_is_bad_input_in_every_subcommand(capsys, tmp_path, argv, option):
+    """A file or folder the user names that is not there: exit 2 (bad input), one line that
+    names the option and the path, whichever subcommand (import once said 4)."""
+    missing = tmp_path / "not_here"
+    argv = [a.format(missing=missing, out=tmp_path / "out") for a in argv]
+    code, _, err = _cli(capsys, *argv, "-q")
+    assert code == EXIT_INPUT, err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert f"{option} {str(missing)!r}" in err and "no such" in err, err
+
+
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")

@@ -35,10 +35,17 @@ STEPS = 120_000  # the small preset's own run: settled but for a disk or two on 
 
 
 def cli(module, argv) -> int:
-    """The subcommand module as taichi_dem.cli.main drives it: configure, parse, main."""
+    """The subcommand module as taichi_dem.cli.main drives it: configure, parse, main, its
+    exceptions mapped to exit codes and its messages logged (errors on stderr)."""
+    from taichi_dem.cli import main, runlog
+
     parser = argparse.ArgumentParser()
     module.configure(parser)
-    return module.main(parser.parse_args(argv))
+    session = runlog.start()
+    try:
+        return main.run(module, parser.parse_args(argv), session.log)
+    finally:
+        runlog.stop()
 
 
 # -- the cross-check: one LAMMPS run and one taichi_dem run of the small scene ---------------
@@ -303,8 +310,8 @@ def test_import_refuses_a_dump_with_a_missing_column(tmp_path, capsys):
     assert missing in capsys.readouterr().err
     assert not (tmp_path / "o" / "final.npz").exists()
     synthetic_run(tmp_path / "run2")
-    (tmp_path / "run2" / layout.WALLS).unlink()  # a file missing: exit 4, named
-    assert cli(import_cli, [str(tmp_path / "run2"), "--out", str(tmp_path / "o")]) == 4
+    (tmp_path / "run2" / layout.WALLS).unlink()  # a file missing: bad input, exit 2, named
+    assert cli(import_cli, [str(tmp_path / "run2"), "--out", str(tmp_path / "o")]) == 2
     assert layout.WALLS in capsys.readouterr().err
 
 

@@ -21,12 +21,13 @@ EXIT_CODES = (
     (EXIT_OK, "done (deposit: also settled early by --settle-ke)"),
     (EXIT_INTERNAL, "internal error, a bug: the traceback is in run.log (and on the console "
                     "with -v)"),
-    (EXIT_INPUT, "bad input: an option, scene file or input file (the message names the "
-                 "value, why, and the fix); also argparse's usage errors, and out of memory"),
+    (EXIT_INPUT, "bad input: an option, scene file or input file, or an input file or "
+                 "folder that is not there (the message names the value, why, and the fix); "
+                 "also argparse's usage errors, and out of memory"),
     (EXIT_RUN, "a run failed: a run-time guard stopped a simulation (NaN, an escaped disk, "
                "too much overlap, too few contact slots), or a bench run FAILED"),
-    (EXIT_SYSTEM, "the system refused: a file could not be read or written, or no display "
-                  "for a window"),
+    (EXIT_SYSTEM, "the system refused: a file that is there could not be read, or one "
+                  "could not be written, or no display for a window"),
     (EXIT_UNAVAILABLE, "the subcommand is not available in this build"),
     (EXIT_SIGNAL["SIGINT"], "interrupted by SIGINT (Ctrl-C); deposit first writes a "
                             "checkpoint and its outputs: --resume continues"),

@@ -30,8 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..files import io
 from ..files.io import atomic_savefig, jsonable
 from . import EXIT_OK, runlog
+from .stress import STATE_HINT
 
 HELP = "a DEM pile against the q-model, the alpha-model and a photoelastic image"
 
@@ -277,7 +279,8 @@ def main(args) -> int:
         load_scene(args.scene or "small")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = ([Path(p) for p in args.state] if args.state else
+    paths = ([io.require_input(p, "--state", fix=STATE_HINT) for p in args.state] if args.state
+             else
              [run_dem_scene(out, args, k) for k in range(max(1, args.dem_seeds))])
     states = [load_dem_state(p) for p in paths]
     path, state = paths[0], states[0]  # the figures show the first realisation

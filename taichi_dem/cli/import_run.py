@@ -5,13 +5,17 @@ Reads the frame of the dumps in DIR (the last one, or ``--step``) and writes OUT
 scene's configuration), OUT/summary.json and the figures force_chains.png, force_pdf.png and
 bottom_forces.png, as a taichi_dem run does. ``final.npz`` then works with
 ``taichi-dem compare --state`` and as the next stage's ``packing.particle_file``.
+
+Exit status: 0 done; 2 bad input (DIR or a file of the run that is not there, a dump that
+cannot be read as the export wrote it); 4 a file could not be read or written.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from . import EXIT_OK, runlog
 
 HELP = "read a LAMMPS run of an exported scene back into final.npz, summary and figures"
 
@@ -29,30 +33,26 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Errors raise (ConfigError 2: a folder or file of the run that is not there included;
+    OSError 4): cli.main maps them. Messages go through the run's log (-q hides them)."""
     from ..core.errors import ConfigError
-    from ..interop.lammps_dump import MissingFileError
+    from ..files.io import require_input
     from ..interop.lammps_import import import_run
 
+    folder = require_input(args.folder, "DIR", "folder", "the folder `taichi-dem export` "
+                           "wrote and LAMMPS ran in")
     out = Path(args.out)
-    try:
-        if (out / "final.npz").exists() and not args.overwrite:
-            raise ConfigError(f"{str(out)!r} already holds a final.npz; choose another --out "
-                              f"or pass --overwrite")
-        s = import_run(args.folder, out, args.step, figures=not args.no_figures)
-    except MissingFileError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 4
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
-        return 4
+    if (out / "final.npz").exists() and not args.overwrite:
+        raise ConfigError(f"{str(out)!r} already holds a final.npz; choose another --out "
+                          f"or pass --overwrite")
+    s = import_run(folder, out, args.step, figures=not args.no_figures)
+
     def g(key: str) -> str:  # NaN was written as null
         return "n/a" if s.get(key) is None else f"{s[key]:.4g}"
 
-    print(f"step {s['steps']}: {s['n_particles']} disks, {s['n_contacts']} contacts, packing "
-          f"fraction {g('packing_fraction')}, floor {g('bottom_wall_force_y')} N and side "
-          f"walls {g('side_wall_force_y')} N of the weight {g('total_weight')} N; wrote "
-          f"{out / 'final.npz'}")
-    return 0
+    runlog.log_function()(
+        f"step {s['steps']}: {s['n_particles']} disks, {s['n_contacts']} contacts, packing "
+        f"fraction {g('packing_fraction')}, floor {g('bottom_wall_force_y')} N and side "
+        f"walls {g('side_wall_force_y')} N of the weight {g('total_weight')} N; wrote "
+        f"{out / 'final.npz'}")
+    return EXIT_OK

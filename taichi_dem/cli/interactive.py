@@ -10,21 +10,22 @@ Taichi GGUI (needs Vulkan; `mesa-vulkan-drivers` gives a software one); where Vu
 missing the legacy ti.GUI window (X11 only) is used instead. With no display at all, use
 --offscreen for scripted frames, or `taichi-dem deposit` for headless movies.
 
-Exit status: 0 done; 2 bad input; 3 a run-time guard stopped the simulation; 4 no display,
-or a file (--script, --screenshot) could not be read or written.
+Exit status: 0 done; 2 bad input (a --script that is not there included); 3 a run-time
+guard stopped the simulation; 4 no display, or a file (--script, --screenshot) could not be
+read or written.
 """
 
 from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
 
 from ..config import load_scene
 from ..core.errors import ConfigError
 from . import EXIT_INPUT, EXIT_OK, EXIT_SYSTEM, runlog
 
 HELP = "the live window: the pile, its force chains, mouse and sliders"
+SCRIPT_HINT = "a text file of FRAME ACTION ARGS lines: docs/INTERACTIVE.md"
 
 NO_DISPLAY = ("no display: DISPLAY (X11) and WAYLAND_DISPLAY are unset, so no window can "
               "open. For scripted frames without a display use --offscreen (with --frames, "
@@ -94,10 +95,12 @@ def main(args) -> int:
         runlog.logger().error(f"--size {args.size!r}: expected WxH, each at least 200 pixels")
         return EXIT_INPUT
     from ..engine.backend import runtime
+    from ..files.io import require_input
     from ..interactive import Controller
     from ..interactive.window import read_script, run
 
-    script = read_script(Path(args.script).read_text()) if args.script else None
+    script = (read_script(require_input(args.script, "--script", fix=SCRIPT_HINT).read_text())
+              if args.script else None)
     cfg = load_scene(args.scene or "small")
     rt = runtime.init(args.arch, args.precision, args.threads)
     ctl = Controller(cfg, rt, spare=args.spare, steps_per_frame=args.steps_per_frame,

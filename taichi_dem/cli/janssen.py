@@ -44,10 +44,12 @@ def main(args) -> int:
     from ..setup.scene import disks_of_checkpoint
     from ..study import wall_friction
 
-    ck_path = Path(args.source) / "checkpoint.npz"
+    first = f"taichi-dem deposit --scene column --out {args.source}"
+    ck_path = io.require_input(args.source, "--from", "folder", f"run {first} first") \
+        / "checkpoint.npz"
     if not ck_path.is_file():
-        raise ConfigError(f"--from {args.source!r}: no checkpoint.npz there (run "
-                          f"taichi-dem deposit --scene column --out {args.source} first)")
+        raise ConfigError(f"--from {args.source!r}: no checkpoint.npz there (run {first} "
+                          f"first)")
     ck = io.load_checkpoint(ck_path)
     cfg = loads_toml(ck["config_toml"])
     rt = init("cpu", str(ck["precision"]), args.threads)

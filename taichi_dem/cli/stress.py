@@ -20,6 +20,8 @@ from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
 
 HELP = "stress, fabric and Janssen's law of a settled state (final.npz, ours or LAMMPS's)"
+STATE_HINT = ("give a final.npz: taichi-dem deposit writes one into its --out, taichi-dem "
+              "import one from a LAMMPS run")
 
 
 def configure(p) -> None:
@@ -36,7 +38,7 @@ def main(args) -> int:
 
     if not (args.width > 0 and args.spacing > 0):
         raise ConfigError(f"--width {args.width} and --spacing {args.spacing}: must be > 0")
-    state = io.load_state(args.state)
+    state = io.load_state(io.require_input(args.state, "--state", fix=STATE_HINT))
     Path(args.out).mkdir(parents=True, exist_ok=True)
     runlog.use_folder(args.out)
     try:

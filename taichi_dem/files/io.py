@@ -86,6 +86,18 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return _atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
 
 
+def require_input(path: str | Path, option: str, kind: str = "file", fix: str = "") -> Path:
+    """``path`` as a Path when it is an existing ``kind`` ("file" or "folder"), else a
+    ConfigError naming the option, the path, why and ``fix``: an input that is not there is
+    bad input (exit 2) in every subcommand, never a file error of the system (4)."""
+    path = Path(path)
+    if not (path.is_dir() if kind == "folder" else path.is_file()):
+        why = (f"a {'file' if kind == 'folder' else 'folder'}, not a {kind}"
+               if path.exists() else f"no such {kind}")
+        raise ConfigError(f"{option} {str(path)!r}: {why}" + (f" ({fix})" if fix else ""))
+    return path
+
+
 def stale_temporaries(folder: str | Path) -> list[Path]:
     """Temporary files an earlier process killed mid-write left in ``folder``."""
     folder = Path(folder)

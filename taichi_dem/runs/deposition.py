@@ -255,9 +255,8 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
 
 
 def _resume_checkpoint(out: Path) -> dict:
-    path = out / CHECKPOINT
-    if not out.is_dir():
-        raise ConfigError(f"--resume {str(out)!r}: no such folder")
+    path = io.require_input(out, "--resume", "folder", "the --out folder of the run to "
+                            "continue") / CHECKPOINT
     if not path.is_file():
         raise ConfigError(f"--resume {str(out)!r}: the folder holds no {CHECKPOINT} (nothing "
                           f"to resume; start the run with --out {str(out)})")
