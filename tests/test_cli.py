@@ -170,6 +170,51 @@ def test_a_missing_input_is_bad_input_in_every_subcommand(capsys, tmp_path, argv
     assert f"{option} {str(missing)!r}" in err and "no such" in err, err
 
 
+CUDA_HERE = shutil.which("nvidia-smi") is not None or Path("/dev/nvidia0").exists()
+
+
+@pytest.mark.skipif(CUDA_HERE, reason="this machine has CUDA: --arch cuda would run")
+def test_a_refused_arch_makes_no_output_folder(tmp_path):
+    """--arch cuda where there is no CUDA: one line, exit 2, and no --out folder with a
+    run.log in it (README: a run refused before it made its folder writes none)."""
+    out = tmp_path / "o"
+    done = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--arch", "cuda",
+                           "--out", out, "-q"], capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == EXIT_INPUT and done.stdout == ""
+    assert done.stderr.startswith("error: --arch 'cuda' is not available on this machine")
+    assert done.stderr.count("\n") == 1, done.stderr  # not Taichi's warnings before it
+    assert not out.exists()
+
+
+def _refuse_arch(arch, precision="f64", threads=None, **kwargs):
+    from taichi_dem.core.errors import ConfigError
+
+    raise ConfigError(f"--arch {arch!r} is not available on this machine (test)")
+
+
+@pytest.mark.parametrize("argv", [
+    ["deposit", "--arch", "cuda"],
+    ["compare", "--arch", "cuda"],  # its DEM run, made without --state
+    ["beverloo", "--arch", "cuda", "--scene", str(ROOT / "examples" / "silo.toml")],
+    ["repose", "--arch", "cuda", "--scene", str(ROOT / "examples" / "repose.toml")],
+    ["compare", "--state", "{missing}"],
+])
+def test_no_output_folder_before_the_input_is_accepted(capsys, monkeypatch, tmp_path, argv):
+    """Whatever refuses the run (the arch, when Taichi starts; an input file), --out is not
+    made, so no run.log is left behind."""
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.runs import deposition
+
+    monkeypatch.setattr(runtime, "init", _refuse_arch)
+    monkeypatch.setattr(deposition, "init_runtime", _refuse_arch)
+    out = tmp_path / "o"
+    argv = [a.format(missing=tmp_path / "absent.npz") for a in argv]
+    code, _, err = _cli(capsys, *argv, "--out", out, "-q")
+    assert code == EXIT_INPUT and err.startswith("error: ") and err.count("\n") == 1, err
+    assert not out.exists()
+
+
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")

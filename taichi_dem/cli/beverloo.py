@@ -66,6 +66,7 @@ def _ints(text: str) -> tuple[int, ...]:
 def main(args) -> int:
     from ..config import load_scene
     from ..engine.backend.runtime import init
+    from ..files.io import check_creatable
     from ..study import beverloo
 
     widths = _widths(args.widths)
@@ -75,10 +76,11 @@ def main(args) -> int:
     cfg = load_scene(scene)
     beverloo.stages_of(cfg)  # a silo scene, before Taichi starts
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_creatable(out)
+    rt = init(args.arch, args.precision, args.threads)
+    out.mkdir(parents=True, exist_ok=True)  # once the arch is accepted: a refusal makes none
     runlog.use_folder(out)
     log = runlog.log_function()
-    rt = init(args.arch, args.precision, args.threads)
     seeds = None if args.seeds is None else _ints(args.seeds)
     beverloo.run(cfg, rt, out, widths, clog_s=args.clog_seconds,
                  progress=not (args.quiet or args.no_progress), log=log, seeds=seeds)

@@ -278,11 +278,10 @@ def main(args) -> int:
 
         load_scene(args.scene or "small")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     paths = ([io.require_input(p, "--state", fix=STATE_HINT) for p in args.state] if args.state
-             else
-             [run_dem_scene(out, args, k) for k in range(max(1, args.dem_seeds))])
+             else [run_dem_scene(out, args, k) for k in range(max(1, args.dem_seeds))])
     states = [load_dem_state(p) for p in paths]
+    out.mkdir(parents=True, exist_ok=True)  # the states accepted: a refusal makes no folder
     path, state = paths[0], states[0]  # the figures show the first realisation
     data, meta, q = gather(state, args)
     import imageio.v3 as iio

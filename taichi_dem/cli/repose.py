@@ -83,10 +83,11 @@ def main(args) -> int:
     if (out / "repose.json").exists() and not args.overwrite:
         raise ConfigError(f"--out {out}: holds a sweep already (repose.json); pass "
                           "--overwrite or another folder")
-    out.mkdir(parents=True, exist_ok=True)
+    io.check_creatable(out)
+    rt = init(args.arch, args.precision, args.threads)
+    out.mkdir(parents=True, exist_ok=True)  # once the arch is accepted: a refusal makes none
     runlog.use_folder(out)
     log = runlog.log_function()
-    rt = init(args.arch, args.precision, args.threads)
     try:
         runs = repose.sweep(cfg, rt, out, mus, rolls, log=log, pour=pour,
                             rough=not args.flat_floor)

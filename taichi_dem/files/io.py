@@ -8,6 +8,7 @@ and a file of another format, or of a newer format version, is refused with Conf
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import tempfile
@@ -96,6 +97,20 @@ def require_input(path: str | Path, option: str, kind: str = "file", fix: str = 
                if path.exists() else f"no such {kind}")
         raise ConfigError(f"{option} {str(path)!r}: {why}" + (f" ({fix})" if fix else ""))
     return path
+
+
+def check_creatable(folder: str | Path) -> None:
+    """Raise the OSError that making ``folder`` (with its parents) would raise, without
+    making anything: a run checks its output folder before Taichi starts and makes it only
+    once its input is accepted, so a refused run leaves no folder (and no run.log) behind."""
+    folder = Path(folder)
+    nearest = folder
+    while not nearest.exists() and nearest.parent != nearest:
+        nearest = nearest.parent
+    if not nearest.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(folder))
+    if nearest != folder and not os.access(nearest, os.W_OK | os.X_OK):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(folder))
 
 
 def stale_temporaries(folder: str | Path) -> list[Path]:

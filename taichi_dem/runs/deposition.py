@@ -7,7 +7,8 @@ checkpoints; interrupts stop cleanly and ``resume`` continues a run.
 1. :func:`preflight` checks everything it can before Taichi starts or any file is written:
    the options, the scene's disks (box, overlaps, masses, capacities) and dt against the
    critical step of the stiffest contact;
-2. Taichi starts (an arch that is not available here is an error, never a silent CPU run);
+2. Taichi starts (an arch that is not available here is an error, never a silent CPU run),
+   and only then is the output folder made (a run refused so far leaves none);
 3. a checkpoint is written at step 0, then every ``checkpoint_every`` steps and every
    ``checkpoint_every_s`` seconds of wall time, at each stage's end, at the end and on
    SIGINT/SIGTERM, so a run that fails always names a last good checkpoint;
@@ -223,8 +224,9 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
             raise ConfigError(f"deposit needs a SceneConfig, not {type(cfg).__name__}")
         check_out_dir(out, opts.overwrite)
         disks = preflight(cfg, opts, log)
-    out.mkdir(parents=True, exist_ok=True)  # an unwritable --out fails before Taichi starts
+    io.check_creatable(out)  # an unwritable --out fails before Taichi starts
     rt = init_runtime(opts.arch, opts.precision, opts.threads)
+    out.mkdir(parents=True, exist_ok=True)  # only now: a refused --arch leaves no folder
     for stale in io.stale_temporaries(out) + sorted(out.glob("*" + MOVIE_TMP)):
         log(f"removing {stale.name}, left by a process killed while writing it")
         stale.unlink()

@@ -76,8 +76,12 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                 or threads < 1):
         raise ConfigError(f"threads = {threads!r}: must be a positive integer")
+    level = ti.WARN if quiet else ti.INFO
+    # A GPU arch starts at ERROR: where it is missing, Taichi warns ("libcuda.so lib not
+    # found", "falling back to CPU") before the one-line refusal below says it all.
+    gpu = arch not in ("cpu", *_CPU_ARCHS)
     kwargs = dict(arch=getattr(ti, ARCHS[arch]), default_fp=real, debug=debug,
-                  log_level=ti.WARN if quiet else ti.INFO)
+                  log_level=ti.ERROR if gpu else level)
     # Each f64 op counts on the CPU; 64-bit indices are not needed below 2^31 particles.
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
@@ -86,7 +90,9 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
     _init_taichi(kwargs)
     frontend_cache.install()  # the kernels' source excerpts formatted once, not per kernel
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-    if arch not in ("cpu", "x64", "arm64") and actual in _CPU_ARCHS:
+    if gpu:
+        ti.set_logging_level(level)
+    if gpu and actual in _CPU_ARCHS:
         ti.reset()
         raise ConfigError(f"--arch {arch!r} is not available on this machine (Taichi fell back to "
                           f"the CPU); available here: {', '.join(available_archs())}")
