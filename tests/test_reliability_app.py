@@ -76,3 +76,16 @@ def test_resume_errors(capsys, tmp_path):
     (tmp_path / "checkpoint.npz").write_bytes(b"PK\x03\x04 truncated")
     rc, err = _main(capsys, "--resume", tmp_path)
     assert rc == 2 and "not a readable npz file" in err and "truncated" in err
+
+
+def test_a_garbage_checkpoint_is_named_damaged_without_numpys_advice(capsys, tmp_path):
+    """Random bytes named checkpoint.npz: np.load would say "Cannot load file containing
+    pickled data when allow_pickle=False", advice that does not apply; the message says the
+    file is not an npz archive, so not a checkpoint: damaged."""
+    import numpy as np
+
+    (tmp_path / "checkpoint.npz").write_bytes(np.random.default_rng(0).bytes(4096))
+    rc, err = _main(capsys, "--resume", tmp_path)
+    assert rc == 2 and err.startswith("error: --resume ") and "\n" not in err
+    assert "not an npz file" in err and "not a checkpoint" in err and "damaged" in err, err
+    assert "pickle" not in err

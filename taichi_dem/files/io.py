@@ -30,6 +30,12 @@ FORMAT_VERSION = 1  # of final.npz
 CHECKPOINT_VERSION = 5
 FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<part>.<name>
 TMP_SUFFIX = ".tmp"
+# How an .npz (a zip archive: a file's header, or an empty archive's end) and an .npy start.
+# np.load reads any other file as a pickle, and with allow_pickle=False its error is advice
+# about allow_pickle: a file that starts otherwise is refused before np.load sees it.
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_NPY_MAGIC = b"\x93NUMPY"
+_WHAT = {STATE_FORMAT: "a state file (final.npz)", CHECKPOINT_FORMAT: "a checkpoint"}
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -173,6 +179,12 @@ def _load(path: str | Path, fmt: str, version: int = FORMAT_VERSION) -> dict[str
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{str(path)!r}: no such file")
+    with path.open("rb") as fh:
+        head = fh.read(len(_NPY_MAGIC))
+    if not head.startswith(_ZIP_MAGIC + (_NPY_MAGIC,)):
+        raise ConfigError(f"{str(path)!r}: not an npz file (it does not start as a zip "
+                          f"archive does), so not {_WHAT.get(fmt, 'a ' + fmt + ' file')}: the "
+                          f"file is damaged, or is another kind of file")
     try:
         data = np.load(path, allow_pickle=False)
         if not isinstance(data, np.lib.npyio.NpzFile):
@@ -183,7 +195,8 @@ def _load(path: str | Path, fmt: str, version: int = FORMAT_VERSION) -> dict[str
         raise
     except Exception as exc:  # noqa: BLE001 - zip, zlib, header and pickle errors alike
         raise ConfigError(f"{str(path)!r}: not a readable npz file ({type(exc).__name__}: "
-                          f"{exc}); it may be truncated or not written by taichi_dem") from None
+                          f"{exc}): the file is damaged (truncated?), or was not written by "
+                          f"taichi_dem") from None
     found = _scalar(arrays, "format", "U", path)
     if found != fmt:
         raise ConfigError(f"{str(path)!r}: format {found or '(none)'!r}, expected {fmt!r}")

@@ -262,7 +262,12 @@ def _resume_checkpoint(out: Path) -> dict:
     if not path.is_file():
         raise ConfigError(f"--resume {str(out)!r}: the folder holds no {CHECKPOINT} (nothing "
                           f"to resume; start the run with --out {str(out)})")
-    ck = io.load_checkpoint(path)
+    try:
+        ck = io.load_checkpoint(path)
+    except ConfigError as exc:
+        fix = (f"; it cannot be resumed: run the scene again with --out {str(out)} --overwrite"
+               if "damaged" in str(exc) else "")
+        raise ConfigError(f"--resume {str(out)!r}: {exc}{fix}") from None
     extra = io.extra_of(ck)
     cfg = loads_toml(ck["config_toml"])
     step = int(ck["step"])
