@@ -215,6 +215,28 @@ def test_no_output_folder_before_the_input_is_accepted(capsys, monkeypatch, tmp_
     assert not out.exists()
 
 
+def test_examples_copies_the_scenes_and_the_render_script(capsys, tmp_path):
+    """`taichi-dem examples DIR`: every scene of the clone's examples/ and
+    apps/render_trajectory_ovito.py, byte for byte, from the package's own copy (the clone's
+    files are links to it, so there is one copy to edit)."""
+    want = {p.name: p for p in (ROOT / "examples").glob("*.toml")}
+    want["render_trajectory_ovito.py"] = ROOT / "apps" / "render_trajectory_ovito.py"
+    assert len(want) >= 8
+    data = ROOT / "taichi_dem" / "examples_data"
+    for name, path in want.items():
+        assert path.resolve() == (data / name).resolve(), f"{path} is not the package's copy"
+    out = tmp_path / "ex"
+    code, stdout, err = _cli(capsys, "examples", out, "-q")
+    assert code == EXIT_OK and stdout == "" and err == "", err
+    assert sorted(p.name for p in out.iterdir()) == sorted(want)
+    for name, path in want.items():
+        assert (out / name).read_bytes() == path.read_bytes(), name
+    code, _, err = _cli(capsys, "examples", out)
+    assert code == EXIT_INPUT and "--overwrite" in err and err.count("\n") == 1
+    code, stdout, _ = _cli(capsys, "examples", out, "--overwrite")
+    assert code == EXIT_OK and "silo.toml" in stdout
+
+
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
     monkeypatch.setitem(main.SUBCOMMANDS, "ghost", "taichi_dem.cli.no_such_module")
     code, _, err = _cli(capsys, "ghost", "--out", "x")
@@ -397,3 +419,12 @@ def test_a_non_editable_install_runs_outside_the_repository(tmp_path):
     assert f"taichi_dem {taichi_dem.__version__} ({site / 'taichi_dem'})" in log  # from site
     assert "git revision: not a git checkout" in log
     assert re.search(r"INFO +done at step 2000 after", log) and "exit code 0" in log
+    # the examples travel with the package (package data), not only with a clone
+    assert (site / "taichi_dem" / "examples_data" / "silo.toml").is_file()
+    done = subprocess.run([str(exe), "examples", "ex", "-q"], capture_output=True, text=True,
+                          cwd=work, env=env, timeout=120)
+    assert done.returncode == 0 and done.stdout == "", done.stdout + done.stderr
+    copied = sorted(p.name for p in (work / "ex").iterdir())
+    assert "render_trajectory_ovito.py" in copied and "silo.toml" in copied
+    assert copied == sorted([p.name for p in (ROOT / "examples").glob("*.toml")]
+                            + ["render_trajectory_ovito.py"])

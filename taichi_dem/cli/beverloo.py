@@ -22,9 +22,10 @@ from pathlib import Path
 
 from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
+from .examples import example_scene
 
 HELP = "Beverloo's law: a 2D silo discharged through slots of several widths, flow rates, fit"
-DEFAULT_SCENE = "examples/silo.toml"
+DEFAULT_SCENE = "silo.toml"  # examples/silo.toml, or the package's copy outside a clone
 
 
 def configure(p) -> None:
@@ -72,7 +73,7 @@ def main(args) -> int:
     widths = _widths(args.widths)
     if not args.clog_seconds > 0:
         raise ConfigError(f"--clog-seconds {args.clog_seconds}: must be > 0 s")
-    scene = args.scene or DEFAULT_SCENE
+    scene = args.scene or example_scene(DEFAULT_SCENE)
     cfg = load_scene(scene)
     beverloo.stages_of(cfg)  # a silo scene, before Taichi starts
     out = Path(args.out)

@@ -54,6 +54,7 @@ SUBCOMMANDS = {
     "beverloo": "taichi_dem.cli.beverloo",
     "biaxial": "taichi_dem.cli.biaxial",
     "repose": "taichi_dem.cli.repose",
+    "examples": "taichi_dem.cli.examples",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -70,6 +71,7 @@ SHARED = {
     "biaxial": (),  # the study builds its own scene
     "beverloo": ("scene", "runtime"),  # one runtime for the fill and every discharge
     "repose": ("scene", "runtime"),
+    "examples": (),  # its folder is a positional argument (examples DIR)
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -92,6 +94,7 @@ SUMMARY = {
                 "rates, fit",
     "repose": "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks "
               "fitted",
+    "examples": "copy the example scene files and the OVITO render script into a folder",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "

@@ -56,7 +56,8 @@ def main(args) -> int:
     from ..study import repose
 
     if args.scene is None:
-        raise ConfigError("--scene: give the heap's scene, e.g. --scene examples/repose.toml")
+        raise ConfigError("--scene: give the heap's scene, e.g. --scene examples/repose.toml "
+                          "(outside a clone, taichi-dem examples DIR copies it into DIR)")
     cfg = load_scene(args.scene)
     if args.steps is not None:
         if args.steps < 1:
