@@ -87,6 +87,26 @@ def test_help_of_one_subcommand_does_not_import_taichi():
     assert done.stdout.strip().endswith("NO_TAICHI"), done.stdout + done.stderr
 
 
+def test_quiet_is_quiet_taichi_included(tmp_path):
+    """-q: nothing on stdout, nothing on stderr for a run that went well: neither Taichi's
+    banner on import ("[Taichi] version ...") nor its "[Taichi] Starting on arch=x64" line
+    at ti.init, in this process or in the ones it starts (an environment variable)."""
+    from .test_reliability_scenes import write_scene
+
+    scene = write_scene(tmp_path, steps=200, frames=0)
+    done = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--scene", scene,
+                           "--out", tmp_path / "o", "-q"], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "" and done.stderr == "", done.stdout + done.stderr
+    loud = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--scene", scene,
+                           "--out", tmp_path / "o", "--overwrite", "--no-progress"],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert loud.returncode == 0 and "[Taichi] version" in loud.stdout  # only -q hides it
+    assert "done at step 200" in loud.stdout
+
+
 def test_version_everywhere(capsys):
     want = f"taichi_dem {taichi_dem.__version__}"
     assert _cli(capsys, "--version")[:2] == (0, want + "\n")
@@ -109,6 +129,128 @@ def test_bad_input_exits_2_with_one_message(capsys, tmp_path):
     assert code == 2 and "name a subcommand" in err
     code, _, err = _cli(capsys, "deposit", "-q", "-v")
     assert code == 2 and "not allowed with argument" in err
+
+
+def test_deposit_thermo_every_sets_the_output_table(capsys, monkeypatch, tmp_path):
+    """--thermo-every N sets output.thermo_every, as --dump-every sets output.dump_every;
+    a resumed run keeps its checkpoint's, so the option is refused there."""
+    from taichi_dem.runs import deposition
+
+    seen = {}
+
+    def fake_deposit(cfg, out, opts, resume=False, log=None):
+        seen["output"] = cfg.output
+        return {}
+
+    monkeypatch.setattr(deposition, "deposit", fake_deposit)
+    code, _, err = _cli(capsys, "deposit", "--dump-every", "20000", "--thermo-every", "500",
+                        "--out", tmp_path / "o", "-q")
+    assert code == EXIT_OK, err
+    assert seen["output"].dump_every == 20_000 and seen["output"].thermo_every == 500
+    code, _, err = _cli(capsys, "deposit", "--thermo-every", "-1", "--out", tmp_path / "o")
+    assert code == EXIT_INPUT and "output.thermo_every = -1: must be >= 0 steps" in err
+    code, _, err = _cli(capsys, "deposit", "--resume", tmp_path, "--thermo-every", "10")
+    assert code == EXIT_INPUT and "drop --thermo-every" in err
+
+
+def test_export_honours_quiet(capsys, tmp_path):
+    """export's messages go through the run's log like every subcommand's: -q hides them,
+    errors still come, one line, with their exit code."""
+    code, out, err = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000", "-q")
+    assert code == EXIT_OK and (tmp_path / "e" / "in.deposit").is_file()
+    assert out == "" and err == "", out + err
+    code, out, err = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000")
+    assert code == EXIT_INPUT and out == "" and err.count("\n") == 1
+    assert err.startswith("error: ") and "--overwrite" in err
+    code, out, _ = _cli(capsys, "export", "small", tmp_path / "e", "--steps", "1000",
+                        "--overwrite")
+    assert code == EXIT_OK and out.startswith("wrote ")
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["import", "{missing}", "--out", "{out}"], "DIR"),
+    (["stress", "--state", "{missing}", "--out", "{out}"], "--state"),
+    (["janssen", "--from", "{missing}", "--out", "{out}"], "--from"),
+    (["compare", "--state", "{missing}", "--out", "{out}"], "--state"),
+    (["deposit", "--resume", "{missing}"], "--resume"),
+    (["interactive", "--offscreen", "--script", "{missing}"], "--script"),
+])
+def test_a_missing_input_is_bad_input_in_every_subcommand(capsys, tmp_path, argv, option):
+    """A file or folder the user names that is not there: exit 2 (bad input), one line that
+    names the option and the path, whichever subcommand (import once said 4)."""
+    missing = tmp_path / "not_here"
+    argv = [a.format(missing=missing, out=tmp_path / "out") for a in argv]
+    code, _, err = _cli(capsys, *argv, "-q")
+    assert code == EXIT_INPUT, err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert f"{option} {str(missing)!r}" in err and "no such" in err, err
+
+
+CUDA_HERE = shutil.which("nvidia-smi") is not None or Path("/dev/nvidia0").exists()
+
+
+@pytest.mark.skipif(CUDA_HERE, reason="this machine has CUDA: --arch cuda would run")
+def test_a_refused_arch_makes_no_output_folder(tmp_path):
+    """--arch cuda where there is no CUDA: one line, exit 2, and no --out folder with a
+    run.log in it (README: a run refused before it made its folder writes none)."""
+    out = tmp_path / "o"
+    done = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "deposit", "--arch", "cuda",
+                           "--out", out, "-q"], capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == EXIT_INPUT and done.stdout == ""
+    assert done.stderr.startswith("error: --arch 'cuda' is not available on this machine")
+    assert done.stderr.count("\n") == 1, done.stderr  # not Taichi's warnings before it
+    assert not out.exists()
+
+
+def _refuse_arch(arch, precision="f64", threads=None, **kwargs):
+    from taichi_dem.core.errors import ConfigError
+
+    raise ConfigError(f"--arch {arch!r} is not available on this machine (test)")
+
+
+@pytest.mark.parametrize("argv", [
+    ["deposit", "--arch", "cuda"],
+    ["compare", "--arch", "cuda"],  # its DEM run, made without --state
+    ["beverloo", "--arch", "cuda", "--scene", str(ROOT / "examples" / "silo.toml")],
+    ["repose", "--arch", "cuda", "--scene", str(ROOT / "examples" / "repose.toml")],
+    ["compare", "--state", "{missing}"],
+])
+def test_no_output_folder_before_the_input_is_accepted(capsys, monkeypatch, tmp_path, argv):
+    """Whatever refuses the run (the arch, when Taichi starts; an input file), --out is not
+    made, so no run.log is left behind."""
+    from taichi_dem.engine.backend import runtime
+    from taichi_dem.runs import deposition
+
+    monkeypatch.setattr(runtime, "init", _refuse_arch)
+    monkeypatch.setattr(deposition, "init_runtime", _refuse_arch)
+    out = tmp_path / "o"
+    argv = [a.format(missing=tmp_path / "absent.npz") for a in argv]
+    code, _, err = _cli(capsys, *argv, "--out", out, "-q")
+    assert code == EXIT_INPUT and err.startswith("error: ") and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+def test_examples_copies_the_scenes_and_the_render_script(capsys, tmp_path):
+    """`taichi-dem examples DIR`: every scene of the clone's examples/ and
+    apps/render_trajectory_ovito.py, byte for byte, from the package's own copy (the clone's
+    files are links to it, so there is one copy to edit)."""
+    want = {p.name: p for p in (ROOT / "examples").glob("*.toml")}
+    want["render_trajectory_ovito.py"] = ROOT / "apps" / "render_trajectory_ovito.py"
+    assert len(want) >= 8
+    data = ROOT / "taichi_dem" / "examples_data"
+    for name, path in want.items():
+        assert path.resolve() == (data / name).resolve(), f"{path} is not the package's copy"
+    out = tmp_path / "ex"
+    code, stdout, err = _cli(capsys, "examples", out, "-q")
+    assert code == EXIT_OK and stdout == "" and err == "", err
+    assert sorted(p.name for p in out.iterdir()) == sorted(want)
+    for name, path in want.items():
+        assert (out / name).read_bytes() == path.read_bytes(), name
+    code, _, err = _cli(capsys, "examples", out)
+    assert code == EXIT_INPUT and "--overwrite" in err and err.count("\n") == 1
+    code, stdout, _ = _cli(capsys, "examples", out, "--overwrite")
+    assert code == EXIT_OK and "silo.toml" in stdout
 
 
 def test_a_missing_subcommand_module_is_reported_not_a_crash(capsys, monkeypatch, tmp_path):
@@ -293,3 +435,12 @@ def test_a_non_editable_install_runs_outside_the_repository(tmp_path):
     assert f"taichi_dem {taichi_dem.__version__} ({site / 'taichi_dem'})" in log  # from site
     assert "git revision: not a git checkout" in log
     assert re.search(r"INFO +done at step 2000 after", log) and "exit code 0" in log
+    # the examples travel with the package (package data), not only with a clone
+    assert (site / "taichi_dem" / "examples_data" / "silo.toml").is_file()
+    done = subprocess.run([str(exe), "examples", "ex", "-q"], capture_output=True, text=True,
+                          cwd=work, env=env, timeout=120)
+    assert done.returncode == 0 and done.stdout == "", done.stdout + done.stderr
+    copied = sorted(p.name for p in (work / "ex").iterdir())
+    assert "render_trajectory_ovito.py" in copied and "silo.toml" in copied
+    assert copied == sorted([p.name for p in (ROOT / "examples").glob("*.toml")]
+                            + ["render_trajectory_ovito.py"])

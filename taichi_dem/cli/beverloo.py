@@ -22,9 +22,10 @@ from pathlib import Path
 
 from ..core.errors import ConfigError
 from . import EXIT_OK, runlog
+from .examples import example_scene
 
 HELP = "Beverloo's law: a 2D silo discharged through slots of several widths, flow rates, fit"
-DEFAULT_SCENE = "examples/silo.toml"
+DEFAULT_SCENE = "silo.toml"  # examples/silo.toml, or the package's copy outside a clone
 
 
 def configure(p) -> None:
@@ -66,19 +67,21 @@ def _ints(text: str) -> tuple[int, ...]:
 def main(args) -> int:
     from ..config import load_scene
     from ..engine.backend.runtime import init
+    from ..files.io import check_creatable
     from ..study import beverloo
 
     widths = _widths(args.widths)
     if not args.clog_seconds > 0:
         raise ConfigError(f"--clog-seconds {args.clog_seconds}: must be > 0 s")
-    scene = args.scene or DEFAULT_SCENE
+    scene = args.scene or example_scene(DEFAULT_SCENE)
     cfg = load_scene(scene)
     beverloo.stages_of(cfg)  # a silo scene, before Taichi starts
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_creatable(out)
+    rt = init(args.arch, args.precision, args.threads)
+    out.mkdir(parents=True, exist_ok=True)  # once the arch is accepted: a refusal makes none
     runlog.use_folder(out)
     log = runlog.log_function()
-    rt = init(args.arch, args.precision, args.threads)
     seeds = None if args.seeds is None else _ints(args.seeds)
     beverloo.run(cfg, rt, out, widths, clog_s=args.clog_seconds,
                  progress=not (args.quiet or args.no_progress), log=log, seeds=seeds)

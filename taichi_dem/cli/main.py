@@ -13,6 +13,9 @@ interactive, compare) also ``--scene`` and ``--arch``, ``--precision``, ``--thre
 lists of configurations to time, the study chooses its own scenes, export takes its scene as
 a positional argument. A module may redefine a shared option (its own wins).
 
+``-q`` also silences Taichi's own lines, its banner on import and "Starting on arch=..." at
+``ti.init`` (taichi_dem.core.quiet: an environment variable set before Taichi is imported).
+
 Exceptions a subcommand raises become exit codes here (``EXIT_CODES``, and the table in
 README.md): ConfigError 2, SimulationError 3, OSError 4, KeyboardInterrupt 130, anything
 else 1 with the traceback in run.log.
@@ -24,6 +27,7 @@ import argparse
 import importlib
 import sys
 
+from ..core.quiet import silence_taichi
 from . import (
     EXIT_CODES,
     EXIT_INPUT,
@@ -50,6 +54,7 @@ SUBCOMMANDS = {
     "beverloo": "taichi_dem.cli.beverloo",
     "biaxial": "taichi_dem.cli.biaxial",
     "repose": "taichi_dem.cli.repose",
+    "examples": "taichi_dem.cli.examples",
 }
 
 # Shared option groups of each subcommand (besides -v/-q/--version, which all have).
@@ -66,6 +71,7 @@ SHARED = {
     "biaxial": (),  # the study builds its own scene
     "beverloo": ("scene", "runtime"),  # one runtime for the fill and every discharge
     "repose": ("scene", "runtime"),
+    "examples": (),  # its folder is a positional argument (examples DIR)
 }
 
 # One line each for `taichi-dem --help`, which imports no subcommand: each module's HELP
@@ -88,6 +94,7 @@ SUMMARY = {
                 "rates, fit",
     "repose": "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks "
               "fitted",
+    "examples": "copy the example scene files and the OVITO render script into a folder",
 }
 
 OUT_OF_MEMORY = ("out of memory (a smaller scene, fewer numerics.contact_slots, or "
@@ -114,8 +121,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
     loud.add_argument("-v", "--verbose", action="store_true",
                       help="also debug messages on the console")
     loud.add_argument("-q", "--quiet", action="store_true",
-                      help="only warnings and errors on the console (no progress line); "
-                           "run.log still gets everything")
+                      help="only warnings and errors on the console (no progress line, no "
+                           "Taichi banner); run.log still gets everything")
     common.add_argument("--version", action="version", version=_version())
     scene = argparse.ArgumentParser(add_help=False)
     scene.add_argument("--scene", default=None,
@@ -235,7 +242,10 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "out", None):
             session.use_folder(args.out)
         log.debug(f"arguments: {vars(args)}")
-        code = run(args._module, args, log)
+        # -q silences Taichi too: its banner is printed when Taichi is first imported, which
+        # a subcommand does only inside its main (docs/ARCHITECTURE.md, "Lazy imports").
+        with silence_taichi(args.quiet):
+            code = run(args._module, args, log)
         session.file_only(f"exit code {code}")
         return code
     finally:

@@ -8,6 +8,7 @@ and a file of another format, or of a newer format version, is refused with Conf
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import tempfile
@@ -29,6 +30,12 @@ FORMAT_VERSION = 1  # of final.npz
 CHECKPOINT_VERSION = 5
 FIELD_PREFIX = "field."  # checkpoint keys holding a field verbatim: field.<part>.<name>
 TMP_SUFFIX = ".tmp"
+# How an .npz (a zip archive: a file's header, or an empty archive's end) and an .npy start.
+# np.load reads any other file as a pickle, and with allow_pickle=False its error is advice
+# about allow_pickle: a file that starts otherwise is refused before np.load sees it.
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_NPY_MAGIC = b"\x93NUMPY"
+_WHAT = {STATE_FORMAT: "a state file (final.npz)", CHECKPOINT_FORMAT: "a checkpoint"}
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -84,6 +91,32 @@ def atomic_savefig(fig, path: str | Path, **kwargs) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write UTF-8 text atomically (summary.json)."""
     return _atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+
+
+def require_input(path: str | Path, option: str, kind: str = "file", fix: str = "") -> Path:
+    """``path`` as a Path when it is an existing ``kind`` ("file" or "folder"), else a
+    ConfigError naming the option, the path, why and ``fix``: an input that is not there is
+    bad input (exit 2) in every subcommand, never a file error of the system (4)."""
+    path = Path(path)
+    if not (path.is_dir() if kind == "folder" else path.is_file()):
+        why = (f"a {'file' if kind == 'folder' else 'folder'}, not a {kind}"
+               if path.exists() else f"no such {kind}")
+        raise ConfigError(f"{option} {str(path)!r}: {why}" + (f" ({fix})" if fix else ""))
+    return path
+
+
+def check_creatable(folder: str | Path) -> None:
+    """Raise the OSError that making ``folder`` (with its parents) would raise, without
+    making anything: a run checks its output folder before Taichi starts and makes it only
+    once its input is accepted, so a refused run leaves no folder (and no run.log) behind."""
+    folder = Path(folder)
+    nearest = folder
+    while not nearest.exists() and nearest.parent != nearest:
+        nearest = nearest.parent
+    if not nearest.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(folder))
+    if nearest != folder and not os.access(nearest, os.W_OK | os.X_OK):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(folder))
 
 
 def stale_temporaries(folder: str | Path) -> list[Path]:
@@ -146,6 +179,12 @@ def _load(path: str | Path, fmt: str, version: int = FORMAT_VERSION) -> dict[str
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{str(path)!r}: no such file")
+    with path.open("rb") as fh:
+        head = fh.read(len(_NPY_MAGIC))
+    if not head.startswith(_ZIP_MAGIC + (_NPY_MAGIC,)):
+        raise ConfigError(f"{str(path)!r}: not an npz file (it does not start as a zip "
+                          f"archive does), so not {_WHAT.get(fmt, 'a ' + fmt + ' file')}: the "
+                          f"file is damaged, or is another kind of file")
     try:
         data = np.load(path, allow_pickle=False)
         if not isinstance(data, np.lib.npyio.NpzFile):
@@ -156,7 +195,8 @@ def _load(path: str | Path, fmt: str, version: int = FORMAT_VERSION) -> dict[str
         raise
     except Exception as exc:  # noqa: BLE001 - zip, zlib, header and pickle errors alike
         raise ConfigError(f"{str(path)!r}: not a readable npz file ({type(exc).__name__}: "
-                          f"{exc}); it may be truncated or not written by taichi_dem") from None
+                          f"{exc}): the file is damaged (truncated?), or was not written by "
+                          f"taichi_dem") from None
     found = _scalar(arrays, "format", "U", path)
     if found != fmt:
         raise ConfigError(f"{str(path)!r}: format {found or '(none)'!r}, expected {fmt!r}")

@@ -7,7 +7,8 @@ checkpoints; interrupts stop cleanly and ``resume`` continues a run.
 1. :func:`preflight` checks everything it can before Taichi starts or any file is written:
    the options, the scene's disks (box, overlaps, masses, capacities) and dt against the
    critical step of the stiffest contact;
-2. Taichi starts (an arch that is not available here is an error, never a silent CPU run);
+2. Taichi starts (an arch that is not available here is an error, never a silent CPU run),
+   and only then is the output folder made (a run refused so far leaves none);
 3. a checkpoint is written at step 0, then every ``checkpoint_every`` steps and every
    ``checkpoint_every_s`` seconds of wall time, at each stage's end, at the end and on
    SIGINT/SIGTERM, so a run that fails always names a last good checkpoint;
@@ -35,7 +36,7 @@ from ..engine.backend.runtime import init as init_runtime
 from ..files import io
 from ..setup.scene import disks_of_checkpoint
 from . import stages
-from .cadence import cadence
+from .cadence import cadence, thermo_every
 
 OUTPUTS = ("movie.mp4", "initial.png", "settled.png", "force_chains.png", "force_pdf.png",
            "bottom_forces.png", "final.npz", "summary.json", "checkpoint.npz", "thermo.csv",
@@ -223,8 +224,9 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
             raise ConfigError(f"deposit needs a SceneConfig, not {type(cfg).__name__}")
         check_out_dir(out, opts.overwrite)
         disks = preflight(cfg, opts, log)
-    out.mkdir(parents=True, exist_ok=True)  # an unwritable --out fails before Taichi starts
+    io.check_creatable(out)  # an unwritable --out fails before Taichi starts
     rt = init_runtime(opts.arch, opts.precision, opts.threads)
+    out.mkdir(parents=True, exist_ok=True)  # only now: a refused --arch leaves no folder
     for stale in io.stale_temporaries(out) + sorted(out.glob("*" + MOVIE_TMP)):
         log(f"removing {stale.name}, left by a process killed while writing it")
         stale.unlink()
@@ -234,7 +236,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
         for stale in out.glob(STAGE_FIGURES):
             stale.unlink()
     sim = Simulation(cfg, rt, disks,
-                     parked=io.parked_of_checkpoint(ck) if ck is not None else None)
+                     parked=io.parked_of_checkpoint(ck) if ck is not None else None, log=log)
     if ck is not None:
         restore_checkpoint(sim, ck)
         ck_lo = ck.get(io.FIELD_PREFIX + "team.lo")
@@ -255,13 +257,17 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
 
 
 def _resume_checkpoint(out: Path) -> dict:
-    path = out / CHECKPOINT
-    if not out.is_dir():
-        raise ConfigError(f"--resume {str(out)!r}: no such folder")
+    path = io.require_input(out, "--resume", "folder", "the --out folder of the run to "
+                            "continue") / CHECKPOINT
     if not path.is_file():
         raise ConfigError(f"--resume {str(out)!r}: the folder holds no {CHECKPOINT} (nothing "
                           f"to resume; start the run with --out {str(out)})")
-    ck = io.load_checkpoint(path)
+    try:
+        ck = io.load_checkpoint(path)
+    except ConfigError as exc:
+        fix = (f"; it cannot be resumed: run the scene again with --out {str(out)} --overwrite"
+               if "damaged" in str(exc) else "")
+        raise ConfigError(f"--resume {str(out)!r}: {exc}{fix}") from None
     extra = io.extra_of(ck)
     cfg = loads_toml(ck["config_toml"])
     step = int(ck["step"])
@@ -336,7 +342,7 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
         render = _frame_renderer(opts, sim.disks.box, sim.disks.radius,
                                  cfg.packing.periodic_x)
         recorder = Recorder(out, cfg, callback_every, int(ck["step"]) if ck is not None
-                            else None, log)
+                            else None, log, thermo_every=thermo_every(cfg))
 
         def frame(s):
             if movie is not None:

@@ -11,13 +11,17 @@ section 5.4; measured in docs/PERFORMANCE.md, paper scene):
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import sys
 from dataclasses import dataclass
 
 import taichi as ti
 
 from ...config import PRECISIONS
 from ...core.errors import ConfigError
+from ...core.quiet import taichi_silenced
 from . import frontend_cache
 
 ARCHS = {
@@ -72,22 +76,43 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None,
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                 or threads < 1):
         raise ConfigError(f"threads = {threads!r}: must be a positive integer")
+    level = ti.WARN if quiet else ti.INFO
+    # A GPU arch starts at ERROR: where it is missing, Taichi warns ("libcuda.so lib not
+    # found", "falling back to CPU") before the one-line refusal below says it all.
+    gpu = arch not in ("cpu", *_CPU_ARCHS)
     kwargs = dict(arch=getattr(ti, ARCHS[arch]), default_fp=real, debug=debug,
-                  log_level=ti.WARN if quiet else ti.INFO)
+                  log_level=ti.ERROR if gpu else level)
     # Each f64 op counts on the CPU; 64-bit indices are not needed below 2^31 particles.
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
     if "TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES" not in os.environ:
         kwargs["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
-    ti.init(**kwargs)
+    _init_taichi(kwargs)
     frontend_cache.install()  # the kernels' source excerpts formatted once, not per kernel
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-    if arch not in ("cpu", "x64", "arm64") and actual in _CPU_ARCHS:
+    if gpu:
+        ti.set_logging_level(level)
+    if gpu and actual in _CPU_ARCHS:
         ti.reset()
         raise ConfigError(f"--arch {arch!r} is not available on this machine (Taichi fell back to "
                           f"the CPU); available here: {', '.join(available_archs())}")
     return Runtime(arch=actual, requested_arch=arch, precision=precision, real=real,
                    pos_real=pos_real, threads=threads)
+
+
+def _init_taichi(kwargs: dict) -> None:
+    """``ti.init``, without its "[Taichi] Starting on arch=..." line when Taichi's banner is
+    switched off (``taichi-dem -q``: taichi_dem.core.quiet); anything else it prints stays."""
+    if not taichi_silenced():
+        ti.init(**kwargs)
+        return
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(said):
+            ti.init(**kwargs)
+    finally:
+        sys.stdout.write("".join(line for line in said.getvalue().splitlines(keepends=True)
+                                 if not line.startswith("[Taichi] Starting on arch")))
 
 
 def available_archs() -> list[str]:
