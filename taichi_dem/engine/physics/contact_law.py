@@ -11,13 +11,6 @@ import taichi as ti
 
 
 @ti.func
-def dashpot(zeta, k, m_eff):
-    """Damping coefficient b = 2 zeta sqrt(k m_eff) (Yi, Mu & Miao 2009, eq. 6, with zeta from
-    the restitution: docs/MODEL.md, section 3.6)."""
-    return 2.0 * zeta * ti.sqrt(k * m_eff)
-
-
-@ti.func
 def normal_force(delta, v_n, k_n, b_n, clamp: ti.template()):
     """Spring-dashpot normal force magnitude (Yi, Mu & Miao 2009, eqs. 5-6; docs/MODEL.md,
     section 3.2): f_n = k_n delta - b_n v_n.
@@ -112,7 +105,9 @@ class LawSwitches:
 def contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, mu, xi_old, dt, law: ti.template()):
     """Total force on i from one contact, its tangential part, and the new spring.
 
-    ``b_n``, ``b_t``: the dashpots of this contact (:func:`dashpot`); ``law``: a
+    ``b_n``, ``b_t``: the dashpots of this contact, b = 2 zeta sqrt(k m_eff) (Yi, Mu & Miao
+    2009, eq. 6; docs/MODEL.md, 3.6: ``params.physical_params`` computes 2 zeta sqrt(k) once,
+    the force passes multiply by sqrt(m_eff)); ``law``: a
     :class:`LawSwitches`. Returns (force on i, F_t on i, xi). The torque on i is
     R_i cross2(n, F_t); on j (a disk) it is R_j cross2(n, F_t) as well: friction turns both
     disks the same way.
