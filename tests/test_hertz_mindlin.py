@@ -9,9 +9,10 @@ t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5). A disk-disk impact (m* = m/2, R* = R/2) 
 disk-floor impact (m* = m, R* = R, the wall of the disks' material) run through the engine's
 two contact paths.
 
-Tolerances: 1 % on each, as the issue asks. The run resolves t_c with about 1,000 steps of
-velocity Verlet (second order): the discretisation error is ~1e-6 relative, and the
-duration is found by interpolating the overlap's zero crossings. Measured errors are printed.
+Tolerances: 1 % on each, as the issue asks. The run resolves t_c with STEPS_PER_CONTACT = 250
+steps of velocity Verlet (second order: a discretisation error of order (pi / 250)^2 ~ 1e-4
+relative), the duration is found by interpolating the overlap's zero crossings, and the
+sampled peak force lies within (pi / 250)^2 / 2 of the true one. Measured errors are printed.
 """
 
 import math
@@ -28,6 +29,7 @@ from .helpers import disks, scene
 R = 0.008
 E, NU = 1.0e9, 0.3
 E_STAR = hertz_moduli(E, NU)[0]
+STEPS_PER_CONTACT = 250  # each step of the impact is a Python round trip: this many, no more
 
 
 def hertz(m_star: float, r_star: float, v: float) -> dict:
@@ -45,7 +47,7 @@ def impact(rt, kind: str, v: float, restitution: float = 1.0) -> dict:
     m = float(mass_and_inertia(np.array([R]), cfg.material)[0][0])
     m_star, r_star = (m / 2.0, R / 2.0) if kind == "pair" else (m, R)
     theory = hertz(m_star, r_star, v)
-    dt = theory["t_c"] / 1000.0
+    dt = theory["t_c"] / STEPS_PER_CONTACT
     cfg = cfg.replace(run={"dt": dt})
     gap = 2e-3 * R  # starts just apart
     if kind == "pair":
