@@ -1,7 +1,8 @@
 """``taichi-dem export SCENE DIR``: a production LAMMPS run of a scene, written into DIR.
 
 DIR gets ``in.deposit`` (the deck: the same law and walls as taichi_dem, its differences in
-comments), ``data.deposit``, ``scene.toml``, ``export.json`` and a README with the
+comments; ``--lammps-form`` picks the modern or the 2021 form), ``in.resume`` (on from the
+latest restart file), ``data.deposit``, ``scene.toml``, ``export.json`` and a README with the
 ``mpirun`` line; LAMMPS then writes the dumps of particles, pair forces and wall forces,
 restart files and its log there. ``taichi-dem import DIR --out OUT`` reads the run back.
 
@@ -35,6 +36,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ranks", type=int, default=4,
                         help="MPI ranks for the README's mpirun line and for --run "
                              "(default 4)")
+    parser.add_argument("--lammps-form", choices=("modern", "2021", "auto"), default="modern",
+                        help="the deck's form of the law: modern (one pair_coeff, damping "
+                             "coeff_restitution, fix viscous/sphere: LAMMPS 2023 or later), "
+                             "2021 (per atom type, for LAMMPS 29 Sep 2021), or auto (the one "
+                             "the lmp here accepts) (default modern)")
+    parser.add_argument("--gzip", action="store_true",
+                        help="gzipped dumps (particles.dump.gz, ...; LAMMPS built with "
+                             "-DLAMMPS_GZIP); import reads them")
     parser.add_argument("--run", action="store_true",
                         help="also run it here now with LAMMPS (lmp, mpirun) on --ranks ranks")
     parser.add_argument("--overwrite", action="store_true",
@@ -56,7 +65,8 @@ def main(args: argparse.Namespace) -> int:
                           f"({lammps_layout.DECK}); choose another DIR or pass --overwrite")
     opt = lammps_export.ExportOptions(
         steps=args.steps, dump_every=args.dump_every, thermo_every=args.thermo_every,
-        restart_every=args.restart_every, ranks=args.ranks)
+        restart_every=args.restart_every, ranks=args.ranks, form=args.lammps_form,
+        gzip=args.gzip)
     deck = lammps_export.export(cfg, folder, opt)
     log(f"wrote {deck} and its data, scene and README; on a cluster: cd {folder} && "
         f"mpirun -np {args.ranks} lmp -in {lammps_layout.DECK}")

@@ -57,9 +57,17 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SceneConfig
+from ..config.material import restitution_from_damping_ratio
 from ..setup.scene import Disks, mass_and_inertia
 
 WALL_STYLES = ("granular", "hooke/history")
+# The export's two forms of the exact law (docs/FORMATS.md, "LAMMPS export folder"):
+# "modern": one pair_coeff and one floor and side-wall fix for all disks, with ``damping
+# coeff_restitution`` (LAMMPS's granular refactor of 2023 and later) and the spin drag ``fix
+# viscous/sphere`` (EXTRA-FIX package); "2021": one pair_coeff per type pair and one pair of
+# wall fixes per type with ``damping mass_velocity`` (what LAMMPS 29 Sep 2021 accepts), no
+# spin drag. "auto" (export only) asks the installed lmp which one it takes (probe_form).
+FORMS = ("modern", "2021")
 MAX_TYPES = 16  # distinct radii mapped to their own atom type; more are binned
 
 
@@ -75,6 +83,49 @@ def skip_reason() -> str | None:
         return ("LAMMPS not found: no `lmp` on the PATH (set $LMP, or install Debian's "
                 "`lammps` package); LAMMPS runs skipped")
     return None
+
+
+# One disk, run 0: accepted by a LAMMPS with the granular refactor and EXTRA-FIX only.
+_PROBE_DECK = """units si
+dimension 2
+atom_style sphere
+boundary f f p
+comm_modify vel yes
+region box block 0 1 0 1 -0.5 0.5
+create_box 1 box
+create_atoms 1 single 0.5 0.5 0.0
+pair_style granular
+pair_coeff * * hooke 1.0 0.5 tangential linear_history 1.0 1.0 0.0 damping coeff_restitution \
+limit_damping
+fix spin all viscous/sphere 1.0
+run 0
+"""
+
+
+def probe_form(exe: str | None = None) -> str:
+    """The exact-law form (FORMS) the LAMMPS executable ``exe`` (default :func:`lmp_path`)
+    accepts: "modern" if it runs a one-disk deck with ``damping coeff_restitution`` and ``fix
+    viscous/sphere``, "2021" if it refuses one of them. RuntimeError if it fails otherwise."""
+    import subprocess
+    import tempfile
+
+    exe = exe or lmp_path()
+    if exe is None:
+        raise RuntimeError(skip_reason())
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "in.probe").write_text(_PROBE_DECK)
+        done = subprocess.run([exe, "-in", "in.probe", "-log", "log.probe", "-screen", "none",
+                               "-nocite"], cwd=tmp, capture_output=True, text=True, timeout=60,
+                              env=dict(os.environ, OMP_NUM_THREADS="1"))
+        log = Path(tmp) / "log.probe"
+        text = log.read_text(errors="replace") if log.exists() else ""
+    if done.returncode == 0 and "Loop time" in text:
+        return "modern"
+    err = [ln for ln in text.splitlines() if ln.startswith("ERROR")]
+    if err and ("damping model" in err[0] or "viscous/sphere" in err[0]):
+        return "2021"
+    raise RuntimeError(f"{exe} failed on a one-disk probe deck (exit {done.returncode}): "
+                       + (err[0] if err else (done.stdout + done.stderr).strip()[-200:]))
 
 
 @dataclass(frozen=True)
@@ -98,27 +149,41 @@ class LammpsModel:
     notes: list[str] = field(default_factory=list)
     exact_damping: bool = False  # per type pair and per type on walls (pair_style granular)
     m_eff_type: np.ndarray | None = None  # (T, T) effective mass of each type pair, kg
+    form: str = "2021"  # with exact_damping: "modern" or "2021" (FORMS)
+    type_inertia: np.ndarray | None = None  # (T,) mean moment of inertia of each type, kg m^2
+    spin_drag: bool = False  # -gamma_r I w is in the deck (modern form: fix viscous/sphere)
+    restitution: float = 1.0  # e = exp(-pi zeta_n / sqrt(1 - zeta_n^2)): coeff_restitution's
+
+    @property
+    def per_type(self) -> bool:
+        """One pair_coeff per type pair and one wall fix pair per type (the 2021 exact form)."""
+        return self.exact_damping and self.form == "2021"
 
     def pair_scale(self, a: int, b: int) -> float:
         """Factor on gamma_n, gamma_t for the 0-based type pair (a, b): 1 without
         ``exact_damping``, sqrt(m_eff,ref / m_eff,ab) with it (zeta exact for every pair)."""
-        if not self.exact_damping:
+        if not self.per_type:
             return 1.0
         r = self.ref_type - 1
         return math.sqrt(self.m_eff_type[r, r] / self.m_eff_type[a, b])
 
     def wall_scale(self, a: int) -> float:
         """Factor on the wall gammas for the 0-based type a (as :meth:`pair_scale`)."""
-        if not self.exact_damping:
+        if not self.per_type:
             return 1.0
         return math.sqrt(self.type_mass[self.ref_type - 1] / self.type_mass[a])
 
 
-def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> LammpsModel:
+def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False,
+          form: str = "2021") -> LammpsModel:
     """LAMMPS's coefficients for this scene (see the module docstring for the mapping).
     ``exact_damping``: taichi_dem's damping ratio for every type pair and wall (the export's
-    deck); otherwise one gamma per pair style and wall fix (the benchmark's deck)."""
+    deck), in the ``form`` of :data:`FORMS`; otherwise one gamma per pair style and wall fix
+    (the benchmark's deck)."""
     m = cfg.material
+    if form not in FORMS:
+        raise ValueError(f"form = {form!r}: one of {', '.join(FORMS)}")
+    modern = exact_damping and form == "modern"
     if cfg.run.integrator != "verlet":
         raise ValueError(f"run.integrator = {cfg.run.integrator!r}: LAMMPS's fix nve/sphere is "
                          f"velocity Verlet; only 'verlet' has a LAMMPS counterpart")
@@ -144,9 +209,12 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> Lammps
         counts = np.bincount(inverse, minlength=MAX_TYPES)
         notes.append(f"{len(np.unique(radius))} distinct radii binned into {MAX_TYPES} atom "
                      f"types: global damping per type uses the type's mean mass"
-                     + (", as do the dashpots" if exact_damping else ""))
+                     + (" (the spin drag its mean inertia); the dashpots use each disk's own "
+                        "mass" if modern else ", as do the dashpots" if exact_damping else ""))
     type_mass = np.array([float(np.mean(mass_and_inertia(radius[inverse == t], m)[0]))
                           for t in range(len(uniq))])
+    type_inertia = np.array([float(np.mean(mass_and_inertia(radius[inverse == t], m)[1]))
+                             for t in range(len(uniq))])
     ref = int(np.argmax(counts))
     m_ref = type_mass[ref]
     m_eff_ref = m_ref / 2.0
@@ -174,15 +242,17 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False) -> Lammps
     mu_wall = m.mu_wall if sw.friction and sw.wall_friction else 0.0
     if not (sw.friction and sw.tangential_damping):
         gamma_t = gamma_wt = 0.0
-    if m.gamma_r > 0 and sw.global_damping and sw.rotation:
-        notes.append(f"rotational global damping gamma_r = {m.gamma_r:g} 1/s left out (no "
-                     f"rotational fix viscous in this LAMMPS)")
+    spin_drag = m.gamma_r > 0 and sw.global_damping and sw.rotation
+    if spin_drag and not modern:
+        notes.append(f"rotational global damping gamma_r = {m.gamma_r:g} 1/s left out (fix "
+                     f"viscous/sphere is not in LAMMPS 29 Sep 2021; the modern form has it)")
     return LammpsModel(
         type_of=inverse.astype(np.int64) + 1, type_radius=uniq, type_mass=type_mass,
         ref_type=ref + 1, k_n=m.k_n, k_t=m.k_t, gamma_n=gamma_n, gamma_t=gamma_t, mu=mu,
         k_wall=m.k_wall, gamma_wall=gamma_w, gamma_wall_t=gamma_wt, mu_wall=mu_wall,
         skin=cfg.numerics.skin * d_max, notes=notes, exact_damping=exact_damping,
-        m_eff_type=m_eff_type)
+        m_eff_type=m_eff_type, form=form, type_inertia=type_inertia,
+        spin_drag=spin_drag and modern, restitution=restitution_from_damping_ratio(m.zeta_n))
 
 
 def _g(x: float) -> str:
@@ -193,9 +263,9 @@ SIDE_WALLS_FIX, FLOOR_FIX = "side_walls", "floor"  # fix ids: their per-atom arr
 
 
 def wall_fix_ids(lm: LammpsModel) -> tuple[list[str], list[str]]:
-    """(floor fix ids, side-wall fix ids): one each, or one per atom type (``floor_T``) with
-    ``exact_damping``. A disk is in one group, so it meets one floor fix and one side fix."""
-    if not lm.exact_damping:
+    """(floor fix ids, side-wall fix ids): one each, or one per atom type (``floor_T``) in the
+    2021 exact form. A disk is in one group, so it meets one floor fix and one side fix."""
+    if not lm.per_type:
         return [FLOOR_FIX], [SIDE_WALLS_FIX]
     types = range(1, len(lm.type_radius) + 1)
     return [f"{FLOOR_FIX}_{t}" for t in types], [f"{SIDE_WALLS_FIX}_{t}" for t in types]
@@ -215,7 +285,35 @@ def setup_lines(cfg: SceneConfig, disks: Disks, data_file: str, newton: str = "o
     ]
 
 
-def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool) -> str:
+class _Values:
+    """How the law's numbers are written: 17-digit literals (``variables=False``), or
+    ``${name}`` references to an index-style ``variable`` block that :meth:`block` writes
+    (each value once, with its meaning)."""
+
+    def __init__(self, variables: bool):
+        self.variables = variables
+        self.defined: dict[str, tuple[float, str]] = {}
+
+    def __call__(self, name: str, value: float, meaning: str) -> str:
+        if not self.variables:
+            return _g(value)
+        old = self.defined.setdefault(name, (float(value), meaning))
+        if old[0] != float(value):
+            raise ValueError(f"variable {name!r} defined twice: {old[0]!r}, {value!r}")
+        return "${" + name + "}"
+
+    def block(self) -> list[str]:
+        if not self.defined:
+            return []
+        width = max(len(n) for n in self.defined)
+        return ["# The scene's values (SI), index variables: `lmp -var NAME VALUE` would override "
+                "one,", "# but the import reads scene.toml: change the scene and export again.",
+                *(f"variable        {n:<{width}} index {_g(v):<22} # {what}"
+                  for n, (v, what) in self.defined.items())]
+
+
+def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool, val: _Values,
+              tag: str = "") -> str:
     """The ``fix wall/gran`` law with the wall gammas times ``scale``."""
     gamma_w, gamma_wt = lm.gamma_wall * scale, lm.gamma_wall_t * scale
     if wall_style == "granular":
@@ -225,50 +323,73 @@ def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool) -> st
                              "sets its tangential damping as a multiple of the normal one; "
                              "use wall_style='hooke/history'")
         ratio = gamma_wt / gamma_w if gamma_w > 0 else 0.0
-        return (f"granular hooke {_g(lm.k_wall)} {_g(gamma_w)} damping mass_velocity "
-                f"tangential linear_history {_g(lm.k_t)} {_g(ratio)} "
-                f"{_g(lm.mu_wall)}" + (" limit_damping" if clamp else ""))
+        damping = (f"{val('e_n', lm.restitution, 'restitution e of the linear dashpot')} "
+                   f"damping coeff_restitution" if lm.form == "modern" and lm.exact_damping else
+                   f"{val('gamma_wall' + tag, gamma_w, 'wall dashpot (1/s)')} damping "
+                   f"mass_velocity")
+        return (f"granular hooke {val('k_wall', lm.k_wall, 'disk-wall normal stiffness (N/m)')} "
+                f"{damping} tangential linear_history "
+                f"{val('k_t', lm.k_t, 'tangential stiffness (N/m)')} "
+                f"{val('x_t_wall', ratio, 'wall tangential / normal dashpot')} "
+                f"{val('mu_wall', lm.mu_wall, 'disk-wall friction')}"
+                + (" limit_damping" if clamp else ""))
     # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
     return (f"hooke/history {_g(lm.k_wall)} {_g(lm.k_t)} {_g(gamma_w)} "
             f"{_g(gamma_wt)} {_g(lm.mu_wall)} 1")
 
 
+def _pair_lines(lm: LammpsModel, limit: str, val: _Values) -> list[str]:
+    """``pair_style`` and its ``pair_coeff`` lines (module docstring; FORMS)."""
+    if not lm.exact_damping:
+        return [f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} "
+                f"{_g(lm.gamma_n)} {_g(lm.gamma_t)} {_g(lm.mu)} 1{limit}",
+                "pair_coeff      * *"]
+    # Granular's tangential dashpot is a multiple of its normal one, the same for all pairs.
+    if lm.gamma_n == 0 and lm.gamma_t > 0:
+        raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's pair_style "
+                         "granular sets its tangential damping as a multiple of the "
+                         "normal one; export with exact_damping=False")
+    x_t = lm.gamma_t / lm.gamma_n if lm.gamma_n > 0 else 0.0
+    k_n = val("k_n", lm.k_n, "disk-disk normal stiffness (N/m)")
+    tangential = (f"tangential linear_history {val('k_t', lm.k_t, 'tangential stiffness (N/m)')}"
+                  f" {val('x_t', x_t, 'tangential / normal dashpot')} "
+                  f"{val('mu', lm.mu, 'disk-disk friction')}")
+    if lm.form == "modern":
+        e_n = val("e_n", lm.restitution, "restitution e of the linear dashpot")
+        return ["pair_style      granular",
+                f"pair_coeff      * * hooke {k_n} {e_n} {tangential} damping "
+                f"coeff_restitution{limit}"]
+    pair = ["pair_style      granular"]
+    for a in range(len(lm.type_radius)):
+        for b in range(a, len(lm.type_radius)):
+            gamma = val(f"gamma_n_{a + 1}_{b + 1}", lm.gamma_n * lm.pair_scale(a, b),
+                        f"2 zeta_n sqrt(k_n / m_eff), types {a + 1}-{b + 1} (1/s)")
+            pair.append(f"pair_coeff      {a + 1} {b + 1} hooke {k_n} {gamma} {tangential} "
+                        f"damping mass_velocity{limit}")
+    return pair
+
+
 def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str = "granular",
-              wall_contacts: bool = False) -> list[str]:
+              wall_contacts: bool = False, variables: bool = False) -> list[str]:
     """The contact law, integrator, gravity, walls, global damping and ``enforce2d`` (the
     mapping in the module docstring). ``wall_contacts``: the walls keep a per-atom array of
-    their force on each disk (``contacts`` keyword: column 1 the contact flag, 2-4 the force)."""
+    their force on each disk (``contacts`` keyword: column 1 the contact flag, 2-4 the force).
+    ``variables``: the scene's values in a ``variable`` block, the law naming them."""
     if wall_style not in WALL_STYLES:
         raise ValueError(f"wall_style = {wall_style!r}: one of {', '.join(WALL_STYLES)}")
     m = cfg.material
+    val = _Values(variables)
     width = float(disks.box[0])
     gx, gy = cfg.run.gravity_vector
     g = math.hypot(gx, gy)
     limit = " limit_damping" if m.clamp_normal else ""
-    if lm.exact_damping:
-        # Granular's tangential dashpot is a multiple of its normal one, the same for all pairs.
-        if lm.gamma_n == 0 and lm.gamma_t > 0:
-            raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's pair_style "
-                             "granular sets its tangential damping as a multiple of the "
-                             "normal one; export with exact_damping=False")
-        x_t = lm.gamma_t / lm.gamma_n if lm.gamma_n > 0 else 0.0
-        pair = ["pair_style      granular"]
-        for a in range(len(lm.type_radius)):
-            for b in range(a, len(lm.type_radius)):
-                pair.append(f"pair_coeff      {a + 1} {b + 1} hooke {_g(lm.k_n)} "
-                            f"{_g(lm.gamma_n * lm.pair_scale(a, b))} tangential linear_history "
-                            f"{_g(lm.k_t)} {_g(x_t)} {_g(lm.mu)} damping mass_velocity{limit}")
-    else:
-        pair = [f"pair_style      gran/hooke/history {_g(lm.k_n)} {_g(lm.k_t)} "
-                f"{_g(lm.gamma_n)} {_g(lm.gamma_t)} {_g(lm.mu)} 1{limit}",
-                "pair_coeff      * *"]
     lines = [
         "# Contact law (taichi_dem docs/MODEL.md, 3): linear spring-dashpot, Cundall-Strack "
         "history, f_n >= 0.",
-        *pair,
+        *_pair_lines(lm, limit, val),
         f"neighbor        {_g(lm.skin)} bin",
         "neigh_modify    delay 0 every 1 check yes",
-        f"timestep        {_g(cfg.run.dt)}",
+        f"timestep        {val('dt', cfg.run.dt, 'time step (s)')}",
         "",
         # model.rotation = false: plain nve integrates no spins (omega stays 0, as ours).
         "fix             integrate all " + ("nve" if not cfg.model.rotation else
@@ -276,16 +397,17 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
                                             "nve/sphere"),
     ]
     if g > 0:
-        lines.append(f"fix             gravity all gravity {_g(g)} vector {_g(gx / g)} "
-                     f"{_g(gy / g)} 0.0")
+        lines.append(f"fix             gravity all gravity {val('g', g, 'gravity (m/s^2)')} "
+                     f"vector {_g(gx / g)} {_g(gy / g)} 0.0")
     contacts = " contacts" if wall_contacts else ""
     floors, sides = wall_fix_ids(lm)
     for t, (floor, side) in enumerate(zip(floors, sides, strict=True)):
         group = "all"
-        if lm.exact_damping:
+        if lm.per_type:
             group = f"type_{t + 1}"
             lines.append(f"group           {group} type {t + 1}")
-        law = _wall_law(lm, lm.wall_scale(t), wall_style, m.clamp_normal)
+        law = _wall_law(lm, lm.wall_scale(t), wall_style, m.clamp_normal, val,
+                        tag=f"_{t + 1}" if lm.per_type else "")
         lines += [
             f"fix             {side} {group} wall/gran {law} xplane 0.0 {_g(width)}{contacts}",
             f"fix             {floor} {group} wall/gran {law} yplane 0.0 NULL{contacts}",
@@ -294,9 +416,17 @@ def law_lines(cfg: SceneConfig, disks: Disks, lm: LammpsModel, wall_style: str =
         ref = lm.type_mass[0]
         scales = " ".join(f"scale {t + 1} {_g(lm.type_mass[t] / ref)}"
                           for t in range(len(lm.type_mass)))
-        lines.append(f"fix             drag all viscous {_g(m.gamma_t * ref)} {scales}")
+        gamma = val("drag", m.gamma_t * ref, "gamma_t m of type 1 (kg/s); scale: m_T / m_1")
+        lines.append(f"fix             drag all viscous {gamma} {scales}")
+    if lm.spin_drag:  # -gamma_r I_i w_i: gamma_r * I_type (EXTRA-FIX's fix viscous/sphere)
+        ref = lm.type_inertia[0]
+        scales = " ".join(f"scale {t + 1} {_g(lm.type_inertia[t] / ref)}"
+                          for t in range(len(lm.type_inertia)))
+        gamma = val("spin_drag", m.gamma_r * ref,
+                    "gamma_r I of type 1 (N m s); scale: I_T / I_1")
+        lines.append(f"fix             spin_drag all viscous/sphere {gamma} {scales}")
     lines.append("fix             plane all enforce2d")
-    return lines
+    return val.block() + ([""] if variables else []) + lines
 
 
 def deck_text(cfg: SceneConfig, disks: Disks, steps: int, data_file: str = "data.bench",

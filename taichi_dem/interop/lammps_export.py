@@ -28,6 +28,8 @@ from . import lammps_deck as bench
 from . import lammps_layout as layout
 from . import lammps_run
 
+FORM_CHOICES = (*bench.FORMS, "auto")
+
 
 @dataclass(frozen=True)
 class ExportOptions:
@@ -36,6 +38,8 @@ class ExportOptions:
     thermo_every: int | None = None  # default: steps // 100
     restart_every: int | None = None  # default: steps // 4; 0: only the final restart
     ranks: int = 4  # for the README's mpirun line only
+    form: str = "modern"  # the law's form (lammps_deck.FORMS), or "auto": what lmp here takes
+    gzip: bool = False  # gzipped dumps (particles.dump.gz, ...)
 
 
 def _resolve(cfg: SceneConfig, opt: ExportOptions) -> tuple[int, int, int, int]:
@@ -54,31 +58,81 @@ def _resolve(cfg: SceneConfig, opt: ExportOptions) -> tuple[int, int, int, int]:
     return steps, dump_every, thermo, restart
 
 
-def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions(),
-              lm: bench.LammpsModel | None = None) -> str:
-    """The production deck ``in.deposit`` (see the module docstring)."""
-    steps, every, thermo, restart = _resolve(cfg, opt)
-    lm = lm or bench.model(cfg, disks, exact_damping=True)
+def resolve_form(form: str) -> str:
+    """``form`` itself, or for "auto" the form the LAMMPS here accepts (lammps_deck.probe_form:
+    a one-disk run of the modern law's commands). ConfigError for another value or no lmp."""
+    if form not in FORM_CHOICES:
+        raise ConfigError(f"lammps form = {form!r}: one of {', '.join(FORM_CHOICES)}")
+    if form != "auto":
+        return form
+    reason = bench.skip_reason()
+    if reason:
+        raise ConfigError(f"lammps form = 'auto' asks the LAMMPS here, and there is none: "
+                          f"{reason}; pass modern or 2021")
+    try:
+        return bench.probe_form()
+    except RuntimeError as exc:
+        raise ConfigError(f"lammps form = 'auto': {exc}; pass modern or 2021") from None
+
+
+def law_model(cfg: SceneConfig, disks: Disks, form: str) -> bench.LammpsModel:
+    """The export's coefficients (the exact law in ``form``); ConfigError for a scene the
+    deck cannot express."""
+    try:
+        return bench.model(cfg, disks, exact_damping=True, form=resolve_form(form))
+    except ValueError as exc:  # a scene LAMMPS's deck cannot express: bad input, exit 2
+        raise ConfigError(f"cannot export this scene to LAMMPS: {exc}") from None
+
+
+def _law_comments(lm: bench.LammpsModel) -> list[str]:
+    """Where the deck's law stands against taichi_dem's, for the deck's head."""
     notes = [f"#   - {n}" for n in lm.notes] or ["#   - none beyond these"]
-    floors, sides = bench.wall_fix_ids(lm)
-    lines = [
-        f"# taichi_dem export: scene {cfg.name!r}, {disks.n} disks, {steps} steps of "
-        f"{cfg.run.dt!r} s.",
-        "# Written by taichi_dem.interop.lammps_export; import the dumps back with",
-        "#   taichi-dem import THIS_FOLDER --out OUT",
+    same = [
         "# Where the two codes' laws differ (taichi_dem docs/MODEL.md, 3 and 8):",
-        "#   - the same: linear spring-dashpot, f_n clamped at 0 (limit_damping), Cundall-",
+        "#   - the same: linear spring-dashpot, f_n clamped at 0 (limit_damping: LAMMPS sets a",
+        "#     negative spring + dashpot sum to 0, as taichi_dem's clamp_normal), Cundall-",
         "#     Strack spring limited to mu f_n, velocity Verlet, the wall a body of infinite",
         "#     mass (m_eff = m_i), translational global damping (fix viscous, exact per atom",
         "#     type), physics switched off in [model] switched off here too.",
-        "#   - the dashpots 2 zeta sqrt(k m_eff): one pair_coeff per type pair and one wall",
-        "#     fix per type, each with its own gamma = 2 zeta sqrt(k / m_eff) (1/s).",
-        "#   - otherwise:",
-        *notes,
-        *bench.setup_lines(cfg, disks, layout.DATA),
-        "",
-        *bench.law_lines(cfg, disks, lm, wall_contacts=True),
-        "",
+    ]
+    if lm.form == "modern":
+        law = [
+            "# Form: modern (taichi-dem export --lammps-form modern). Needs LAMMPS with the 2023",
+            "# granular refactor (damping coeff_restitution) and EXTRA-FIX (fix",
+            "# viscous/sphere); run with LAMMPS 22 Jul 2025 (PyPI wheel lammps 2025.7.22.4.0).",
+            "# LAMMPS 29 Sep 2021 refuses it: export with --lammps-form 2021 for that one.",
+            "#   - the dashpots 2 zeta sqrt(k m_eff), exact for every pair and every disk on a",
+            "#     wall with one pair_coeff and one wall fix of each kind: coeff_restitution",
+            "#     with the hooke normal model damps at 2 zeta' sqrt(m_eff k) (its Tsuji",
+            "#     prefactor sqrt(m_eff F_n / delta), F_n = k delta), zeta' = -ln e / sqrt(pi^2",
+            "#     + ln^2 e); e_n = exp(-pi zeta / sqrt(1 - zeta^2)) gives zeta' = zeta (to",
+            "#     round-off). e_n is the restitution of the unclamped dashpot; the clamp ends",
+            "#     a bounce before the dashpot pulls, so a head-on one comes out above e_n in",
+            "#     both codes (0.609 for e_n = 0.572, zeta 0.175). Tangential: x_t",
+            "#     times the normal dashpot, zeta_t sqrt(k_t) / (zeta_n sqrt(k_n)), the same",
+            "#     for every m_eff. The per-atom mass is used, so binned radii stay exact.",
+            "#   - rotational global damping -gamma_r I w: fix viscous/sphere, a torque",
+            "#     -gamma w with gamma = gamma_r I per atom type (scale: I_T / I_1).",
+        ]
+    else:
+        law = [
+            "# Form: 2021 (taichi-dem export --lammps-form 2021), for LAMMPS 29 Sep 2021, which",
+            "# has neither damping coeff_restitution nor fix viscous/sphere (both refused by it).",
+            "#   - the dashpots 2 zeta sqrt(k m_eff): mass_velocity damping is gamma m_eff v",
+            "#     with one gamma per pair_coeff, so the deck needs one pair_coeff per type",
+            "#     pair and one wall fix per type (group type_T), each with its own",
+            "#     gamma = 2 zeta sqrt(k / m_eff) (1/s): our law needs the per-type form here",
+            "#     only because this LAMMPS cannot scale its dashpot with sqrt(m_eff). The",
+            "#     modern form needs one of each.",
+        ]
+    return [*same, *law, "#   - otherwise:", *notes]
+
+
+def _outputs(cfg: SceneConfig, disks: Disks, every: int, thermo: int, restart: int,
+             lm: bench.LammpsModel, files: dict[str, str]) -> list[str]:
+    """Thermo, the three dumps and the restart cadence: the same in in.deposit and in.resume."""
+    floors, sides = bench.wall_fix_ids(lm)
+    lines = [
         "# Thermo: kinetic energy, contacts (each pair counted twice), the walls' vertical",
         f"# loads; at rest floor + sides = the weight, {_weight(cfg, disks):.6g} N here.",
         "compute         contacts all contact/atom",
@@ -88,24 +142,80 @@ def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions
         "thermo_modify   norm no flush yes",
         f"thermo          {thermo}",
         "",
-        f"# Dumps every {every} steps (columns: taichi_dem/interop/lammps_layout.py).",
+        f"# Dumps every {every} steps (columns: taichi_dem/interop/lammps_layout.py)"
+        + ("; gzipped (a name ending in .gz)." if files["particles"].endswith(".gz") else "."),
         f"compute         {layout.CONTACT_IDS} all property/local patom1 patom2",
         f"compute         {layout.CONTACT_FORCE} all pair/local {layout.CONTACT_KEYWORDS}",
-        f"dump            particles all custom {every} {layout.PARTICLES} "
+        f"dump            particles all custom {every} {files['particles']} "
         + " ".join(layout.PARTICLE_COLUMNS),
         "dump_modify     particles sort id format float %.17g",
-        f"dump            contacts all local {every} {layout.CONTACTS} index "
+        f"dump            contacts all local {every} {files['contacts']} index "
         + " ".join(layout.CONTACT_COLUMNS),
         "dump_modify     contacts format float %.17g",
-        f"dump            walls all custom {every} {layout.WALLS} "
+        f"dump            walls all custom {every} {files['walls']} "
         + " ".join(layout.wall_columns({"floor": floors, "side_walls": sides})),
         "dump_modify     walls sort id format float %.17g",
     ]
     if restart:
         lines.append(f"restart         {restart} {layout.RESTART_PATTERN}")
-    lines += [
+    return lines
+
+
+def deck_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions(),
+              lm: bench.LammpsModel | None = None) -> str:
+    """The production deck ``in.deposit`` (see the module docstring)."""
+    steps, every, thermo, restart = _resolve(cfg, opt)
+    lm = lm or law_model(cfg, disks, opt.form)
+    lines = [
+        f"# taichi_dem export: scene {cfg.name!r}, {disks.n} disks, {steps} steps of "
+        f"{cfg.run.dt!r} s.",
+        "# Written by taichi_dem.interop.lammps_export; import the dumps back with",
+        "#   taichi-dem import THIS_FOLDER --out OUT",
+        f"# Continue from the latest restart file with {layout.RESUME}.",
+        *_law_comments(lm),
+        *bench.setup_lines(cfg, disks, layout.DATA),
+        "",
+        *bench.law_lines(cfg, disks, lm, wall_contacts=True, variables=True),
+        "",
+        *_outputs(cfg, disks, every, thermo, restart, lm, layout.dump_files(opt.gzip)),
         "",
         f"run             {steps}",
+        f"write_restart   {layout.FINAL_RESTART}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def resume_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions = ExportOptions(),
+                lm: bench.LammpsModel | None = None) -> str:
+    """``in.resume``: ``read_restart`` of the latest ``restart.*.deposit``, then the same law,
+    fixes (same ids: LAMMPS restores the walls' and the pairs' contact history by them),
+    computes and dumps as in.deposit, up to step ``run_to`` (default: the export's steps)."""
+    steps, every, thermo, restart = _resolve(cfg, opt)
+    lm = lm or law_model(cfg, disks, opt.form)
+    start = "${start}"
+    files = {k: layout.resumed_name(v, start) for k, v in layout.dump_files(opt.gzip).items()}
+    law = bench.law_lines(cfg, disks, lm, wall_contacts=True, variables=True)
+    lines = [
+        f"# taichi_dem export: scene {cfg.name!r}, resumed from the latest restart file of "
+        f"{layout.DECK}.",
+        f"#   mpirun -np N lmp -in {layout.RESUME} -log {layout.RESUME_LOG}   # to step {steps}",
+        f"#   ... -var run_to 2000000    # further (without -log, LAMMPS overwrites {layout.LOG})",
+        "# The law, fixes, computes and dumps are in.deposit's (same fix ids, so the contact",
+        "# history in the restart file comes back); the dumps of this part go to",
+        f"# {layout.resumed_name(layout.PARTICLES, 'START')} etc. (START: the restart's step; "
+        "LAMMPS cannot append to a",
+        "# gzipped dump), which `taichi-dem import` reads after the first ones.",
+        f"variable        run_to index {steps}",
+        "processors      * 1 1",
+        f"read_restart    {layout.RESTART_PATTERN}",
+        "comm_modify     vel yes",
+        "variable        start equal step",
+        "",
+        *law,
+        "",
+        *_outputs(cfg, disks, every, thermo, restart, lm, files),
+        "",
+        "run             ${run_to} upto",
         f"write_restart   {layout.FINAL_RESTART}",
     ]
     return "\n".join(lines) + "\n"
@@ -125,21 +235,26 @@ def _weight(cfg: SceneConfig, disks: Disks) -> float:
     return float(mass_and_inertia(disks.radius, cfg.material)[0].sum() * g)
 
 
-def _files_table(every: int, thermo: int, restart: int) -> str:
+def _files_table(every: int, thermo: int, restart: int, gz: bool) -> str:
+    files = layout.dump_files(gz)
     rows = [
         (layout.DECK, "the input deck; its comments say where LAMMPS's law differs from "
                       "taichi_dem's"),
+        (layout.RESUME, "continues the run from the latest restart file (same law, fixes, "
+                        "computes, dumps)"),
         (layout.DATA, "the initial disks (`Atoms # sphere`, `Velocities`)"),
         (layout.SCENE, "the taichi_dem scene, to rebuild the configuration on import"),
         (layout.MANIFEST, "box, steps, dump interval, file names (read by the import)"),
         (layout.LOG, f"written by LAMMPS: thermo every {thermo} steps (step, atoms, kinetic "
                      f"energy, contacts counted twice, floor and side-wall vertical loads, cpu)"),
-        (layout.PARTICLES, f"every {every} steps: `{' '.join(layout.PARTICLE_COLUMNS)}`"),
-        (layout.CONTACTS, f"every {every} steps, one row per neighbour pair (touching or "
-                          f"not): ids, centre distance, normal and tangential force on the "
-                          f"first from the second"),
-        (layout.WALLS, f"every {every} steps, per disk: floor and side-wall contact flag and "
-                       f"force"),
+        (files["particles"], f"every {every} steps: `{' '.join(layout.PARTICLE_COLUMNS)}`"),
+        (files["contacts"], f"every {every} steps, one row per neighbour pair (touching or "
+                            f"not): ids, centre distance, normal and tangential force on the "
+                            f"first from the second"),
+        (files["walls"], f"every {every} steps, per disk: floor and side-wall contact flag "
+                         f"and force"),
+        (layout.resumed_name(files["particles"], "S") + " ...",
+         f"the same dumps, written by {layout.RESUME} resumed at step S"),
         (f"{layout.RESTART_PATTERN}, {layout.FINAL_RESTART}",
          "LAMMPS restart files" + (f" every {restart} steps" if restart else "")
          + " and at the end"),
@@ -147,8 +262,16 @@ def _files_table(every: int, thermo: int, restart: int) -> str:
     return "\n".join(["| file | what |", "|---|---|"] + [f"| `{a}` | {b} |" for a, b in rows])
 
 
-def readme_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions) -> str:
+def readme_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions,
+                form: str = "modern") -> str:
     steps, every, thermo, restart = _resolve(cfg, opt)
+    needs = ("LAMMPS with the granular refactor of 2023 or later (`damping coeff_restitution`) "
+             "and the EXTRA-FIX package (`fix viscous/sphere`); it was run with LAMMPS 22 Jul "
+             "2025 (the PyPI wheel `lammps` 2025.7.22.4.0). LAMMPS 29 Sep 2021 refuses it: "
+             "export with `--lammps-form 2021` for that one" if form == "modern" else
+             "LAMMPS 29 Sep 2021 or later with the GRANULAR package (this is the 2021 form: "
+             "one `pair_coeff` per type pair, one wall fix per type, no spin drag); it was "
+             "run with LAMMPS 29 Sep 2021 (Debian 12)")
     return f"""# LAMMPS run of the taichi_dem scene `{cfg.name}`
 
 {disks.n} disks, {steps} steps of {cfg.run.dt!r} s, written by `taichi-dem export`.
@@ -157,17 +280,17 @@ def readme_text(cfg: SceneConfig, disks: Disks, opt: ExportOptions) -> str:
 
 ```bash
 mpirun -np {opt.ranks} lmp -in {layout.DECK}
+mpirun -np {opt.ranks} lmp -in {layout.RESUME} -log {layout.RESUME_LOG}  # on from the last restart
 ```
 
 (as root, Open MPI needs `--allow-run-as-root`). The box is split along x only
 (`processors * 1 1`: a split along y would leave the upper ranks empty once the pile
 settles), so each rank owns a vertical strip; keep strips several disk diameters wide. The
-executable may be called `lmp_mpi` on a cluster. The deck needs the GRANULAR package and was
-checked with LAMMPS 29 Sep 2021.
+executable may be called `lmp_mpi` on a cluster. The deck needs {needs}.
 
 ## Files
 
-{_files_table(every, thermo, restart)}
+{_files_table(every, thermo, restart, opt.gzip)}
 
 ## Import it back
 
@@ -183,37 +306,38 @@ the figures `force_chains.png`, `force_pdf.png`, `bottom_forces.png`, as a taich
 
 def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOptions(),
            disks: Disks | None = None) -> Path:
-    """Write the export folder (deck, data, scene, manifest, README); returns the deck's path.
-    ``disks``: the initial disks (default: the scene's, as a taichi_dem run would start)."""
+    """Write the export folder (deck, resume deck, data, scene, manifest, README); returns
+    the deck's path. ``disks``: the initial disks (default: the scene's, as a taichi_dem run
+    would start)."""
     disks = disks if disks is not None else initial_disks(cfg)
     steps, every, thermo, restart = _resolve(cfg, opt)
-    try:
-        lm = bench.model(cfg, disks, exact_damping=True)
-    except ValueError as exc:  # a scene LAMMPS's deck cannot express: bad input, exit 2
-        raise ConfigError(f"cannot export this scene to LAMMPS: {exc}") from None
+    lm = law_model(cfg, disks, opt.form)
     floors, sides = bench.wall_fix_ids(lm)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     bench.write_data(folder / layout.DATA, cfg, disks, lm)
     deck = folder / layout.DECK
     deck.write_text(deck_text(cfg, disks, opt, lm))
+    (folder / layout.RESUME).write_text(resume_text(cfg, disks, opt, lm))
     (folder / layout.SCENE).write_text(to_toml(cfg.replace(run={"steps": steps})))
     manifest = {
         "format": layout.MANIFEST_FORMAT, "format_version": layout.MANIFEST_VERSION,
         "scene": cfg.name, "n_particles": disks.n, "box": [float(b) for b in disks.box],
         "steps": steps, "dt": cfg.run.dt, "dump_every": every, "thermo_every": thermo,
         "restart_every": restart, "gravity": [float(g) for g in cfg.run.gravity_vector],
-        "files": {"particles": layout.PARTICLES, "contacts": layout.CONTACTS, "walls": layout.WALLS,
-                  "scene": layout.SCENE, "log": layout.LOG},
+        "lammps_form": lm.form,
+        "files": {**layout.dump_files(opt.gzip), "scene": layout.SCENE, "log": layout.LOG,
+                  "resume": layout.RESUME},
         "wall_fixes": {"floor": floors, "side_walls": sides},
         "notes": lm.notes,
     }
     (folder / layout.MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
-    (folder / layout.README).write_text(readme_text(cfg, disks, opt))
+    (folder / layout.README).write_text(readme_text(cfg, disks, opt, lm.form))
     return deck
 
 
-def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None) -> float:
+def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None,
+             deck_name: str = layout.DECK) -> float:
     """Run the exported deck with LAMMPS on this machine (``mpirun -np ranks`` above one
     rank); returns the wall time in seconds. RuntimeError with the log's ERROR line if it
     fails, ConfigError if there is no ``lmp``."""
@@ -225,19 +349,24 @@ def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None) -
     if reason:
         raise ConfigError(reason)
     folder = Path(folder)
-    deck = folder / layout.DECK
+    deck = folder / deck_name
     if not deck.is_file():
         raise ConfigError(f"{str(deck)!r}: no such file: export the scene first")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     t0 = time.perf_counter()
-    done = subprocess.run(lammps_run.command(deck, ranks, layout.LOG), cwd=folder, env=env,
+    log_name = layout.RESUME_LOG if deck_name == layout.RESUME else layout.LOG
+    done = subprocess.run(lammps_run.command(deck, ranks, log_name), cwd=folder, env=env,
                           capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t0
-    log = folder / layout.LOG
+    log = folder / log_name
     text = log.read_text(errors="replace") if log.exists() else ""
     if done.returncode != 0 or "Loop time" not in text:
         err = [ln for ln in text.splitlines() if ln.startswith("ERROR")]
         tail = (done.stdout + done.stderr).strip().splitlines()[-5:]
+        hint = ""
+        if err and ("damping model" in err[0] or "viscous/sphere" in err[0]):
+            hint = (" (this LAMMPS predates the modern form's damping coeff_restitution or "
+                    "fix viscous/sphere: export with --lammps-form 2021, or auto)")
         raise RuntimeError(f"LAMMPS failed (exit {done.returncode}) in {folder}: "
-                           + (err[0] if err else " | ".join(tail)))
+                           + (err[0] if err else " | ".join(tail)) + hint)
     return wall

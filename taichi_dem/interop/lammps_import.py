@@ -10,9 +10,13 @@ Contacts: ``compute pair/local`` lists every neighbour pair within the force cut
 a contact when its centres are closer than the sum of the radii (taichi_dem's test,
 docs/MODEL.md, 3.1), each pair once with i < j and the force on i from j (normal ``fx fy``
 plus tangential ``p1 p2``, both on ``patom1``; swapped and negated where patom1 is the larger
-index). Wall contacts: the per-atom arrays of the floor and side-wall fixes (one of each per
-atom type, named in the manifest), the side wall told by the disk's side of the box. A
-missing file, frame or column is a ConfigError naming it.
+index). Wall contacts: the per-atom arrays of the floor and side-wall fixes (one of each, or
+in the 2021 form one of each per atom type, named in the manifest), the side wall told by the
+disk's side of the box. The dumps are those the manifest names (``.gz`` read through gzip),
+followed by the parts ``in.resume`` wrote (``particles.from<step>.dump``): a step is read from
+the newest part holding it. A frame cut short at the end of a dump (the run stopped or still
+writing) is refused only when it is the one asked for. A missing file, frame or column is a
+ConfigError naming it.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from ..config import SceneConfig, loads_toml
 from ..core.errors import ConfigError
 from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 from . import lammps_layout as layout
-from .lammps_dump import DumpError, MissingFileError, read_frame
+from .lammps_dump import DumpError, MissingFileError, read_frame_of
 
 
 def read_manifest(folder: Path) -> dict:
@@ -61,6 +65,23 @@ def read_config(folder: Path, manifest: dict) -> SceneConfig:
     return loads_toml(text, name=str(manifest.get("scene", "lammps")))
 
 
+def dump_paths(folder: Path, manifest: dict, key: str) -> list[Path]:
+    """The dump ``key`` ("particles", "contacts", "walls") in parts, oldest first: the file
+    the manifest names (``.gz`` where the export gzipped it), then those in.resume wrote
+    (``particles.from<step>.dump``), by their first step."""
+    name = manifest.get("files", {}).get(key) or layout.dump_files()[key]
+    first = folder / name
+    pattern = layout.resumed_name(name, "*")
+    head, _, tail = pattern.partition("*")
+
+    def start(path: Path) -> int:
+        text = path.name[len(head):len(path.name) - len(tail)]
+        return int(text) if text.isdigit() else -1
+
+    parts = sorted((p for p in folder.glob(pattern) if start(p) >= 0), key=start)
+    return [first, *parts]
+
+
 def _need(frame, names: dict[str, str], keys) -> dict[str, np.ndarray]:
     return {k: frame.column(k, names[k]) for k in keys}
 
@@ -76,7 +97,7 @@ def _indices(ids: np.ndarray, known: np.ndarray, path: Path, what: str) -> np.nd
 
 
 def _particles(folder: Path, step: int | None, manifest: dict):
-    frame = read_frame(folder / layout.PARTICLES, step)
+    frame = read_frame_of(dump_paths(folder, manifest, "particles"), step)
     col = _need(frame, layout.PARTICLE_COLUMNS, layout.PARTICLE_NEEDED)
     ids = col["id"].astype(np.int64)
     order = np.argsort(ids)
@@ -101,8 +122,8 @@ def _particles(folder: Path, step: int | None, manifest: dict):
     }
 
 
-def _contacts(folder: Path, step: int, ids: np.ndarray, radius: np.ndarray):
-    frame = read_frame(folder / layout.CONTACTS, step)
+def _contacts(paths: list[Path], step: int, ids: np.ndarray, radius: np.ndarray):
+    frame = read_frame_of(paths, step)
     col = _need(frame, layout.CONTACT_COLUMNS, layout.CONTACT_COLUMNS)
     names = list(layout.CONTACT_COLUMNS)
     i = _indices(col[names[0]].astype(np.int64), ids, frame.path, "a contact")
@@ -132,9 +153,9 @@ def wall_fixes(manifest: dict) -> dict[str, list[str]]:
     return fixes
 
 
-def _walls(folder: Path, step: int, ids: np.ndarray, pos: np.ndarray, width: float,
+def _walls(paths: list[Path], step: int, ids: np.ndarray, pos: np.ndarray, width: float,
            fixes: dict[str, list[str]]):
-    frame = read_frame(folder / layout.WALLS, step)
+    frame = read_frame_of(paths, step)
     columns = layout.wall_columns(fixes)
     col = _need(frame, columns, columns)
     k = _indices(col["id"].astype(np.int64), ids, frame.path, "a wall row")
@@ -166,8 +187,9 @@ def read_run(folder: str | Path, step: int | None = None) -> tuple[dict, SceneCo
     cfg = read_config(folder, manifest)
     step, ids, state = _particles(folder, step, manifest)
     width = float(manifest["box"][0])
-    ci, cj, cf = _contacts(folder, step, ids, state["radius"])
-    wi, wid, wf = _walls(folder, step, ids, state["pos"], width, wall_fixes(manifest))
+    ci, cj, cf = _contacts(dump_paths(folder, manifest, "contacts"), step, ids, state["radius"])
+    wi, wid, wf = _walls(dump_paths(folder, manifest, "walls"), step, ids, state["pos"],
+                         width, wall_fixes(manifest))
     state.update(
         contact_i=ci, contact_j=cj, contact_force=cf,
         wall_contact_i=wi, wall_id=wid, wall_force=wf,

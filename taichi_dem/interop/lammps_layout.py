@@ -11,16 +11,32 @@ from __future__ import annotations
 from .lammps_deck import FLOOR_FIX, SIDE_WALLS_FIX
 
 DECK = "in.deposit"
+RESUME = "in.resume"  # continues from the latest restart file (same law, computes, dumps)
 DATA = "data.deposit"
 SCENE = "scene.toml"
 MANIFEST = "export.json"
 README = "README.md"
 LOG = "log.lammps"
+RESUME_LOG = "log.resume.lammps"  # in.resume's log (-log: else LAMMPS overwrites log.lammps)
 PARTICLES = "particles.dump"
 CONTACTS = "contacts.dump"
 WALLS = "walls.dump"
 FINAL_RESTART = "final.restart"
 RESTART_PATTERN = "restart.*.deposit"  # periodic restart files; * is the step
+GZIP_SUFFIX = ".gz"  # a dump named so is written gzipped (LAMMPS built with -DLAMMPS_GZIP)
+
+
+def dump_files(gz: bool = False) -> dict[str, str]:
+    """The manifest's dump files: {"particles", "contacts", "walls"} -> file name."""
+    tail = GZIP_SUFFIX if gz else ""
+    return {"particles": PARTICLES + tail, "contacts": CONTACTS + tail, "walls": WALLS + tail}
+
+
+def resumed_name(name: str, start: int | str) -> str:
+    """The dump file in.resume writes for a run resumed at step ``start``:
+    ``particles.dump`` -> ``particles.from200.dump`` (LAMMPS cannot append to a .gz dump)."""
+    stem, _, tail = name.partition(".dump")
+    return f"{stem}.from{start}.dump{tail}"
 
 MANIFEST_FORMAT = "taichi_dem.lammps_export"
 MANIFEST_VERSION = 1

@@ -37,10 +37,26 @@ def command(deck: Path, ranks: int, log: str = "log.lammps") -> list[str]:
     base = [exe, "-in", deck.name, "-log", log, "-screen", "none", "-nocite"]
     if ranks == 1:
         return base
-    mpi = ["mpirun", "-np", str(ranks)]
-    if hasattr(os, "geteuid") and os.geteuid() == 0:
+    return mpi_launcher(ranks) + base
+
+
+def mpi_launcher(ranks: int) -> list[str]:
+    """``mpirun -np ranks`` (``$MPIRUN``, default ``mpirun``: it must be the MPI the ``lmp``
+    was built with, e.g. the PyPI ``lammps`` wheel's MPICH), with Open MPI's
+    ``--allow-run-as-root`` where we are root (MPICH has no such flag and needs none)."""
+    exe = os.environ.get("MPIRUN", "mpirun")
+    mpi = [exe, "-np", str(ranks)]
+    if hasattr(os, "geteuid") and os.geteuid() == 0 and _is_open_mpi(exe):
         mpi.append("--allow-run-as-root")
-    return mpi + base
+    return mpi
+
+
+def _is_open_mpi(exe: str) -> bool:
+    try:
+        done = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return True  # let mpirun itself say what is wrong
+    return "Open MPI" in done.stdout + done.stderr or "OpenRTE" in done.stdout + done.stderr
 
 
 def run(deck: str | Path, ranks: int = 2, timeout: float | None = None) -> LammpsRun:
