@@ -9,6 +9,8 @@ is skipped, saying why, elsewhere. The other tests read and write small syntheti
 
 import argparse
 import json
+import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -56,8 +58,11 @@ def lammps_run(tmp_path_factory):
         pytest.skip(LMP_MISSING)
     base = tmp_path_factory.mktemp("lammps")
     folder, out = base / "export", base / "imported"
+    # --lammps-form auto: the modern form where this LAMMPS takes it (a 2023 or later build,
+    # e.g. LMP and MPIRUN pointing at the PyPI wheel's), else the 2021 per-type form.
     assert cli(export_cli, ["small", str(folder), "--steps", str(STEPS), "--dump-every",
-                            str(STEPS // 2), "--ranks", "2", "--run"]) == 0
+                            str(STEPS // 2), "--ranks", "2", "--run",
+                            "--lammps-form", "auto"]) == 0
     assert cli(import_cli, [str(folder), "--out", str(out)]) == 0
     return folder, out, io.load_state(out / "final.npz")
 
@@ -163,25 +168,47 @@ def test_imported_run_works_with_figures_summary_and_compare(lammps_run, tmp_pat
 
 # -- the deck (no LAMMPS needed) --------------------------------------------------------------
 
-def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path):
+def resolved(text: str) -> str:
+    """The deck with its ``${name}`` references replaced by the values of its index
+    ``variable`` block (as LAMMPS substitutes them: the text verbatim)."""
+    values = {}
+    for line in text.splitlines():
+        f = line.split()
+        if f[:1] == ["variable"] and f[2] == "index":
+            values[f[1]] = f[3]
+    return re.sub(r"\$\{(\w+)\}", lambda m: values.get(m.group(1), m.group(0)), text)
+
+
+@pytest.mark.parametrize("form", ["modern", "2021"])
+def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path, form):
     cfg = config.preset("small")
     deck = lammps_export.export(cfg, tmp_path, lammps_export.ExportOptions(
-        steps=1000, dump_every=500, ranks=8))
+        steps=1000, dump_every=500, ranks=8, form=form))
     text = deck.read_text()
     disks = initial_disks(cfg)
-    lm = bench.model(cfg, disks, exact_damping=True)
-    law = bench.law_lines(cfg, disks, lm, wall_contacts=True)
+    lm = bench.model(cfg, disks, exact_damping=True, form=form)
+    law = bench.law_lines(cfg, disks, lm, wall_contacts=True, variables=True)
     assert all(line in text.splitlines() for line in law if line)
-    assert text.count(" contacts\n") == 4  # floor and sides per atom type keep their forces
+    # floor and sides keep their forces: one fix each (modern) or one each per atom type
+    assert text.count(" contacts\n") == (2 if form == "modern" else 4)
     for name in (layout.PARTICLES, layout.CONTACTS, layout.WALLS):
         assert f" 500 {name} " in text
     assert "pair/local " + layout.CONTACT_KEYWORDS in text
     assert text.rstrip().endswith(f"write_restart   {layout.FINAL_RESTART}")
-    assert "mpirun -np 8 lmp -in in.deposit" in (tmp_path / layout.README).read_text()
+    assert "${" not in resolved(text)  # every value the law names is in the variable block
+    assert not re.search(r"\d\.\d{9}", "\n".join(ln for ln in law if not
+                                                 ln.startswith(("variable", "fix drag",
+                                                                "fix             drag"))
+                                                 and "viscous" not in ln))
+    readme = (tmp_path / layout.README).read_text()
+    assert "mpirun -np 8 lmp -in in.deposit" in readme and "in.resume" in readme
     manifest = json.loads((tmp_path / layout.MANIFEST).read_text())
     assert manifest["box"] == list(disks.box) and manifest["steps"] == 1000
-    assert manifest["wall_fixes"] == {"floor": ["floor_1", "floor_2"],
-                                      "side_walls": ["side_walls_1", "side_walls_2"]}
+    assert manifest["lammps_form"] == form
+    assert manifest["wall_fixes"] == ({"floor": ["floor"], "side_walls": ["side_walls"]}
+                                      if form == "modern" else
+                                      {"floor": ["floor_1", "floor_2"],
+                                       "side_walls": ["side_walls_1", "side_walls_2"]})
     assert config.load_toml(tmp_path / layout.SCENE).run.steps == 1000
     with pytest.raises(ConfigError, match="must divide steps"):
         lammps_export.export(cfg, tmp_path, lammps_export.ExportOptions(steps=1000,
@@ -189,12 +216,14 @@ def test_export_deck_keeps_the_benchmark_law_and_adds_the_outputs(tmp_path):
 
 
 def test_export_deck_damps_every_pair_and_wall_with_taichi_dems_ratio():
-    """gamma = 2 zeta sqrt(k / m_eff) per type pair and per type on a wall (docs/MODEL.md,
-    3.5-3.6), recomputed here from the masses, against the benchmark's one gamma."""
+    """2021 form: gamma = 2 zeta sqrt(k / m_eff) per type pair and per type on a wall
+    (docs/MODEL.md, 3.5-3.6), recomputed here from the masses, against the benchmark's one
+    gamma."""
     cfg = config.preset("small")  # 8 mm (type 1, the most common) and 9 mm disks
     disks = initial_disks(cfg)
     m = cfg.material
-    text = lammps_export.deck_text(cfg, disks, lammps_export.ExportOptions(steps=100))
+    text = resolved(lammps_export.deck_text(cfg, disks, lammps_export.ExportOptions(
+        steps=100, form="2021")))
     mass = [1180.0 * 4 / 3 * np.pi * r ** 3 for r in (0.008, 0.009)]
     for a, b in ((1, 1), (1, 2), (2, 2)):
         m_eff = mass[a - 1] * mass[b - 1] / (mass[a - 1] + mass[b - 1])
@@ -211,9 +240,171 @@ def test_export_deck_damps_every_pair_and_wall_with_taichi_dems_ratio():
             assert float(f[7]) == pytest.approx(2 * m.zeta_n * np.sqrt(m.k_wall / mass[t - 1]),
                                                 rel=1e-12)
     assert "damping ratio" not in text  # no pair or wall is left with another ratio
+    assert "spin_drag" not in text and "gamma_r = 2e-05 1/s left out" in text
     bench_deck = bench.deck_text(cfg, disks, 100)  # the benchmark keeps its one gamma
     assert "pair_style      gran/hooke/history" in bench_deck
     assert "pair_coeff      * *" in bench_deck
+
+
+def coeff_restitution_damp(e: float) -> float:
+    """LAMMPS's coeff_restitution prefactor for the hooke normal model (src/GRANULAR/
+    gran_sub_mod_damping.cpp, GranSubModDampingCoeffRestitution::init): its dashpot is this
+    times sqrt(m_eff F_n / delta) = sqrt(m_eff k) (the Tsuji kernel, F_n = k delta)."""
+    return -2.0 * np.log(e) / np.sqrt(np.pi ** 2 + np.log(e) ** 2)
+
+
+def test_modern_deck_is_taichi_dems_law_for_every_pair_wall_and_spin():
+    """Modern form: one pair_coeff and one wall fix of each kind. LAMMPS's dashpot,
+    coeff_restitution(e) sqrt(m_eff k), is taichi_dem's 2 zeta sqrt(k m_eff) for every m_eff
+    (docs/MODEL.md 3.5-3.6); the tangential one x_t times it is 2 zeta_t sqrt(k_t m_eff); the
+    spin drag -gamma I w per type is taichi_dem's -gamma_r I w (forces.py)."""
+    cfg = config.preset("small")
+    disks = initial_disks(cfg)
+    m = cfg.material
+    text = resolved(lammps_export.deck_text(cfg, disks, lammps_export.ExportOptions(steps=100)))
+    pairs = [ln.split() for ln in text.splitlines() if ln.startswith("pair_coeff")]
+    assert len(pairs) == 1 and pairs[0][1:3] == ["*", "*"]
+    f = pairs[0]
+    assert f[3] == "hooke" and f[-3:] == ["damping", "coeff_restitution", "limit_damping"]
+    k_n, e, k_t, x_t = float(f[4]), float(f[5]), float(f[8]), float(f[9])
+    assert coeff_restitution_damp(e) == pytest.approx(2 * m.zeta_n, rel=1e-14)
+    for m_eff in (1e-4, 2.5e-3, 0.1):  # any pair: the ratio does not depend on m_eff
+        gamma_n = coeff_restitution_damp(e) * np.sqrt(m_eff * k_n)
+        assert gamma_n == pytest.approx(2 * m.zeta_n * np.sqrt(m.k_n * m_eff), rel=1e-14)
+        assert x_t * gamma_n == pytest.approx(2 * m.zeta_t * np.sqrt(k_t * m_eff), rel=1e-14)
+    walls = [ln.split() for ln in text.splitlines() if " wall/gran " in ln]
+    assert len(walls) == 2 and {w[2] for w in walls} == {"all"}
+    for w in walls:
+        k_w, e_w, x_w = float(w[6]), float(w[7]), float(w[13])
+        assert w[8:10] == ["damping", "coeff_restitution"]
+        gamma = coeff_restitution_damp(e_w) * np.sqrt(0.0025 * k_w)  # m_eff = m_i
+        assert gamma == pytest.approx(2 * m.zeta_n * np.sqrt(m.k_wall * 0.0025), rel=1e-14)
+        assert x_w * gamma == pytest.approx(2 * m.zeta_t * np.sqrt(m.k_t * 0.0025), rel=1e-14)
+    spin = next(ln for ln in text.splitlines() if " viscous/sphere " in ln).split()
+    inertia = [0.4 * 1180.0 * 4 / 3 * np.pi * r ** 5 for r in (0.008, 0.009)]  # 2/5 m R^2
+    for t in (1, 2):
+        scale = float(spin[spin.index("scale", 5 + 3 * (t - 1)) + 2])
+        assert float(spin[4]) * scale == pytest.approx(m.gamma_r * inertia[t - 1], rel=1e-12)
+    assert "left out" not in text and "damping ratio" not in text
+
+
+def test_polydisperse_export_needs_one_pair_coeff_in_the_modern_form():
+    """examples/polydisperse.toml: 576 lognormal disks binned into 16 atom types. The 2021
+    form needs 16 * 17 / 2 = 136 pair_coeff lines and 2 * 16 wall fixes; the modern one 1
+    and 2, its dashpots exact for each disk's own mass."""
+    cfg = config.load_scene(str(ROOT / "examples" / "polydisperse.toml"))
+    disks = initial_disks(cfg)
+    counts = {}
+    for form in ("modern", "2021"):
+        text = lammps_export.deck_text(cfg, disks, lammps_export.ExportOptions(
+            steps=1000, form=form))
+        lines = text.splitlines()
+        counts[form] = (sum(ln.startswith("pair_coeff") for ln in lines),
+                        sum(" wall/gran " in ln for ln in lines))
+    assert counts == {"modern": (1, 2), "2021": (136, 32)}
+
+
+# -- tiny LAMMPS runs: in.resume, gzipped dumps, a cut-short last frame ----------------------
+
+TINY, MORE = 20_000, 100  # steps of the first part (0.1 s: the disks have landed), then more
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    """24 disks of the small scene, in the form this LAMMPS accepts, 2 ranks: ``whole`` runs
+    TINY + MORE steps in one LAMMPS process (text dumps); ``split`` runs TINY steps (gzipped
+    dumps), then in.resume from its restart file on to TINY + MORE."""
+    if LMP_MISSING:
+        pytest.skip(LMP_MISSING)
+    base = tmp_path_factory.mktemp("tiny")
+    cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 4})
+    form = lammps_export.resolve_form("auto")
+    whole, split = base / "whole", base / "split"
+    lammps_export.export(cfg, whole, lammps_export.ExportOptions(
+        steps=TINY + MORE, dump_every=MORE, form=form))
+    # Two run commands: the second one's setup computes the forces from v(t), as a run
+    # resumed from a restart file does (the running one's last forces saw v(t - dt/2)).
+    deck = whole / layout.DECK
+    one_run = f"run             {TINY + MORE}\n"
+    assert one_run in deck.read_text()
+    deck.write_text(deck.read_text().replace(one_run, f"run             {TINY}\n"
+                                                      f"run             {MORE}\n"))
+    lammps_export.run_here(whole, 2)
+    lammps_export.export(cfg, split, lammps_export.ExportOptions(
+        steps=TINY, dump_every=MORE, restart_every=TINY, form=form, gzip=True))
+    lammps_export.run_here(split, 2)
+    lammps_export.run_here(split, 2, deck_name=layout.RESUME, run_to=TINY + MORE)
+    return form, whole, split
+
+
+@needs_lmp
+def test_resumed_run_continues_the_run_with_gzipped_dumps(tiny_runs):
+    form, whole, split = tiny_runs
+    assert (split / "particles.dump.gz").is_file()
+    assert (split / layout.resumed_name("particles.dump.gz", TINY)).is_file()
+    a, _ = lammps_import.read_run(whole)
+    b, _ = lammps_import.read_run(split)  # the last frame: in the resumed part
+    assert int(a["step"]) == int(b["step"]) == TINY + MORE
+    # contacts with tangential history to carry over (measured here: 2 pair, 1 wall)
+    assert len(a["contact_i"]) >= 1 and len(a["wall_id"]) >= 1
+    # The same law, walls, drag and contact history after read_restart: the two part by
+    # round-off at most (measured: not at all, 0.0 in every column). A lost fix or history
+    # shows: in.resume without its fix viscous was 1.4e-8 m and 5.5e-5 m/s off here; a
+    # single run command instead of two, 4.4e-9 m, 7.5e-6 m/s and 2e-3 rad/s.
+    np.testing.assert_allclose(b["pos"], a["pos"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b["vel"], a["vel"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b["omega"], a["omega"], rtol=0, atol=1e-7)
+    np.testing.assert_array_equal(b["contact_i"], a["contact_i"])
+    np.testing.assert_array_equal(b["wall_id"], a["wall_id"])
+    np.testing.assert_allclose(b["contact_force"], a["contact_force"], rtol=0, atol=1e-9)
+    mid, _ = lammps_import.read_run(split, step=TINY // 2)  # from the first, gzipped part
+    np.testing.assert_array_equal(mid["pos"], lammps_import.read_run(whole, TINY // 2)[0]["pos"])
+
+
+def cut_last_frame(path: Path, keep: float = 0.5) -> None:
+    """Cut the file inside its last frame (``keep``: the share of that frame kept)."""
+    text = path.read_bytes()
+    start = text.rindex(b"ITEM: TIMESTEP")
+    path.write_bytes(text[:start + int(keep * (len(text) - start))])
+
+
+@needs_lmp
+def test_import_reads_frames_before_a_cut_short_last_one(tiny_runs, tmp_path, capsys):
+    _, whole, split = tiny_runs
+    run = tmp_path / "run"
+    shutil.copytree(whole, run)
+    cut_last_frame(run / layout.PARTICLES)
+    s, _ = lammps_import.read_run(run, step=TINY)  # a whole frame: read as before
+    np.testing.assert_array_equal(s["pos"], lammps_import.read_run(whole, TINY)[0]["pos"])
+    for argv in ([], ["--step", str(TINY + MORE)]):  # the cut frame: one line, exit 2
+        assert cli(import_cli, [str(run), "--out", str(tmp_path / "o"), *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and layout.PARTICLES in err[0] and "cut short" in err[0]
+        assert f"--step {TINY}" in err[0]
+    assert not (tmp_path / "o" / "final.npz").exists()
+    # A gzipped part cut short (a run killed while gzip wrote): its earlier frame still reads.
+    gz = tmp_path / "gz"
+    shutil.copytree(split, gz)
+    part = gz / layout.resumed_name("particles.dump.gz", TINY)  # frames TINY, TINY + MORE
+    part.write_bytes(part.read_bytes()[:int(0.9 * part.stat().st_size)])
+    s, _ = lammps_import.read_run(gz, step=TINY)
+    np.testing.assert_array_equal(s["pos"], lammps_import.read_run(split, TINY)[0]["pos"])
+    with pytest.raises(ConfigError, match="cut short"):
+        lammps_import.read_run(gz)
+
+
+@needs_lmp
+def test_the_probed_form_is_what_this_lammps_runs(tiny_runs, tmp_path):
+    """--lammps-form auto asked this lmp (a one-disk deck); the other form is refused here
+    with a hint (2021 LAMMPS) or runs too (a modern one accepts both)."""
+    form = tiny_runs[0]
+    cfg = config.preset("small").replace(packing={"n_columns": 3, "n_rows": 2})
+    lammps_export.export(cfg, tmp_path / "m", lammps_export.ExportOptions(steps=10))
+    if form == "modern":
+        lammps_export.run_here(tmp_path / "m", 1)
+    else:
+        with pytest.raises(RuntimeError, match="--lammps-form 2021"):
+            lammps_export.run_here(tmp_path / "m", 1)
 
 
 # -- import of synthetic dumps ----------------------------------------------------------------

@@ -322,7 +322,8 @@ def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool, val: 
             raise ValueError("material.zeta_n = 0 with zeta_t > 0: LAMMPS's granular wall "
                              "sets its tangential damping as a multiple of the normal one; "
                              "use wall_style='hooke/history'")
-        ratio = gamma_wt / gamma_w if gamma_w > 0 else 0.0
+        # the ratio of the unscaled gammas: the same text for every type's wall fix
+        ratio = lm.gamma_wall_t / lm.gamma_wall if lm.gamma_wall > 0 else 0.0
         damping = (f"{val('e_n', lm.restitution, 'restitution e of the linear dashpot')} "
                    f"damping coeff_restitution" if lm.form == "modern" and lm.exact_damping else
                    f"{val('gamma_wall' + tag, gamma_w, 'wall dashpot (1/s)')} damping "

@@ -337,8 +337,9 @@ def export(cfg: SceneConfig, folder: str | Path, opt: ExportOptions = ExportOpti
 
 
 def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None,
-             deck_name: str = layout.DECK) -> float:
-    """Run the exported deck with LAMMPS on this machine (``mpirun -np ranks`` above one
+             deck_name: str = layout.DECK, run_to: int | None = None) -> float:
+    """Run the exported deck (``deck_name``: in.deposit, or in.resume up to step ``run_to``,
+    default the export's steps) with LAMMPS on this machine (``mpirun -np ranks`` above one
     rank); returns the wall time in seconds. RuntimeError with the log's ERROR line if it
     fails, ConfigError if there is no ``lmp``."""
     import os
@@ -355,7 +356,10 @@ def run_here(folder: str | Path, ranks: int = 2, timeout: float | None = None,
     env = dict(os.environ, OMP_NUM_THREADS="1")
     t0 = time.perf_counter()
     log_name = layout.RESUME_LOG if deck_name == layout.RESUME else layout.LOG
-    done = subprocess.run(lammps_run.command(deck, ranks, log_name), cwd=folder, env=env,
+    cmd = lammps_run.command(deck, ranks, log_name)
+    if run_to is not None:
+        cmd += ["-var", "run_to", str(run_to)]
+    done = subprocess.run(cmd, cwd=folder, env=env,
                           capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t0
     log = folder / log_name
