@@ -24,7 +24,13 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
   gamma_IJ = 2 zeta_n sqrt(k_n / m_eff,IJ) and x_t = gamma_t / gamma_n (the granular style's
   tangential dashpot is x_t times the normal one: the same for every pair). The same linear
   law as ``gran/hooke/history``; a small-large collision and a large disk's floor bounce come
-  out as taichi_dem's to 1e-8 (tests/test_bench_lammps.py).
+  out as taichi_dem's to 1e-8 (tests/test_bench_lammps.py). That is ``form="2021"``, what
+  LAMMPS 29 Sep 2021 accepts. ``form="modern"`` writes one ``pair_coeff * * hooke k_n e_n
+  ... damping coeff_restitution``: with the hooke normal model LAMMPS (2023 and later) damps
+  at -2 ln e / sqrt(pi^2 + ln^2 e) sqrt(m_eff k) (gran_sub_mod_damping.cpp), which for
+  e_n = exp(-pi zeta_n / sqrt(1 - zeta_n^2)) is 2 zeta_n sqrt(k m_eff) for every pair and
+  every disk on a wall, so it needs no per-type lines; and ``fix viscous/sphere`` for the
+  rotational drag. LAMMPS 29 Sep 2021 has neither (:func:`probe_form` asks an lmp).
 - Walls (x = 0, x = W, y = 0): ``fix wall/gran``. LAMMPS 29Sep2021's ``hooke/history`` wall has
   no ``limit_damping`` (its normal force can pull at the end of a bounce), so the default is
   ``wall/gran granular hooke ... damping mass_velocity tangential linear_history ...
@@ -34,8 +40,9 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
   ``floor_T`` and ``side_walls_T``), each with the gamma of its disks.
 - Global damping -gamma_t m_i v_i: ``fix viscous`` (a force -gamma v, gamma in kg/s) with one
   atom type per radius and ``scale`` per type, so it is exact for every disk. The rotational
-  drag -gamma_r I w (2e-5 1/s) has no fix in this LAMMPS version; it is left out (its effect
-  over 1.5 s is a factor 1 - 3e-5 on spins).
+  drag -gamma_r I w (2e-5 1/s) has no fix in LAMMPS 29 Sep 2021; the 2021 form leaves it out
+  (its effect over 1.5 s is a factor 1 - 3e-5 on spins). The modern form has it: ``fix
+  viscous/sphere`` (a torque -gamma w) with gamma = gamma_r I per type, ``scale`` I_T / I_1.
 - Physics switched off in ``[model]`` is switched off in the deck: no friction gives
   mu = mu_wall = 0, no wall friction mu_wall = 0, no tangential damping gamma_t = 0 (pairs and
   walls), no global damping no ``fix viscous``, no rotation ``fix nve`` (spins stay zero).

@@ -1,18 +1,22 @@
 """A production LAMMPS run of a scene, for runs that outgrow one machine: ``export(cfg, folder)``
-writes the deck, the data file, the scene's TOML, a manifest and a README into ``folder``.
+writes the deck, the resume deck, the data file, the scene's TOML, a manifest and a README into
+``folder``.
 
 The law, the walls, the integrator and the global damping are mapped as for the benchmark
 deck (:func:`taichi_dem.interop.lammps_deck.law_lines`, its module docstring), but with
-``exact_damping``: ``pair_style granular`` with one ``pair_coeff`` per type pair and one floor
-and one side-wall fix per atom type, so that every pair and every disk on a wall gets
-taichi_dem's damping ratio (the benchmark keeps one gamma, exact for the most common pair
-only, as it costs less); no rotational drag. This deck adds what a production run needs:
-thermo output with the floor and side-wall loads, periodic dumps of the particles, of every
-pair force (``compute pair/local`` with the ids of ``compute property/local``) and of every
-wall force (the per-atom arrays of ``fix wall/gran ... contacts``), periodic restart files and
-``write_restart`` at the end. The columns are named in
+``exact_damping``: every pair and every disk on a wall gets taichi_dem's damping ratio. In
+the modern form (``ExportOptions.form``, the default) that takes one ``pair_coeff`` with
+``damping coeff_restitution`` and one floor and one side-wall fix, plus ``fix
+viscous/sphere`` for the rotational drag; in the 2021 form (what LAMMPS 29 Sep 2021 accepts)
+one ``pair_coeff`` per type pair and one floor and one side-wall fix per atom type, no
+rotational drag; "auto" asks the lmp here. The scene's values stand in a ``variable`` block.
+This deck adds what a production run needs: thermo output with the floor and side-wall loads,
+periodic dumps of the particles, of every pair force (``compute pair/local`` with the ids of
+``compute property/local``) and of every wall force (the per-atom arrays of ``fix wall/gran
+... contacts``), gzipped on request, periodic restart files and ``write_restart`` at the end;
+``in.resume`` goes on from the latest restart file. The columns are named in
 :mod:`taichi_dem.interop.lammps_layout`; :mod:`taichi_dem.interop.lammps_import` reads them
-back into ``final.npz`` (docs/FORMATS.md). Nothing here needs Taichi or LAMMPS.
+back into ``final.npz`` (docs/FORMATS.md). Nothing here needs Taichi; "auto" runs lmp once.
 """
 
 from __future__ import annotations
@@ -108,7 +112,7 @@ def _law_comments(lm: bench.LammpsModel) -> list[str]:
             "#     + ln^2 e); e_n = exp(-pi zeta / sqrt(1 - zeta^2)) gives zeta' = zeta (to",
             "#     round-off). e_n is the restitution of the unclamped dashpot; the clamp ends",
             "#     a bounce before the dashpot pulls, so a head-on one comes out above e_n in",
-            "#     both codes (0.609 for e_n = 0.572, zeta 0.175). Tangential: x_t",
+            "#     both codes (analytic 0.609 for e_n = 0.572, zeta 0.175). Tangential: x_t",
             "#     times the normal dashpot, zeta_t sqrt(k_t) / (zeta_n sqrt(k_n)), the same",
             "#     for every m_eff. The per-atom mass is used, so binned radii stay exact.",
             "#   - rotational global damping -gamma_r I w: fix viscous/sphere, a torque",
