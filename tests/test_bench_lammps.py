@@ -129,15 +129,17 @@ def test_benchmark_pile_is_a_disordered_stable_deposit():
     assert 0.74 < stats["packing_fraction"] < 0.86
 
 
-def two_disk_runs(rt, tmp_path, name, disks, steps=400, exact_damping=False):
+def two_disk_runs(rt, tmp_path, name, disks, steps=400, exact_damping=False, form="2021",
+                  gamma_r=0.0):
     """Final snapshots of taichi_dem and of LAMMPS after ``steps`` steps of ``disks``
-    (``exact_damping``: the export's per-type law, else the benchmark's one gamma)."""
+    (``exact_damping``: the export's law in ``form``, else the benchmark's one gamma;
+    ``gamma_r``: only the modern form has a rotational drag)."""
     cfg = config.SceneConfig(name=name).replace(
-        run={"gravity": 0.0}, material={"gamma_r": 0.0})  # LAMMPS has no rotational drag
+        run={"gravity": 0.0}, material={"gamma_r": gamma_r})
     sim = Simulation(cfg, rt, disks)
     sim.advance(steps)
     ours = sim.snapshot()
-    deck, _ = lammps.write_inputs(cfg, disks, steps, tmp_path / name, exact_damping)
+    deck, _ = lammps.write_inputs(cfg, disks, steps, tmp_path / name, exact_damping, form)
     lammps_run.run(deck, ranks=1, timeout=120)
     theirs = lammps_run.read_dump(tmp_path / name / "final.dump")
     return ours, theirs
@@ -205,6 +207,50 @@ def test_export_law_damps_a_bidisperse_pair_and_a_large_disk_on_the_floor_as_our
     assert 0.5 < e < 0.8 and 0.5 < ours["vel"][2, 1] / 0.5 < 0.8  # both bounced
     np.testing.assert_allclose(ours["vel"], theirs["vel"], rtol=0, atol=TOL * 0.5)
     assert ours["omega"][2] == pytest.approx(theirs["omega"][2], rel=TOL, abs=0)
+
+
+@needs_lmp
+def test_modern_law_is_the_2021_law_and_damps_spins_as_ours(rt, tmp_path):
+    """The export's modern form (one pair_coeff with damping coeff_restitution, one wall fix
+    of each kind, fix viscous/sphere) against its 2021 form (per type, mass_velocity) on the
+    same LAMMPS: a small-large head-on collision, an oblique frictional one of two small disks
+    and a large disk's floor bounce come out the same to round-off (the same law); with
+    gamma_r raised to 50 1/s, a free disk's spin decays as taichi_dem's and the head-on pair
+    and the floor bounce still match taichi_dem. A LAMMPS without the modern commands (29
+    Sep 2021) must refuse the deck instead. (The oblique pair differs from taichi_dem by
+    3e-5 m/s in both forms and both LAMMPS builds in this two-radius scene: README.)"""
+    a = 0.5  # rad: the oblique pair's line of centres at 29 degrees to the velocities
+    d = Disks(np.array([[0.1, 0.1], [0.1 + R_SMALL + R_LARGE + 1e-4, 0.1],
+                        [0.1, 0.25], [0.1 + 2 * R_SMALL * math.cos(a) + 1e-4,
+                                      0.25 + 2 * R_SMALL * math.sin(a)],
+                        [0.3, R_LARGE + 1e-4], [0.3, 0.3]]),
+              np.array([[0.5, 0.0], [-0.5, 0.0], [0.5, 0.0], [-0.5, 0.0], [0.3, -0.5],
+                        [0.0, 0.0]]),
+              np.array([0.0, 0.0, 3.0, -1.0, 0.0, 40.0]),
+              np.array([R_SMALL, R_LARGE, R_SMALL, R_SMALL, R_LARGE, R_SMALL]), (0.4, 0.4))
+    cfg = config.SceneConfig(name="modern").replace(run={"gravity": 0.0},
+                                                    material={"gamma_r": 0.0})
+    if lammps.probe_form() == "2021":
+        deck, _ = lammps.write_inputs(cfg, d, 10, tmp_path / "modern", True, "modern")
+        with pytest.raises(RuntimeError, match="damping model|viscous/sphere"):
+            lammps_run.run(deck, ranks=1, timeout=120)
+        return
+    dumps = {}
+    for form in ("modern", "2021"):
+        deck, _ = lammps.write_inputs(cfg, d, 400, tmp_path / form, True, form)
+        lammps_run.run(deck, ranks=1, timeout=120)
+        dumps[form] = lammps_run.read_dump(tmp_path / form / "final.dump")
+    assert abs(dumps["modern"]["omega"][2] - 3.0) > 1.0  # friction turned the oblique pair
+    np.testing.assert_allclose(dumps["modern"]["vel"], dumps["2021"]["vel"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(dumps["modern"]["omega"], dumps["2021"]["omega"], rtol=1e-12,
+                               atol=1e-12)
+    ours, theirs = two_disk_runs(rt, tmp_path, "spin", d, exact_damping=True, form="modern",
+                                 gamma_r=50.0)
+    assert 0.5 < (ours["vel"][1, 0] - ours["vel"][0, 0]) / 1.0 < 0.8  # bounced
+    assert 0.5 < ours["vel"][4, 1] / 0.5 < 0.8 and ours["omega"][5] < 40.0 * 0.999
+    keep = [0, 1, 4, 5]  # head-on pair, floor bounce, free spin
+    np.testing.assert_allclose(ours["vel"][keep], theirs["vel"][keep], rtol=0, atol=TOL * 0.5)
+    np.testing.assert_allclose(ours["omega"][keep], theirs["omega"][keep], rtol=TOL, atol=1e-12)
 
 
 def test_missing_lammps_is_reported_not_an_error(monkeypatch):

@@ -503,12 +503,14 @@ def write_data(path: str | Path, cfg: SceneConfig, disks: Disks,
 
 
 def write_inputs(cfg: SceneConfig, disks: Disks, steps: int, folder: str | Path,
-                 exact_damping: bool = False, **deck_options) -> tuple[Path, Path]:
+                 exact_damping: bool = False, form: str = "2021",
+                 **deck_options) -> tuple[Path, Path]:
     """Write ``in.bench`` and ``data.bench`` into ``folder``; returns their paths.
-    ``exact_damping``: the export's law (see :func:`model`) instead of the benchmark's."""
+    ``exact_damping``: the export's law (see :func:`model`) in ``form`` instead of the
+    benchmark's."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    lm = model(cfg, disks, exact_damping=exact_damping)
+    lm = model(cfg, disks, exact_damping=exact_damping, form=form)
     data = write_data(folder / "data.bench", cfg, disks, lm)
     deck = folder / "in.bench"
     deck.write_text(deck_text(cfg, disks, steps, data_file=data.name, lm=lm, **deck_options))
