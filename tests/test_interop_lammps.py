@@ -103,17 +103,21 @@ def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
     # Two chaotic piles from the same start and the same law (the export's damping is exact
     # per type pair and wall): compare statistics (docs/RELIABILITY.md, section 5).
     assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
-    # Packing fraction: 0.8070 (LAMMPS) against 0.8121 (taichi_dem), 0.6 % apart; the seeds
-    # of taichi_dem's own runs spread it by about 0.8 % (0.8121, 0.8058), so 1 % is tight.
+    # Packing fraction: 0.8070 (LAMMPS 2021, 2021 form) against 0.8142 (taichi_dem, this
+    # tree; 0.8121 on an earlier one), 0.9 % apart; the seeds of taichi_dem's own runs spread
+    # it by about 0.8 % (0.8121, 0.8058), so 1 % is tight. On LAMMPS 22 Jul 2025 (the PyPI
+    # wheel) the modern form gave 659 contacts (+4.1 %) and 0.8042 (-1.2 %), the 2021 form
+    # 660 and floor share 1.017: outside these bands, chaos of another build (README).
     assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
     # The floor's share of the weight, measured (README, "Moving a run to LAMMPS"): LAMMPS
-    # 0.9784 / taichi_dem 0.9848 here (seed 0), 0.9802 / 0.9797 (seed 1), 0.9934 / 1.0045
-    # (seed 2): 0.6, 0.05 and 1.1 % apart. With the benchmark's one gamma (large disks
-    # damped at 0.21 instead of 0.175) LAMMPS was higher in all three, by 3.2, 2.2 and
-    # 1.0 %: mostly the law, not chaos. Chaos remains: taichi_dem's
-    # own reruns nudged by 1e-12 m spread the share over 0.984 - 1.028 (docs/RELIABILITY.md,
-    # 5), so another LAMMPS build (other round-off) may land farther than 2 % away without a
-    # bug; this build, 2 ranks, is deterministic and lands 0.6 % away.
+    # 0.9784 / taichi_dem 0.9845 here (seed 0; 0.9848 on an earlier tree), 0.9802 / 0.9797
+    # (seed 1), 0.9934 / 1.0045 (seed 2, earlier tree): 0.6, 0.05 and 1.1 % apart. With
+    # the benchmark's one gamma (large disks damped at 0.21 instead of 0.175) LAMMPS was
+    # higher in all three, by 3.2, 2.2 and 1.0 %: mostly the law, not chaos. Chaos
+    # remains: taichi_dem's own reruns nudged by 1e-12 m spread the share over 0.984 -
+    # 1.028 (docs/RELIABILITY.md, 5), so another LAMMPS build (other round-off) may land
+    # farther than 2 % away without a bug; this build, 2 ranks, is deterministic and lands
+    # 0.6 % away.
     assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.02)
     # Contacts the import kept are those LAMMPS counted (compute contact/atom, in its log).
     last = [ln.split() for ln in (folder / layout.LOG).read_text().splitlines()
