@@ -37,7 +37,9 @@ from .physics.params import params_type, physical_params
 from .progress import Progress
 from .schedules import calibrate
 from .schedules import loops as schedules
+from .views import StateView, view_copy
 from .walls.fields import Walls
+from .walls.handles import Wall, present_names
 from .walls.motion import ServoWalls
 
 # The line a log hears before the first kernel launch (a cold cache compiles for tens of s).
@@ -101,6 +103,7 @@ class Simulation:
         self.order = state.DiskOrder(n)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
+        self._state_copy = None  # bulk copies of the fields state_view() reads
         min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
         self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
         in_play = np.ones(self.n_scene, dtype=bool)
@@ -235,6 +238,35 @@ class Simulation:
         for field in (self.props.inv_mass, self.props.inv_inertia, self.state.vel,
                       self.state.omega):
             state.set_rows(field, 0.0, idx)
+
+    # -- walls and disks by name and id, for scripts (docs/API.md) ----------------------------
+
+    @property
+    def wall_names(self) -> tuple[str, ...]:
+        """The names of this scene's walls (left, right, bottom; top with a lid)."""
+        return present_names(self.walls)
+
+    def wall(self, name: str) -> Wall:
+        """The wall called ``name`` (:class:`~taichi_dem.engine.walls.handles.Wall`): its
+        position and force, and its motion (move, servo, stop, place). An unknown name is a
+        ConfigError naming it and this scene's walls."""
+        return Wall(self, name)
+
+    def wall_forces(self) -> dict[str, float]:
+        """Each wall's normal force on the disks at the last step, N (> 0 pushing), by name
+        (one reduction for all of them)."""
+        f = self.servo.forces(self.table)
+        return {name: float(f[Wall(self, name).id]) for name in self.wall_names}
+
+    def state_view(self) -> StateView:
+        """The disks now, every array in the order of the ids
+        (:class:`~taichi_dem.engine.views.StateView`; copied on first use)."""
+        return StateView(self)
+
+    def _view_copy(self):
+        if self._state_copy is None:
+            self._state_copy = view_copy(self.state, self.props)
+        return self._state_copy
 
     # -- memory order (docs/ARCHITECTURE.md, "Memory order") ---------------------------------
 

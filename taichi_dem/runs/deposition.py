@@ -346,9 +346,8 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
         def frame(s):
             if movie is not None:
-                st = s.state  # in the order of the ids, as the renderer's radii
-                movie.append(render(s.by_id(st.pos.to_numpy()), s.by_id(st.vel.to_numpy()),
-                                    s.time))
+                view = s.state_view()  # in the order of the ids, as the renderer's radii
+                movie.append(render(view.pos, view.vel, s.time))
 
         def on_chunk(s):
             stop.flush()

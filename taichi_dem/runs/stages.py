@@ -62,8 +62,8 @@ def plan(cfg: SceneConfig, radius: np.ndarray, box_width: float) -> tuple[Planne
 
 def active_count_and_mass(sim) -> tuple[int, float]:
     """Disks in play (not parked) and their total mass, kg."""
-    active = sim.state.active.to_numpy().astype(bool)
-    return int(active.sum()), float(sim.props.mass.to_numpy()[active].sum())
+    view = sim.state_view()
+    return int(view.active.sum()), float(view.mass[view.active].sum())
 
 
 @dataclass

@@ -256,21 +256,67 @@ def _csv_row(row: list[str], header: dict[str, int], name: str, line: int) -> li
     return out
 
 
-def _check_values(cols: dict[str, np.ndarray], path: str, lines: list[int] | None) -> None:
+def _check_values(cols: dict[str, np.ndarray], path: str, lines: list[int] | None,
+                  source: str | None = None) -> None:
+    """Finite columns, positive radii, at least one disk; ``source`` names the disks in the
+    messages (default: the particle file ``path``)."""
+    source = source or f"particle file {path!r}"
+
     def where(k: int) -> str:
         return f"line {lines[k]}" if lines is not None else f"row {k}"
 
     if len(cols["x"]) == 0:
-        raise ConfigError(f"particle file {path!r}: no disks")
+        raise ConfigError(f"{source}: no disks")
     for c in PARTICLE_COLUMNS:
         bad = np.flatnonzero(~np.isfinite(cols[c]))
         if bad.size:
-            raise ConfigError(f"particle file {path!r} {where(bad[0])}: "
+            raise ConfigError(f"{source} {where(bad[0])}: "
                               f"{c} = {cols[c][bad[0]]} is not finite")
     bad = np.flatnonzero(cols["radius"] <= 0)
     if bad.size:
-        raise ConfigError(f"particle file {path!r} {where(bad[0])}: "
+        raise ConfigError(f"{source} {where(bad[0])}: "
                           f"radius = {cols['radius'][bad[0]]} must be > 0 m")
+
+
+ARRAYS_SOURCE = "disks from arrays"
+
+
+def disks_from_arrays(pos, radius, box, vel=None, omega=None) -> Disks:
+    """:class:`Disks` from NumPy arrays (a scene built in a script, docs/API.md): ``pos``
+    (N, 2) m, ``radius`` (N,) or one number, m, ``box`` (width, height) m, ``vel`` (N, 2)
+    m/s and ``omega`` (N,) rad/s (default zero). Checked as a particle file's columns are
+    (finite, radii > 0), each failure a ConfigError naming the array and the row; the box
+    and overlaps are checked with the scene (:func:`check_disks`)."""
+    def array(key, value, shape):
+        try:
+            a = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{ARRAYS_SOURCE}: {key} is not an array of numbers "
+                              f"({type(value).__name__})") from None
+        if shape == (n,) and a.ndim == 0:
+            a = np.full(n, float(a))
+        if a.shape != shape:
+            raise ConfigError(f"{ARRAYS_SOURCE}: {key} has shape {a.shape}, needs {shape} "
+                              f"(N = {n} disks, from pos)")
+        return a
+
+    p = np.asarray(pos, dtype=object)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ConfigError(f"{ARRAYS_SOURCE}: pos has shape {p.shape}, needs (N, 2) (x, y of "
+                          f"each disk, m)")
+    n = p.shape[0]
+    pos = array("pos", pos, (n, 2))
+    radius = array("radius", radius, (n,))
+    vel = np.zeros((n, 2)) if vel is None else array("vel", vel, (n, 2))
+    omega = np.zeros(n) if omega is None else array("omega", omega, (n,))
+    cols = {"x": pos[:, 0], "y": pos[:, 1], "vx": vel[:, 0], "vy": vel[:, 1],
+            "omega": omega, "radius": radius}
+    _check_values(cols, "", None, source=ARRAYS_SOURCE)
+    b = np.asarray(box, dtype=object).ravel()
+    if len(b) != 2 or not all(isinstance(v, (int, float, np.number)) and not isinstance(
+            v, bool) for v in b):
+        raise ConfigError(f"box = {box!r}: must be (width, height) in m")
+    return Disks(pos, vel, omega, radius, (float(b[0]), float(b[1])))
 
 
 def from_file(cfg: SceneConfig) -> Disks:

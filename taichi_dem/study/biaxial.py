@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import SceneConfig, preset
-from ..core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
 
 
 @dataclass(frozen=True)
@@ -68,16 +67,16 @@ def scene(b: Biaxial) -> SceneConfig:
 
 
 def _geometry(sim) -> tuple[float, float]:
-    o = sim.walls.origin.to_numpy().astype(np.float64)
-    return o[WALL_RIGHT, 0] - o[WALL_LEFT, 0], o[WALL_TOP, 1] - o[WALL_BOTTOM, 1]
+    x = {name: sim.wall(name).position for name in ("left", "right", "bottom", "top")}
+    return x["right"] - x["left"], x["top"] - x["bottom"]
 
 
 def _retarget(sim, b: Biaxial, walls) -> tuple[np.ndarray, float, float]:
     """Targets of the servo walls for the confining stress over the sample's lengths now."""
     w, h = _geometry(sim)
     for wall in walls:
-        sim.servo.set_target(wall, b.confining * (w if wall == WALL_TOP else h))
-    return sim.servo.forces(sim.table), w, h
+        sim.wall(wall).servo(b.confining * (w if wall == "top" else h))
+    return sim.wall_forces(), w, h
 
 
 # Drag while consolidating (1/s): the frictionless sample would rattle for 1e5 steps more.
@@ -90,15 +89,15 @@ def consolidate(sim, b: Biaxial, log=print) -> int:
     a contact holds at this stress) three checks running. A strong global drag
     (:data:`CONSOLIDATION_DAMPING`) speeds the rest up; the shear runs with the scene's."""
     good, steps = 0, 0
-    walls = (WALL_LEFT, WALL_RIGHT, WALL_TOP)
+    walls = ("left", "right", "top")
     material = sim.material
     sim.set_material(gamma_t=CONSOLIDATION_DAMPING, gamma_r=CONSOLIDATION_DAMPING)
     while steps < b.max_consolidation_steps:
         f, w, h = _retarget(sim, b, walls)
         sim.advance(2000)
         steps += 2000
-        err = max(abs(f[WALL_TOP] / w - b.confining), abs(f[WALL_LEFT] / h - b.confining),
-                  abs(f[WALL_RIGHT] / h - b.confining)) / b.confining
+        err = max(abs(f["top"] / w - b.confining), abs(f["left"] / h - b.confining),
+                  abs(f["right"] / h - b.confining)) / b.confining
         ke = sim.kinetic_energy() / sim.n
         good = good + 1 if err < 0.01 and ke < 1e-8 else 0
         if steps % 20_000 == 0:
@@ -115,14 +114,14 @@ def shear(sim, b: Biaxial, log=print) -> list[dict]:
     stress; one row every ``record_every`` steps up to ``strain``."""
     sim.set_material(mu=b.mu)
     w0, h0 = _geometry(sim)
-    sim.servo.set_velocity(WALL_TOP, [0.0, -b.strain_rate * h0])
+    sim.wall("top").move((0.0, -b.strain_rate * h0))
     rows, strain = [], 0.0
     while strain < b.strain:
-        _retarget(sim, b, (WALL_LEFT, WALL_RIGHT))
+        _retarget(sim, b, ("left", "right"))
         sim.advance(b.record_every)
-        f = sim.servo.forces(sim.table)
+        f = sim.wall_forces()
         w, h = _geometry(sim)
-        s1, s3 = f[WALL_TOP] / w, 0.5 * (f[WALL_LEFT] + f[WALL_RIGHT]) / h
+        s1, s3 = f["top"] / w, 0.5 * (f["left"] + f["right"]) / h
         strain = (h0 - h) / h0
         rows.append({"step": sim.step, "strain_axial": strain,
                      "strain_volumetric": 1.0 - w * h / (w0 * h0), "sigma_1": s1,
@@ -160,6 +159,7 @@ def friction_angles(rows: list[dict]) -> dict:
 def inertial_number(b: Biaxial, sim) -> float:
     """I = eps_dot d sqrt(rho_2D / sigma_3), rho_2D the disks' mass per unit area."""
     w, h = _geometry(sim)
-    m = float(np.sum(sim.props.mass.to_numpy()))
-    d = 2.0 * float(np.mean(sim.props.radius.to_numpy()))
+    view = sim.state_view()
+    m = float(np.sum(view.mass))
+    d = 2.0 * float(np.mean(view.radius))
     return b.strain_rate * d * math.sqrt(m / (w * h) / b.confining)

@@ -102,11 +102,12 @@ def _batch(cfg: SceneConfig, radius: np.ndarray, y_bottom: float, rng, speed: fl
 
 def _stream_top(sim, x_mid: float, half_width: float, resting: float) -> tuple[float, float]:
     """(top of the resting heap under the pour, top of anything in the pour's column), m."""
-    on = sim.state.active.to_numpy().astype(bool)
-    pos = sim.state.pos.to_numpy()[on]
-    top = pos[:, 1] + sim.props.radius.to_numpy()[on]
+    view = sim.state_view()
+    on = view.active
+    pos = view.pos[on]
+    top = pos[:, 1] + view.radius[on]
     under = np.abs(pos[:, 0] - x_mid) < half_width
-    slow = np.linalg.norm(sim.state.vel.to_numpy()[on], axis=1) < resting
+    slow = np.linalg.norm(view.vel[on], axis=1) < resting
     heap = top[under & slow]
     return (float(heap.max()) if heap.size else 0.0,
             float(top[under].max()) if under.any() else 0.0)

@@ -137,7 +137,7 @@ def run_setting(base: SceneConfig, setting: Setting, sim_time: float,
             sim = Simulation(cfg, rt)
         res.warnings = [f"{w.category.__name__}: {str(w.message).splitlines()[0]}"
                         for w in caught]
-        m_small = float(np.min(sim.props.mass.to_numpy()))
+        m_small = float(np.min(sim.state_view().mass))
         res.dt_over_dt_crit = sim.dt_ratio
         res.steps_per_contact = contact_duration(cfg.material.k_n, m_small / 2.0,
                                                  cfg.material.zeta_n) / cfg.run.dt

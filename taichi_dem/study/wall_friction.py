@@ -17,8 +17,6 @@ walls. Two ways to get there (docs/ANALYSIS.md, section 5):
 
 from __future__ import annotations
 
-from taichi_dem.core.walls import WALL_BOTTOM
-
 
 def ramp_gravity(sim, g_from: float, g_to: float, steps: int, pieces: int = 50) -> None:
     """Change |g| linearly from ``g_from`` to ``g_to`` (m/s^2, pointing -y) over ``steps``."""
@@ -65,7 +63,7 @@ def lower_floor(sim, depth: float = 1e-4, steps: int = 60_000, pieces: int = 200
     log(f"lowering the floor by {depth:g} m over {steps} steps")
     per = max(1, steps // pieces)
     for k in range(1, pieces + 1):
-        sim.walls.origin[WALL_BOTTOM] = [0.0, -depth * k / pieces]
+        sim.wall("bottom").place(-depth * k / pieces)
         sim.advance(per)
     return _settle(sim, settle_ke, max_settle_steps, log), depth
 

@@ -15,12 +15,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
-
 from ..config import SceneConfig
 from ..files.io import atomic_write_text
-from . import lammps_dump, thermo, vtk_xml
-from .frame import frame_of
+from . import thermo, vtk_xml
+from .write import current_frame, dump_frame, vtk_frame
 
 FOLDER = "trajectory"
 THERMO = "thermo.csv"
@@ -68,8 +66,7 @@ class Recorder:
             return
         snap = sim.snapshot()
         if dump:
-            ids = np.flatnonzero(sim.by_id(sim.state.active.to_numpy())).astype(np.int64) + 1
-            self._dump(frame_of(snap, ids))
+            self._dump(current_frame(sim, snap))
         if row:
             from ..setup.scene import mass_and_inertia
 
@@ -89,11 +86,9 @@ class Recorder:
 
     def _dump(self, frame) -> None:
         if "lammps" in self.formats:
-            lammps_dump.write_frame(self.folder, frame)
+            dump_frame(self.folder, frame)
         if "vtk" in self.formats:
-            path = vtk_xml.write_frame(self.folder, frame)
-            entries = [e for e in vtk_xml.read_collection(self.pvd) if e[1] != path.name]
-            vtk_xml.write_collection(self.pvd, entries + [(frame.time, path.name)])
+            vtk_frame(self.folder, frame)
         self.last_dump, self.frames = frame.step, self.frames + 1
 
     def _step_files(self) -> list[tuple[int, Path]]:

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...core.errors import SimulationError
+from ...config import WallSpec
+from ...core.errors import ConfigError, SimulationError
 from ...core.walls import WALL_NAMES, WALL_TOP, box_planes
 
 
@@ -55,12 +56,16 @@ class ServoWalls:
                 o = self.walls.origin[w].to_numpy().astype(np.float64)
                 self.walls.origin[w] = list(o + np.asarray(s.velocity) * dt)
 
-    def forces(self, table) -> np.ndarray:
-        """(walls,) the normal force of each wall on the disks (> 0: pushing), N. Summed on
-        the device (one small copy per call, not the whole (n, walls) table)."""
+    def force_vectors(self, table) -> np.ndarray:
+        """(walls, 2) the sum of each wall's contact forces on the disks, N. Summed on the
+        device (one small copy per call, not the whole (n, walls) table)."""
         if self._sum is None:
             self._sum = _wall_sums(table)
-        return -np.sum(self._sum() * self.normals, axis=1)
+        return self._sum()
+
+    def forces(self, table) -> np.ndarray:
+        """(walls,) the normal force of each wall on the disks (> 0: pushing), N."""
+        return -np.sum(self.force_vectors(table) * self.normals, axis=1)
 
     def set_target(self, wall: int, force: float) -> None:
         """The servo wall ``wall``'s new target normal force, N."""
@@ -68,11 +73,33 @@ class ServoWalls:
             raise ValueError(f"wall {WALL_NAMES[wall]!r} is not a servo wall")
         self.targets[wall] = float(force)
 
+    def servo(self, wall: int, force: float, gain: float | None = None,
+              max_speed: float | None = None) -> None:
+        """Servo ``wall`` to the normal force ``force`` (N) from now on, with ``gain`` (m/s
+        per N) and ``max_speed`` (m/s); None keeps the wall's own, or WallSpec's defaults
+        for a wall that was not servoed. Checked as a [[walls]] entry is (ConfigError)."""
+        self._require_moving(WALL_NAMES[wall], "servo")
+        lid = self.walls.top if wall == WALL_TOP else 0.0
+        old = self.control.get(wall) or WallSpec(wall=WALL_NAMES[wall], motion="servo",
+                                                  position=lid, target_force=1.0)
+        spec = WallSpec(wall=old.wall, motion="servo", position=old.position,
+                        target_force=force,
+                        gain=old.gain if gain is None else gain,
+                        max_speed=old.max_speed if max_speed is None else max_speed)
+        self.control[wall] = spec
+        self.targets[wall] = float(spec.target_force)
+
+    def _require_moving(self, name: str, what: str) -> None:
+        if not self.walls.moving:
+            raise ConfigError(
+                f"wall = {name!r}: cannot {what}, this scene compiled no moving walls (their "
+                f"motion is compiled in); build it with a walls entry for the wall, "
+                f'{{"wall": {name!r}, "motion": "velocity"}} ([[walls]] in TOML)')
+
     def set_velocity(self, wall: int, velocity) -> None:
         """Drive ``wall`` at ``velocity`` (m/s) from now on (a servo wall stops servoing).
         Only a wall the kernels move (the scene's [[walls]] has moving walls) can move."""
-        if not self.walls.moving:
-            raise ValueError("this scene compiled no moving walls")
+        self._require_moving(WALL_NAMES[wall], "move")
         self.control.pop(wall, None)
         self.targets.pop(wall, None)
         self.walls.velocity[wall] = [float(v) for v in velocity]
