@@ -16,7 +16,7 @@ LAYERS = [
     ["engine"],
     ["analysis", "models"],
     ["trajectory", "render"],
-    ["interop", "runs"],
+    ["interop", "runs", "api"],
     ["interactive", "study", "bench"],
     ["cli"],
 ]
