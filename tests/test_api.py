@@ -22,10 +22,11 @@ BOX = (0.2, 0.4)
 LID = {"wall": "top", "position": 0.39, "motion": "velocity"}
 
 
-def _lattice(n_columns=5, n_rows=4, pitch=0.02, y0=0.01):
+def _lattice(n_columns=10, n_rows=10, pitch=0.02, y0=0.01):
+    """The piston script's disks: 100 slots, radii 7 and 9 mm, as every doc script has."""
     col, row = np.meshgrid(np.arange(n_columns), np.arange(n_rows))
     pos = np.stack([(col.ravel() + 0.5) * pitch, y0 + row.ravel() * pitch], axis=1)
-    radius = np.where((col + row).ravel() % 2, 0.008, 0.009)
+    radius = np.where((col + row).ravel() % 2, 0.007, 0.009)
     return pos, radius
 
 
@@ -58,7 +59,7 @@ def test_bad_input_raises_the_toml_paths_messages():
         "disks from arrays row 3: radius = -0.001 must be > 0 m")
     assert "pos has shape (20, 3)" in _message(lambda: dem.scene(np.zeros((20, 3)), 0.008,
                                                                  BOX))
-    assert "vel has shape (2, 2), needs (20, 2)" in _message(
+    assert "vel has shape (2, 2), needs (100, 2)" in _message(
         lambda: dem.scene(pos, radius, BOX, vel=np.zeros((2, 2))))
     close = pos.copy()
     close[1] = close[0] + [0.01, 0.0]
@@ -118,17 +119,17 @@ def test_a_row_at_rest_its_view_by_id_callbacks_pours_and_frames(rt, tmp_path):
     - pour fills parked slots, and refuses more than there are, naming the spare needed;
     - the dump and VTK frames of one call each, read back by id to the last bit;
     - wall_friction.lower_floor moves the floor by Wall.place."""
-    radius = np.where(np.arange(10) % 2, 0.008, 0.009)
+    radius = np.where(np.arange(10) % 2, 0.007, 0.009)  # + 90 spare: the pour's 100 slots
     pos = np.stack([(np.arange(10) + 0.5) * 0.02, radius], axis=1)
     mix = np.random.default_rng(0).permutation(10)
     pos, radius = pos[mix], radius[mix]
     scene = dem.scene(pos, radius, BOX, material={"gamma_t": 50.0},
                       numerics={"sort_every": 1})
-    sim = dem.simulation(scene, rt, spare=4)
+    sim = dem.simulation(scene, rt, spare=90)
     assert not np.array_equal(sim.props.radius.to_numpy()[:10], radius)  # renumbered ...
     view = sim.state_view()
     assert np.array_equal(view.radius[:10], radius)  # ... the view keeps the ids
-    assert view.active.tolist() == [True] * 10 + [False] * 4
+    assert view.active.tolist() == [True] * 10 + [False] * 90
     weight = float(view.mass[:10].sum()) * 9.81
     seen = []
     res = dem.run(sim, 2000, every=500, callback=lambda step, v: seen.append(
@@ -152,8 +153,8 @@ def test_a_row_at_rest_its_view_by_id_callbacks_pours_and_frames(rt, tmp_path):
     ids = dem.pour(sim, [[0.05, 0.1], [0.15, 0.1]], radius=0.008)
     assert ids.tolist() == [10, 11]
     assert sim.state_view().active.sum() == 12
-    assert "2 parked slots free; build the simulation with spare >= 5" in _message(
-        lambda: dem.pour(sim, [[0.1, 0.3], [0.12, 0.3], [0.14, 0.3]]))
+    assert "89 disks asked, 88 parked slots free; build the simulation with spare >= 91" \
+        in _message(lambda: dem.pour(sim, np.zeros((89, 2))))
     paths = dem.write_dump(sim, tmp_path / "frames")
     vtp = dem.write_vtk(sim, tmp_path / "frames")
     assert [p.name for p in paths] == ["dump.particles.0000002600.txt",
