@@ -172,3 +172,30 @@ def test_a_row_at_rest_its_view_by_id_callbacks_pours_and_frames(rt, tmp_path):
     wall_friction.lower_floor(sim, depth=2e-5, steps=40, pieces=4, max_settle_steps=0,
                               log=lambda m: None)
     assert sim.wall("bottom").position == pytest.approx(-2e-5, abs=1e-18)
+
+
+# The engine's parts whose fields are in memory order (or hold the walls' raw planes).
+ENGINE_PARTS = {"state", "props", "gear", "table", "grid", "walls", "servo", "order"}
+APPS = ("runs", "study", "cli", "trajectory", "api")
+
+
+def test_the_apps_and_the_deposit_path_use_only_the_public_methods():
+    """No module of the apps, the run layer (the CLI's deposit path), the trajectory
+    writers or the API reads or writes a simulation's raw parts (``sim.walls.origin``,
+    ``sim.state.pos``...): they go through wall(name), wall_forces(), state_view(),
+    snapshot(). Read from the source with ast (``sim``, ``s``, ``self.sim``, ``self._sim``)."""
+    import ast
+    from pathlib import Path
+
+    package = Path(dem.__file__).resolve().parents[1]
+    found = []
+    for folder in APPS:
+        for path in sorted((package / folder).glob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if not (isinstance(node, ast.Attribute) and node.attr in ENGINE_PARTS):
+                    continue
+                base = node.value
+                if (isinstance(base, ast.Name) and base.id in ("sim", "s")) or (
+                        isinstance(base, ast.Attribute) and base.attr in ("sim", "_sim")):
+                    found.append(f"{folder}/{path.name}:{node.lineno} .{node.attr}")
+    assert found == []
