@@ -23,7 +23,7 @@ from ..config import SceneConfig, WallSpec, load_toml, preset
 from ..core.errors import ConfigError, SimulationError
 from ..setup.scene import Disks, disks_from_arrays
 from ..trajectory.write import write_dump, write_vtk
-from .scene import Scene, init, pour, run, scene, simulation
+from .build import Scene, init, pour, run, scene, simulation
 
 __all__ = ["ConfigError", "Disks", "Scene", "SceneConfig", "SimulationError", "WallSpec",
            "disks_from_arrays", "init", "load_toml", "pour", "preset", "run", "scene",
