@@ -169,6 +169,11 @@ def test_a_row_at_rest_its_view_by_id_callbacks_pours_and_frames(rt, tmp_path):
     assert c["id"].tolist() == (on + 1).tolist()  # LAMMPS's ids: our ids + 1
     assert np.array_equal(np.stack([c["x"], c["y"]], axis=1), view.pos[on])  # 17 digits
     assert np.array_equal(c["radius"], view.radius[on])
+    seen = []
+    dem.run(sim, 300, every=200, callback=lambda step, v: seen.append((step, v.step)))
+    assert seen == [(2800, 2800), (2900, 2900)]  # the cadence from step 0, then the end
+    dem.run(sim, 50, callback=lambda step, v: seen.append((step, v.step)))
+    assert seen[-1] == (2950, 2950)  # every = 0: the end only
     wall_friction.lower_floor(sim, depth=2e-5, steps=40, pieces=4, max_settle_steps=0,
                               log=lambda m: None)
     assert sim.wall("bottom").position == pytest.approx(-2e-5, abs=1e-18)

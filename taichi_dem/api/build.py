@@ -95,8 +95,10 @@ def simulation(what: Scene | SceneConfig, rt, spare: int = 0, log=None):
 
 def run(sim, steps: int, every: int = 0, callback=None, settle_ke: float = 0.0,
         progress: bool = False):
-    """Run ``steps`` steps; every ``every`` steps (and at the end) call
-    ``callback(step, view)``, ``view`` the disks at that step in the order of the ids
+    """Run ``steps`` steps; call ``callback(step, view)`` at every step that is a multiple
+    of ``every`` (counted from step 0, as the command line's outputs are) and once more at
+    the end if the run ends between them (with ``every`` = 0: at the end only); ``view`` is
+    the disks at that step in the order of the ids
     (:class:`~taichi_dem.engine.views.StateView`). A callback may change the simulation
     (gravity, material, walls, pour); if it returns True the run stops there. With
     ``settle_ke`` > 0 (J per disk) the run also stops once settled. Returns the RunResult
@@ -107,15 +109,19 @@ def run(sim, steps: int, every: int = 0, callback=None, settle_ke: float = 0.0,
         raise ConfigError(f"every = {every!r}: must be an integer >= 0 steps (0: no callback)")
     if callback is not None and not callable(callback):
         raise ConfigError(f"callback = {callback!r}: must be callable as callback(step, view)")
-    asked = {"stop": False}
+    asked = {"stop": False, "at": None}
 
     def on_chunk(s):
+        asked["at"] = s.step
         if callback is not None and callback(s.step, s.state_view()) is True:
             asked["stop"] = s.stop_requested = True
 
     try:
-        return sim.run(steps, settle_ke=settle_ke, callback=on_chunk, callback_every=every,
-                       progress=progress)
+        result = sim.run(steps, settle_ke=settle_ke, callback=on_chunk,
+                         callback_every=every, progress=progress)
+        if callback is not None and steps and asked["at"] != sim.step and not result.stopped:
+            on_chunk(sim)  # the end, off the cadence
+        return result
     finally:
         if asked["stop"]:
             sim.stop_requested = False
