@@ -71,8 +71,9 @@ def _geometry(sim) -> tuple[float, float]:
     return x["right"] - x["left"], x["top"] - x["bottom"]
 
 
-def _retarget(sim, b: Biaxial, walls) -> tuple[np.ndarray, float, float]:
-    """Targets of the servo walls for the confining stress over the sample's lengths now."""
+def _retarget(sim, b: Biaxial, walls) -> tuple[dict[str, float], float, float]:
+    """Targets of the servo walls (names) for the confining stress over the sample's lengths
+    now; returns the walls' forces by name (N) and the lengths (m)."""
     w, h = _geometry(sim)
     for wall in walls:
         sim.wall(wall).servo(b.confining * (w if wall == "top" else h))
