@@ -7,10 +7,18 @@ fixed by the walls, not by the packing). F is symmetric with trace
 1; its eigenvalues F1 >= F2 give the anisotropy a = 2 (F1 - F2) / (F1 + F2) (0: isotropic,
 2: all normals parallel) and the major eigenvector the principal direction, an angle from
 the +x axis in [0, 180) degrees (90: contacts mostly vertical).
+
+The noise floor. With F = I/2 + (1/2) [[C, S], [S, -C]], C and S the means of cos 2 theta
+and sin 2 theta over the normals, a = 2 sqrt(C^2 + S^2): even isotropic normals give a > 0.
+For M independent isotropic normals 2 M (C^2 + S^2) is chi^2 with two degrees of freedom
+(Rayleigh's test for axial data), so P(a > t) = exp(-M t^2 / 4) and the q-quantile of the
+isotropic a is sqrt(-4 ln(1 - q) / M): 0.131 at q = 0.95 for M = 700. An anisotropy below
+:func:`isotropic_quantile` of its own contact count cannot be told from isotropy.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,3 +82,14 @@ def fabric_by_depth(state, edges: np.ndarray, include_walls: bool = False) -> li
         raise ValueError("edges must be an increasing 1D array of at least two heights (m)")
     k = np.digitize(y, edges) - 1
     return [fabric_of_normals(n[k == b]) for b in range(len(edges) - 1)]
+
+
+def isotropic_quantile(n_contacts: int, q: float = 0.95) -> float:
+    """The q-quantile of the anisotropy of ``n_contacts`` independent isotropic normals:
+    sqrt(-4 ln(1 - q) / M) (the module docstring; the chi^2_2 limit, within 2 % of a
+    simulation from M = 50, tests/test_analysis_referee.py). NaN for M = 0."""
+    if not 0.0 < q < 1.0:
+        raise ValueError(f"quantile must be in (0, 1); got {q}")
+    if n_contacts <= 0:
+        return float("nan")
+    return math.sqrt(-4.0 * math.log1p(-q) / n_contacts)

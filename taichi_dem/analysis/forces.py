@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.walls import WALL_NAMES, planes_of, wall_points
+from .periodic import pair_separation
 
 # Default (empty) values for the contact keys, so states without contacts need not carry them.
 _EMPTY = {
@@ -119,6 +120,43 @@ def normalise_by_depth(f: np.ndarray, y: np.ndarray, n_layers: int = 8) -> np.nd
     mean = np.divide(total, count, out=np.zeros(n_layers), where=count > 0)
     per_contact = mean[layer]
     return np.divide(f, per_contact, out=np.zeros_like(f), where=per_contact > 0)
+
+
+def normalise_by_bands(f: np.ndarray, y: np.ndarray, band: float) -> np.ndarray:
+    """f divided by the mean force of its depth band, bands of height ``band`` (same unit as
+    y: m, or grain diameters) counted from min(y); shape (M,).
+
+    The primary normalisation of the comparison (docs/MODELS.md): under gravity <f> grows
+    with depth, and a global mean mixes the depth scales into the PDF. A band is a fixed
+    height (say 4 grain diameters), not a fixed fraction of the pile, so piles and lattices
+    of different heights are normalised on the same scale; the result should not hang on
+    ``band`` (docs/MODELS.md shows 2, 4 and 8 diameters). A band whose forces are all zero
+    gives zeros. ValueError for a non-positive band.
+    """
+    f = np.asarray(f, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if f.shape != y.shape:
+        raise ValueError(f"f and y must have the same shape; got {f.shape} and {y.shape}")
+    if not (np.isfinite(band) and band > 0):
+        raise ValueError(f"depth band must be > 0; got {band}")
+    if f.size == 0:
+        return f.copy()
+    layer = np.floor((y - y.min()) / band).astype(np.int64)
+    n_layers = int(layer.max()) + 1
+    total = np.bincount(layer, weights=f, minlength=n_layers)
+    count = np.bincount(layer, minlength=n_layers)
+    mean = np.divide(total, count, out=np.zeros(n_layers), where=count > 0)
+    per_contact = mean[layer]
+    return np.divide(f, per_contact, out=np.zeros_like(f), where=per_contact > 0)
+
+
+def contact_midpoints(state) -> np.ndarray:
+    """(M, 2) midpoints of the disk-disk contacts, m (across a periodic seam: i's centre plus
+    half the minimum-image separation), in the order of :func:`force_magnitudes`."""
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, 2)
+    ci = state_array(state, "contact_i").astype(np.int64)
+    cj = state_array(state, "contact_j").astype(np.int64)
+    return pos[ci] + 0.5 * pair_separation(state, ci, cj)
 
 
 def force_pdf(

@@ -203,12 +203,31 @@ def random_segments(lengths, lower, upper, rng: np.random.Generator):
     return centre - half, centre + half
 
 
-def null_networks(p0, p1, f, n_seeds: int = 10, seed: int = 0):
-    """Both null models of a contact network (all contacts, forces f), ``n_seeds`` each.
+def layered_strong_network(p0, p1, f, layer: float, rng: np.random.Generator):
+    """The strong network after permuting the forces among the contacts of each depth layer
+    (layers of height ``layer``, m, by the segments' mid-height, from the lowest): gravity's
+    depth profile of the force is held fixed, only the arrangement within a layer is random.
+    Returns (p0, p1, f)."""
+    p0, p1 = segment_ends(p0, p1)
+    f = np.asarray(f, dtype=float).copy()
+    if not (np.isfinite(layer) and layer > 0):
+        raise ValueError(f"layer height must be > 0; got {layer}")
+    y = 0.5 * (p0[:, 1] + p1[:, 1])
+    band = np.floor((y - y.min()) / layer).astype(np.int64) if y.size else y.astype(np.int64)
+    order = np.lexsort((rng.random(f.size), band))  # random order within each band
+    by_band = np.argsort(band, kind="stable")
+    f[by_band] = f[order]
+    return strong_network(p0, p1, f)
 
-    Yields (kind, seed, q0, q1) with kind "shuffled" (:func:`shuffled_strong_network`) or
+
+def null_networks(p0, p1, f, n_seeds: int = 10, seed: int = 0, layer: float | None = None):
+    """The null models of a contact network (all contacts, forces f), ``n_seeds`` each.
+
+    Yields (kind, seed, q0, q1) with kind "shuffled" (:func:`shuffled_strong_network`),
     "random" (:func:`random_segments` with the real strong segments' lengths, in the
-    bounding box of the whole network); seeds seed, seed + 1, ... are reproducible.
+    bounding box of the whole network) and, when ``layer`` (m) is given, "layered"
+    (:func:`layered_strong_network`: forces shuffled within depth layers of that height);
+    seeds seed, seed + 1, ... are reproducible.
     """
     p0, p1 = segment_ends(p0, p1)
     s0, s1, _ = strong_network(p0, p1, f)
@@ -221,3 +240,7 @@ def null_networks(p0, p1, f, n_seeds: int = 10, seed: int = 0):
     for k in range(n_seeds):
         q0, q1 = random_segments(lengths, lower, upper, np.random.default_rng(seed + k))
         yield "random", seed + k, q0, q1
+    if layer is not None:
+        for k in range(n_seeds):
+            q0, q1, _ = layered_strong_network(p0, p1, f, layer, np.random.default_rng(seed + k))
+            yield "layered", seed + k, q0, q1
