@@ -195,6 +195,14 @@ def test_stress_report_writes_its_figures(stack, tmp_path):
         assert (tmp_path / name).stat().st_size > 5_000, name
     assert json.loads((tmp_path / "stress.json").read_text())["k_bulk"] == report["k_bulk"]
     assert report["fabric_direction_deg"] == pytest.approx(90.0)
+    # every anisotropy comes with the isotropic null's 95th percentile of its contact count
+    from taichi_dem.analysis.fabric import isotropic_quantile
+
+    for b in report["fabric_by_depth"]:
+        if b["n"]:
+            assert b["isotropic_95"] == pytest.approx(isotropic_quantile(b["n"]), rel=1e-12)
+    assert report["fabric_isotropic_95"] == pytest.approx(
+        math.sqrt(-4.0 * math.log(0.05) / fabric.fabric(stack).n_contacts), rel=1e-12)
 
 
 def test_kinetic_stress_is_the_velocity_fluctuation(stack):

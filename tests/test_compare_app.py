@@ -77,7 +77,7 @@ def test_app_writes_all_outputs(tmp_path):
                               "--seed", "3", "--model-seeds", "2", "--null-seeds", "1"])
     assert rc == 0
     for name in ("networks.png", "pdfs.png", "bottom.png", "photoelastic.png",
-                 "comparison.json", "fractal.png", "fractal.json"):
+                 "comparison.json", "fractal.png", "fractal.json", "tails.png", "tables.md"):
         assert (out / name).stat().st_size > 1000, name
     report = json.loads((out / "comparison.json").read_text())
     for model in ("dem", "q_model", "alpha_model"):
@@ -101,7 +101,8 @@ def test_app_writes_all_outputs(tmp_path):
         assert u["std"] == pytest.approx(np.std(per, ddof=1))
     fractal = json.loads((out / "fractal.json").read_text())
     for model in ("dem", "q_model", "alpha_model"):
-        assert len(fractal[model]["shuffled"]) == len(fractal[model]["random"]) == 1
+        assert (len(fractal[model]["shuffled"]) == len(fractal[model]["random"])
+                == len(fractal[model]["layered"]) == 1)
         assert fractal[model]["real"]["box_dimension"] == pytest.approx(
             report["per_realisation"][model][0]["fractal_dimension"], rel=1e-12)
     check_report_content(report, synthetic_state(), seed=3, state_path=tmp_path / "final.npz")
@@ -130,7 +131,8 @@ def check_report_content(report, state, seed, state_path):
     """What the numbers must be, beyond "finite": the DEM row recomputed here from the state
     it was given (any mix-up of pair and wall forces, of normalisations or of the floor's
     contacts changes it), ranges every model's statistics must lie in, and the metadata."""
-    from taichi_dem.analysis import fit_exponential_tail, normalise_by_depth
+    from taichi_dem.analysis import fit_exponential_tail, normalise_global
+    from taichi_dem.analysis.forces import normalise_by_bands
     from taichi_dem.analysis.tails import fit_exponential_mle
 
     f_pair = np.linalg.norm(state["contact_force"], axis=1)
@@ -138,18 +140,23 @@ def check_report_content(report, state, seed, state_path):
     floor_fy = state["wall_force"][state["wall_id"] == 2, 1]
     assert f_pair.size > 0 and np.all(floor_fy > 0)  # the fixture: a loaded floor
     dem, extra = report["dem"], report["extra"]["dem"]
-    # pair contacts only (walls excluded), normalised by their global mean
-    assert extra["n_contacts"] == f_pair.size
-    assert dem["weak_fraction"] == pytest.approx(np.mean(f_pair / f_pair.mean() < 0.1),
-                                                 abs=1e-12)
-    mle = fit_exponential_mle(f_pair / f_pair.mean())
-    assert dem["beta"] == pytest.approx(mle.beta, rel=1e-9)
-    assert extra["beta_ci95"] == pytest.approx([mle.ci_low, mle.ci_high], rel=1e-9)
-    assert extra["beta_least_squares"] == pytest.approx(
-        fit_exponential_tail(f_pair / f_pair.mean()).beta, rel=1e-9)
+    d = 2.0 * state["radius"].mean()
     y_pair = 0.5 * (state["pos"][state["contact_i"], 1] + state["pos"][state["contact_j"], 1])
-    assert extra["beta_depth_normalised"] == pytest.approx(
-        fit_exponential_mle(normalise_by_depth(f_pair, y_pair, 8), n_boot=0).beta, rel=1e-9)
+    # pair contacts only (walls excluded); primary: normalised by the mean of their 4-d
+    # depth band; secondary: by the global mean
+    by_band = normalise_by_bands(f_pair, y_pair, 4.0 * d)
+    assert extra["n_contacts"] == f_pair.size
+    assert dem["weak_fraction"] == pytest.approx(np.mean(by_band < 0.1), abs=1e-12)
+    assert extra["weak_fraction_global"] == pytest.approx(
+        np.mean(f_pair / f_pair.mean() < 0.1), abs=1e-12)
+    assert dem["beta"] == pytest.approx(fit_exponential_mle(by_band, n_boot=0).beta, rel=1e-9)
+    mle = fit_exponential_mle(f_pair / f_pair.mean(), n_boot=0)
+    assert extra["beta_global"] == pytest.approx(mle.beta, rel=1e-9)
+    assert extra["beta_least_squares_global"] == pytest.approx(
+        fit_exponential_tail(normalise_global(f_pair)).beta, rel=1e-9)
+    assert extra["beta_band2"] == pytest.approx(
+        fit_exponential_mle(normalise_by_bands(f_pair, y_pair, 2.0 * d), n_boot=0).beta,
+        rel=1e-9)
     # the strong network of pairs and walls: segments above the mean force of both
     f_all = np.concatenate([f_pair, f_wall])
     assert extra["n_strong"] == int(np.sum(f_all > f_all.mean()))
@@ -160,16 +167,15 @@ def check_report_content(report, state, seed, state_path):
         # a force network spread over a 2D pile: between a line and the plane
         assert 1.2 < r["fractal_dimension"] < 2.0, model
         # exponential tails that decay, not a fit to noise or a growing tail
-        assert 0.1 < r["beta"] < 5.0 and 0.1 < x["beta_depth_normalised"] < 5.0, model
+        assert 0.1 < r["beta"] < 5.0 and 0.1 < x["beta_global"] < 5.0, model
         assert 0.0 <= r["weak_fraction"] < 0.5, model  # the weak forces are a minority
         assert 0.05 < r["bottom_cv"] < 1.5, model  # a floor profile that varies, not flat
         assert 0 < x["n_strong"] < x["n_contacts"], model
-    # the q-model on this 8 x 6 lattice (seed 3): beta 0.50 (global), 0.68 (per depth); the
-    # mean-field PDF 4 v exp(-2 v) has beta = 2, approached on larger lattices (measured 1.2
-    # to 1.6 per depth on 20 x 14 and 40 x 30)
+    # the q-model on this 8 x 6 lattice: its bond forces per depth follow exp(-f) in mean
+    # field (beta = 1), approached on larger lattices (docs/MODELS.md)
     q = report["q_model"]
     assert 0.2 < q["beta"] < 2.5
-    assert 0.3 < report["extra"]["q_model"]["beta_depth_normalised"] < 2.5
+    assert 0.2 < report["extra"]["q_model"]["beta_global"] < 2.5
     assert report["extra"]["q_model"]["n_contacts"] > 40  # every bond of the lattice loaded
     meta = report["meta"]
     assert meta["grain_diameter_m"] == pytest.approx(2.0 * state["radius"].mean(), rel=1e-12)

@@ -48,7 +48,11 @@ def main(args) -> int:
         raise ConfigError(f"--state {args.state}: {exc}") from None
     j = report.get("janssen")
     line = (f"K bulk {report['k_bulk']:.3f}, fabric anisotropy "
-            f"{report['fabric_anisotropy']:.3f}, side walls carry "
+            f"{report['fabric_anisotropy']:.3f} (isotropic 95th percentile "
+            f"{report['fabric_isotropic_95']:.3f}), by depth "
+            + ", ".join(f"{b['anisotropy']:.3f}/{b['isotropic_95']:.3f}"
+                        for b in report["fabric_by_depth"])
+            + ", side walls carry "
             f"{100 * report['side_wall_share']:.1f} % of the weight")
     if j:
         line += (f"; Janssen K {j['k_fit']:.3f} (mobilised friction "

@@ -13,7 +13,8 @@ from matplotlib.ticker import NullLocator
 from ..files.io import atomic_savefig
 
 _TICKS = (0.25, 0.5, 1, 2, 4, 8, 16, 32)  # sizes in grain diameters
-_NULL_STYLE = {"shuffled": ("--", "shuffled forces"), "random": (":", "random segments")}
+_NULL_STYLE = {"shuffled": ("--", "shuffled forces"), "random": (":", "random segments"),
+               "layered": ("-.", "forces shuffled within depth layers")}
 
 
 def _band(rows, sizes_key, slopes_key):
@@ -31,7 +32,8 @@ def save_local_slopes(path, rows_by_model: dict, labels: dict, colours: dict,
     (d log C / d log r), against the size in grain diameters: each network's local slope as
     a line, its nulls' range over seeds as shaded bands with their midpoint as a dashed
     (shuffled) or dotted (random) line; the fit range shaded. A fractal would show a flat
-    local slope over a range; a set of segments filling the plane rises from 1 to 2."""
+    local slope over a range; a set of segments filling the plane rises from 1 to 2. The
+    layered null (dash-dot), when present, holds the depth profile of the force fixed."""
     fig = Figure(figsize=(11, 5.0), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2, sharey=True)
@@ -47,7 +49,7 @@ def save_local_slopes(path, rows_by_model: dict, labels: dict, colours: dict,
                 ax.plot(np.asarray(real[sizes_key]) / grain_diameter, real[slopes_key], "o-",
                         ms=3, color=colour, label=label if prefix == "box" else None)
             for kind, (style, _) in _NULL_STYLE.items():
-                band = _band(rows[kind], sizes_key, slopes_key)
+                band = _band(rows.get(kind, []), sizes_key, slopes_key)
                 if band is None:
                     continue
                 s, lo, hi = band

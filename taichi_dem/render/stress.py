@@ -80,6 +80,8 @@ def save_stress_depth(profile: stress_mod.StressProfile, bulk: stress_mod.Bulk, 
     ax = fig.add_subplot(1, 3, 3)
     fz = bulk.fill_height - np.asarray(fabric_y)
     ax.plot([f.anisotropy for f in fabrics], fz, "o-", label="anisotropy a")
+    ax.plot([fabric_mod.isotropic_quantile(f.n_contacts) for f in fabrics], fz, "k:",
+            label="isotropic normals, 95th percentile")
     ax.plot([f.direction_deg / 90.0 for f in fabrics], fz, "s--",
             label="major direction / 90°")
     ax.set_xlabel("fabric")
@@ -151,7 +153,9 @@ def write_stress_report(state, out, janssen: bool = False, width: float = 1.0,
                         / profile.sigma[bulk_rows, 1, 1].sum()) if bulk_rows.any() else None,
         "fabric": fab.tensor.tolist(), "fabric_anisotropy": fab.anisotropy,
         "fabric_direction_deg": fab.direction_deg,
+        "fabric_isotropic_95": fabric_mod.isotropic_quantile(fab.n_contacts),
         "fabric_by_depth": [{"y0": float(a), "y1": float(b), "anisotropy": f.anisotropy,
+                             "isotropic_95": fabric_mod.isotropic_quantile(f.n_contacts),
                              "direction_deg": f.direction_deg, "n": f.n_contacts}
                             for a, b, f in zip(edges[:-1], edges[1:], fabrics, strict=True)],
         "floor_force_N": share.floor, "side_wall_force_y_N": share.sides,

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from taichi_dem.analysis.forces import fit_exponential_tail, normalise_by_depth, normalise_global
+from taichi_dem.analysis.forces import fit_exponential_tail, normalise_by_bands, normalise_global
 from taichi_dem.analysis.fractal import (
     box_counting,
     correlation_dimension,
@@ -21,16 +21,15 @@ from taichi_dem.analysis.fractal import (
     window_slopes,
 )
 from taichi_dem.analysis.network import strong_network
-from taichi_dem.analysis.tails import compare_tails, fit_exponential_mle
+from taichi_dem.study.referee import BAND, CSN_BOOT, SCALARS, tail_statistics
 
 STATS = ("beta", "weak_fraction", "fractal_dimension", "bottom_cv")
 # Scalars of the extras that are also aggregated over realisations (a second table).
-EXTRA_STATS = ("beta_least_squares", "beta_depth_normalised", "tail_stretched_alpha",
-               "fractal_inner_half", "fractal_outer_half", "fractal_minus_shuffled",
-               "correlation_dimension")
-N_SHUFFLES = 5  # shuffled-force nulls per realisation for fractal_minus_shuffled
-WEAK = 0.1  # weak forces: f < WEAK <f>
-N_DEPTH_LAYERS = 8  # per-depth normalisation, as taichi_dem.analysis.summarise
+EXTRA_STATS = (("beta_least_squares_global", "fractal_inner_half", "fractal_outer_half",
+                "fractal_minus_shuffled", "fractal_minus_layered", "fractal_minus_random",
+                "correlation_dimension") + tuple(k for k in SCALARS if k not in STATS))
+N_SHUFFLES = 5  # null networks of each kind per realisation for fractal_minus_*
+LAYER = 2.0  # layers of the layered null, grain diameters
 _NAN = float("nan")
 
 
@@ -41,67 +40,59 @@ def _nan_if_fails(fn):
         return _NAN
 
 
-def realisation_statistics(f, y, segments, bottom_fy, d, n_boot: int = 1000,
-                           seed: int = 0) -> tuple[dict, dict]:
+def realisation_statistics(f, x, y, segments, bottom_fy, d, n_boot: int = 1000,
+                           seed: int = 0, csn_boot: int = CSN_BOOT) -> tuple[dict, dict]:
     """The four compared numbers of one network, and the extras.
 
-    f, y: grain-grain |F| and heights; segments: (p0, p1, f) of all contacts, walls
-    included; bottom_fy: vertical floor force per bottom grain; d: mean grain diameter.
-    ``beta`` is the truncated-exponential MLE on [1, 4] of f / <f> (global mean);
-    ``fractal_dimension`` the box-counting slope of the strong network over [d, extent/4].
-    Extras: beta's bootstrap 95 % interval (``n_boot`` resamples, ``seed``), the
-    least-squares beta of :func:`fit_exponential_tail` for comparison, the depth-normalised
-    MLE beta, the stretched-exponential alpha and likelihood-ratio p-value, the inner- and
-    outer-half box-counting slopes, D minus the mean D of N_SHUFFLES shuffled-force nulls of
-    the same network (same range; seeds 0 ..), the correlation dimension over [d, r_max]
-    (:func:`correlation_dimension`, default r_max) and the sample sizes.
+    f, x, y: grain-grain |F| and contact points; segments: (p0, p1, f) of all contacts,
+    walls included; bottom_fy: vertical floor force per bottom grain; d: mean grain
+    diameter. ``beta`` is the truncated-exponential MLE on [1, 4] and ``weak_fraction``
+    P(f < 0.1) of the forces normalised by the mean of their depth band (BAND diameters:
+    the primary view, :func:`taichi_dem.study.referee.tail_statistics`; the same with
+    "_global", normalised by the global mean, among the extras); ``fractal_dimension`` the
+    box-counting slope of the strong network over [d, extent/4]; ``bottom_cv`` std / mean of
+    the floor profile (one depth: it needs no depth normalisation). Extras: everything of
+    tail_statistics (block and naive intervals, plain and corrected LR test, CSN scan, band
+    check), the least-squares beta (global, for comparison), the inner- and outer-half
+    box-counting slopes, D minus the mean D of N_SHUFFLES nulls of each kind (forces
+    shuffled globally, within LAYER-diameter layers, random segments; same range; seeds 0 ..),
+    the correlation dimension over [d, r_max] and the sample sizes.
     """
     f = np.asarray(f, dtype=float)
-    f_norm = normalise_global(f)
+    tails = tail_statistics(f, x, y, d, seed=seed, n_boot=n_boot, csn_boot=csn_boot)
+    f_depth = normalise_by_bands(f, np.asarray(y, dtype=float), BAND * d)
     p0, p1, fs = strong_network(*segments)
     bottom_fy = np.asarray(bottom_fy, dtype=float)
     cv = (float(np.std(bottom_fy) / np.mean(bottom_fy))
           if bottom_fy.size and np.mean(bottom_fy) > 0 else _NAN)
-    try:
-        tail = compare_tails(f_norm, n_boot=n_boot, seed=seed)
-        beta, ci = tail.exponential.beta, (tail.exponential.ci_low, tail.exponential.ci_high)
-        alpha, p_lr, n_tail = tail.stretched.alpha, tail.p_value, tail.exponential.n_samples
-    except ValueError:
-        beta, ci, alpha, p_lr, n_tail = _NAN, (_NAN, _NAN), _NAN, _NAN, 0
+    excess = {"shuffled": _NAN, "layered": _NAN, "random": _NAN}
     try:
         bc = box_counting(p0, p1, min_box=d)
         dim, inner, outer = bc.dimension, bc.inner, bc.outer
-        shuffled = [box_counting(q0, q1, min_box=d, max_box=bc.fit_hi).dimension
-                    for kind, _, q0, q1 in null_networks(*segments, n_seeds=N_SHUFFLES)
-                    if kind == "shuffled"]
-        excess = dim - float(np.mean(shuffled))
+        nulls = {k: [] for k in excess}
+        for kind, _, q0, q1 in null_networks(*segments, n_seeds=N_SHUFFLES, layer=LAYER * d):
+            nulls[kind].append(box_counting(q0, q1, min_box=d, max_box=bc.fit_hi).dimension)
+        excess = {k: dim - float(np.mean(v)) for k, v in nulls.items()}
     except ValueError:
-        dim = inner = outer = excess = _NAN
+        dim = inner = outer = _NAN
     corr = _nan_if_fails(lambda: correlation_dimension(p0, p1, r_min=d, seed=seed).dimension)
-    main = {
-        "beta": float(beta),
-        "weak_fraction": float(np.mean(f_norm < WEAK)) if f.size else _NAN,
-        "fractal_dimension": float(dim),
-        "bottom_cv": cv,
-    }
-    extra = {
-        "beta_ci95": [float(ci[0]), float(ci[1])],
-        "beta_least_squares": _nan_if_fails(lambda: fit_exponential_tail(f_norm).beta),
-        "beta_depth_normalised": _nan_if_fails(lambda: fit_exponential_mle(
-            normalise_by_depth(f, np.asarray(y, dtype=float), N_DEPTH_LAYERS),
-            n_boot=0).beta),
-        "tail_stretched_alpha": float(alpha),
-        "tail_lr_p_value": float(p_lr),
+    main = {"beta": tails["beta"], "weak_fraction": tails["weak_fraction"],
+            "fractal_dimension": float(dim), "bottom_cv": cv}
+    extra = {k: v for k, v in tails.items() if k not in main}
+    extra.update({
+        "beta_least_squares_global": _nan_if_fails(
+            lambda: fit_exponential_tail(normalise_global(f)).beta),
         "fractal_inner_half": float(inner),
         "fractal_outer_half": float(outer),
-        "fractal_minus_shuffled": excess,
+        "fractal_minus_shuffled": excess["shuffled"],
+        "fractal_minus_layered": excess["layered"],
+        "fractal_minus_random": excess["random"],
         "correlation_dimension": corr,
         "n_contacts": int(f.size),
-        "n_tail": int(n_tail),
+        "n_tail": int(np.sum((f_depth >= 1.0) & (f_depth <= 4.0))),
         "n_strong": int(fs.size),
-    }
+    })
     return main, extra
-
 
 
 def spread(values) -> dict:
@@ -154,7 +145,8 @@ def fractal_rows(segments, d: float, n_null_seeds: int = 5, seed: int = 0) -> di
     segments: (p0, p1, f) of all contacts. The fit range is [d, extent/4] for box counting
     and [d, r_max] (a quarter of the smaller side, see :func:`correlation_dimension`) for
     the correlation dimension; the nulls use the real network's ranges. Returns
-    {"real": row, "shuffled": [rows], "random": [rows]}, a row holding D, R^2, the inner-
+    {"real": row, "shuffled": [rows], "random": [rows], "layered": [rows]} (forces
+    shuffled within LAYER-diameter depth layers), a row holding D, R^2, the inner-
     and outer-half slopes, D2 with its halves, the ranges, and local-slope curves for the
     figure: 3-size window slopes over a wider range, from d / 4 (where single segments,
     D = 1, show) to extent / 2 for box counting and to r_max for the correlation sum.
@@ -191,8 +183,9 @@ def fractal_rows(segments, d: float, n_null_seeds: int = 5, seed: int = 0) -> di
             "n_segments": int(len(q0)),
         }
 
-    out = {"real": row(s0, s1, seed), "shuffled": [], "random": []}
-    for kind, k, q0, q1 in null_networks(p0, p1, f, n_seeds=n_null_seeds, seed=seed):
+    out = {"real": row(s0, s1, seed), "shuffled": [], "random": [], "layered": []}
+    for kind, k, q0, q1 in null_networks(p0, p1, f, n_seeds=n_null_seeds, seed=seed,
+                                         layer=LAYER * d):
         out[kind].append(row(q0, q1, k))
     return out
 
@@ -208,7 +201,7 @@ def format_fractal_table(rows_by_model: dict, labels: dict) -> str:
     for model, label in labels.items():
         rows = rows_by_model[model]
         lines.append(f"{label:<26}" + "".join(f"{rows['real'][k]:>17.3f}" for k in FRACTAL_KEYS))
-        for kind in ("shuffled", "random"):
+        for kind in ("shuffled", "layered", "random"):
             s = {k: spread([r[k] for r in rows[kind]]) for k in FRACTAL_KEYS}
             cells = "".join(f"{s[k]['mean']:>9.3f} +-{s[k]['std']:.3f}" for k in FRACTAL_KEYS)
             lines.append(f"{'  ' + kind + ' null (' + str(s[FRACTAL_KEYS[0]]['n']) + ')':<26}"
