@@ -155,6 +155,7 @@ def test_summarise_static_balance():
     for key in (
         "force_tail_beta",
         "force_tail_beta_local",
+        "force_tail_beta_mle_depth",
         "fractal_dimension",
         "packing_fraction",
     ):
@@ -187,6 +188,10 @@ def test_summarise_without_contacts():
         "force_tail_beta",
         "force_tail_beta_r2",
         "force_tail_beta_local",
+        "force_tail_beta_mle_depth",
+        "force_tail_beta_mle",
+        "weak_fraction_depth",
+        "weak_fraction",
         "fractal_dimension",
         "fractal_r2",
         "bottom_cv",

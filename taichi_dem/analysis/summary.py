@@ -7,6 +7,7 @@ import numpy as np
 from taichi_dem.analysis.forces import (
     fit_exponential_tail,
     force_magnitudes,
+    normalise_by_bands,
     normalise_by_depth,
     normalise_global,
     state_array,
@@ -14,9 +15,20 @@ from taichi_dem.analysis.forces import (
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
 from taichi_dem.analysis.periodic import period_x, split_at_seam
 from taichi_dem.analysis.structure import coordination, packing_fraction
+from taichi_dem.analysis.tails import fit_exponential_mle
 from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 
 _NAN = float("nan")
+BAND_DIAMETERS = 4.0  # depth bands of the per-depth normalisation (docs/MODELS.md)
+WEAK = 0.1  # weak forces: f < WEAK <f>
+
+
+def _mle(f_norm: np.ndarray) -> float:
+    """Truncated-exponential MLE beta on [1, 4], NaN with too few forces in range."""
+    try:
+        return fit_exponential_mle(f_norm, n_boot=0).beta
+    except ValueError:
+        return _NAN
 
 
 def _tail(f_norm: np.ndarray) -> tuple[float, float]:
@@ -53,7 +65,11 @@ def summarise(state) -> dict:
     n_rattlers (see :func:`~taichi_dem.analysis.structure.coordination`, walls counted in the
     rattler test), packing_fraction, force_tail_beta and _r2 (disk-disk |F| / global mean,
     tail fitted on [1, 4]), force_tail_beta_local and _r2 (the same, depth-normalised in 8
-    layers), fractal_dimension and fractal_r2 (box counting of the strong network, walls
+    layers; least squares through histogram densities, the older estimate),
+    force_tail_beta_mle_depth (the primary tail exponent: truncated-exponential MLE on [1, 4]
+    of |F| over the mean of its 4-diameter depth band) and force_tail_beta_mle (the same by
+    the global mean, the secondary view), weak_fraction_depth and weak_fraction (P(f < 0.1)
+    in both views), fractal_dimension and fractal_r2 (box counting of the strong network, walls
     included), total_weight (sum m |g|, N), bottom_wall_force_y and side_wall_force_y (sums of
     the wall forces' y components on the floor and on the two side walls, N; at rest they add
     up to total_weight), bottom_cv (std / mean of the floor-contact |F|, population std).
@@ -71,6 +87,8 @@ def summarise(state) -> dict:
     f, y = force_magnitudes(state, include_walls=False)
     beta, beta_r2 = _tail(normalise_global(f))
     beta_local, beta_local_r2 = _tail(normalise_by_depth(f, y))
+    band = BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
+    f_band, f_glob = normalise_by_bands(f, y, band), normalise_global(f)
     dimension, dimension_r2 = _fractal(state)
 
     on_floor = wall_id == WALL_BOTTOM
@@ -89,6 +107,10 @@ def summarise(state) -> dict:
         "force_tail_beta_r2": float(beta_r2),
         "force_tail_beta_local": float(beta_local),
         "force_tail_beta_local_r2": float(beta_local_r2),
+        "force_tail_beta_mle_depth": _mle(f_band),
+        "force_tail_beta_mle": _mle(f_glob),
+        "weak_fraction_depth": float(np.mean(f_band < WEAK)) if f.size else _NAN,
+        "weak_fraction": float(np.mean(f_glob < WEAK)) if f.size else _NAN,
         "fractal_dimension": float(dimension),
         "fractal_r2": float(dimension_r2),
         "total_weight": float(mass.sum() * np.linalg.norm(np.asarray(state["gravity"]))),
