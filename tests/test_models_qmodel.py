@@ -43,6 +43,19 @@ def test_uniform_q_deep_row_follows_mean_field():
     assert ks_distance(v, lambda x: gamma_cdf(x, 1)) > 0.045
 
 
+def test_uniform_q_bond_forces_per_depth_follow_exp_minus_f():
+    """The law compare's pdfs.png draws for the q-model per depth: a bond carries a uniform
+    fraction q of a site load v ~ 4 v exp(-2 v), so f = q v has density 2 exp(-2 f), and
+    f / <f> at one depth follows exp(-f), not the site-load law. Same lattice and bound as
+    above (the 2 x 10^4 bonds below row 600, 0.035; measured 0.0097); the site-load law must
+    be > 0.1 away (measured 0.13)."""
+    res = run_qmodel(10_000, 600, q="uniform", sides="periodic", seed=11)
+    f = np.concatenate([res.to_left[-1], res.to_right[-1]])
+    f = f / f.mean()
+    assert ks_distance(f, lambda x: gamma_cdf(x, 1)) < 0.035
+    assert ks_distance(f, lambda x: gamma_cdf(x, 2)) > 0.1
+
+
 @pytest.mark.parametrize("q", ["uniform", "singular", lambda rng, n: rng.beta(2.0, 5.0, n)])
 def test_mean_load_at_depth_d_is_d(q):
     """Periodic sides lose nothing: the mean load of row d (1-based) is exactly d."""
