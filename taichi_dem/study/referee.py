@@ -92,6 +92,14 @@ def tail_statistics(f, x, y, d, seed: int = 0, n_boot: int = 1000,
     return out
 
 
+def _spread(values) -> dict:
+    """mean, std (ddof 1) and n of the finite values, as study.comparison.spread (which
+    imports this module: no import back)."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    return {"mean": float(v.mean()) if v.size else _NAN,
+            "std": float(v.std(ddof=1)) if v.size > 1 else _NAN, "n": int(v.size)}
+
+
 def _cell(s: dict, digits: int = 3) -> str:
     if s["n"] == 0 or not math.isfinite(s["mean"]):
         return "-"
@@ -110,8 +118,6 @@ def markdown_tables(summary: dict, rows: dict, t: dict, labels: dict, fractal_ex
     spread}}), its ``rows`` ({model: [per-realisation dicts]}), the t values ``t``
     ({model: {key: t}}), the D - D(null) spreads over realisations and the first
     realisation's fractal rows (:func:`taichi_dem.study.comparison.fractal_rows`)."""
-    from taichi_dem.study.comparison import spread
-
     n = {m: summary[m]["beta"]["n"] for m in labels}
     lines = [f"Per depth (bands of {BAND:g} d; primary) and global (secondary); mean +- sd "
              f"over realisations; LR: piles rejecting the exponential on [1, 4] at "
@@ -174,7 +180,7 @@ def markdown_tables(summary: dict, rows: dict, t: dict, labels: dict, fractal_ex
               "D - layered | D - random |", "|---|---|---|---|---|---|---|---|"]
     for m, label in labels.items():
         fr = fractal_first[m]
-        cells = [_cell(spread([row["box_dimension"] for row in fr[k]]))
+        cells = [_cell(_spread([row["box_dimension"] for row in fr[k]]))
                  for k in ("shuffled", "layered", "random")]
         ex = [_cell(fractal_excess[m][k]) for k in ("shuffled", "layered", "random")]
         lines.append(f"| {label} | {fr['real']['box_dimension']:.3f} | " + " | ".join(cells)
