@@ -73,6 +73,6 @@ def save_local_slopes(path, rows_by_model: dict, labels: dict, colours: dict,
     axes[1].set_title("correlation sum, strong network")
     for style, name in _NULL_STYLE.values():
         axes[0].plot([], [], style, color="grey", label=f"{name} null (band: range over seeds)")
-    fig.legend(loc="outside lower center", ncol=6, fontsize=8)
+    fig.legend(loc="outside lower center", ncol=4, fontsize=8)
     atomic_savefig(fig, path, dpi=dpi)
     return Path(path)
