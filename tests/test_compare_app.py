@@ -74,7 +74,8 @@ def test_app_writes_all_outputs(tmp_path):
         sys.path.pop(0)
     out = tmp_path / "cmp"
     rc = compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
-                              "--seed", "3", "--model-seeds", "2", "--null-seeds", "1"])
+                              "--seed", "3", "--model-seeds", "2", "--null-seeds", "1",
+                              "--csn-boot", "20"])
     assert rc == 0
     for name in ("networks.png", "pdfs.png", "bottom.png", "photoelastic.png",
                  "comparison.json", "fractal.png", "fractal.json", "tails.png", "tables.md"):
@@ -120,7 +121,8 @@ def test_report_content_on_a_larger_pile(tmp_path):
         sys.path.pop(0)
     out = tmp_path / "cmp"
     assert compare_models.main(["--state", str(tmp_path / "final.npz"), "--out", str(out),
-                                "--model-seeds", "2", "--null-seeds", "1"]) == 0
+                                "--model-seeds", "2", "--null-seeds", "1",
+                                "--csn-boot", "20"]) == 0
     report = json.loads((out / "comparison.json").read_text())
     assert report["meta"]["lattice_width"] == 20 and report["meta"]["lattice_depth"] == 14
     assert 0.02 < report["dem"]["weak_fraction"] < 0.1
@@ -157,6 +159,10 @@ def check_report_content(report, state, seed, state_path):
     assert extra["beta_band2"] == pytest.approx(
         fit_exponential_mle(normalise_by_bands(f_pair, y_pair, 2.0 * d), n_boot=0).beta,
         rel=1e-9)
+    # the CSN p-value is a fraction of the 20 synthetic sets the tests ask for
+    for key in ("csn_p", "csn_p_global"):
+        p = extra[key]
+        assert p is None or (0.0 <= p <= 1.0 and abs(20 * p - round(20 * p)) < 1e-9), key
     # the strong network of pairs and walls: segments above the mean force of both
     f_all = np.concatenate([f_pair, f_wall])
     assert extra["n_strong"] == int(np.sum(f_all > f_all.mean()))

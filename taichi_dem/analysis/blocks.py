@@ -50,6 +50,7 @@ from taichi_dem.analysis.tails import (
 )
 
 CELL_DIAMETERS = 8.0  # default cell side in grain diameters
+_T_NODES, _T_WEIGHTS = np.polynomial.legendre.leggauss(200)  # for f1_sf, computed once
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,7 @@ def f1_sf(x: float, nu: float) -> float:
     # u = arctan(s / sqrt(nu)) maps [0, t] to [0, arctan(t / sqrt(nu))]: a smooth integrand
     # cos(u)^(nu - 1) (the t density times ds/du), integrated on that interval
     u_hi = math.atan(t / math.sqrt(nu))
-    nodes, weights = np.polynomial.legendre.leggauss(200)
+    nodes, weights = _T_NODES, _T_WEIGHTS
     u = 0.5 * u_hi * (nodes + 1.0)
     log_c = math.lgamma(0.5 * (nu + 1)) - math.lgamma(0.5 * nu) - 0.5 * math.log(math.pi)
     inside = float(np.dot(0.5 * u_hi * weights, np.cos(u) ** (nu - 1.0))) * math.exp(log_c)
@@ -184,7 +185,11 @@ def beta_block_interval(f_norm, x, y, cell: float, lo: float = DEFAULT_RANGE[0],
                               seed)
     boot = beta_from_mean(totals[:, 1] / np.maximum(totals[:, 0], 1.0), length)
     rng = np.random.default_rng(seed + 1)
-    means = np.array([fk[rng.integers(0, fk.size, fk.size)].mean() for _ in range(n_boot)])
+    means = np.empty(n_boot)
+    chunk = max(1, 2_000_000 // fk.size)  # bounded memory for the index draws
+    for start in range(0, n_boot, chunk):
+        idx = rng.integers(0, fk.size, size=(min(chunk, n_boot - start), fk.size))
+        means[start:start + idx.shape[0]] = fk[idx].mean(axis=1)
     naive = beta_from_mean(means - lo, length)
     q = [0.5 * (1.0 - confidence), 0.5 * (1.0 + confidence)]
     b_lo, b_hi = (float(v) for v in np.quantile(boot, q))
