@@ -3,6 +3,8 @@
 A state is a dict of arrays with the keys of ``docs/FORMATS.md``. Modules: ``forces`` (force
 magnitudes, normalisation, PDF, least-squares exponential tail), ``tails`` (tail exponents by
 maximum likelihood, bootstrap intervals, exponential against stretched exponential),
+``tailscan`` (the Clauset-Shalizi-Newman f_min scan and its p-value), ``blocks`` (the
+depth-stratified spatial block bootstrap, the design effect, the corrected LR test),
 ``network`` (force-network segments and their box-counting dimension), ``fractal`` (the
 dimension's fit-range sensitivity, null models, the correlation dimension), ``structure``
 (coordination, packing fraction, floor profile),
