@@ -13,7 +13,11 @@ import pytest
 
 from taichi_dem.analysis.blocks import beta_block_interval, corrected_lr, make_blocks
 from taichi_dem.analysis.fabric import fabric_of_normals, isotropic_quantile
-from taichi_dem.analysis.forces import normalise_by_bands, normalise_global
+from taichi_dem.analysis.forces import (
+    normalise_by_bands,
+    normalise_by_depth_profile,
+    normalise_global,
+)
 from taichi_dem.analysis.fractal import box_counting, null_networks
 from taichi_dem.analysis.network import strong_network
 from taichi_dem.analysis.tails import fit_exponential_mle
@@ -54,6 +58,22 @@ def test_bands_remove_a_depth_trend_whatever_the_width():
     assert fit_exponential_mle(normalise_global(f), n_boot=0).beta < 0.9
     with pytest.raises(ValueError, match="band"):
         normalise_by_bands(f, y, 0.0)
+    # the interpolated profile of band means as well (measured 1.007, 1.007, 1.006)
+    betas = [fit_exponential_mle(normalise_by_depth_profile(f, y, w), n_boot=0).beta
+             for w in (2, 4, 8)]
+    assert max(abs(b - 1.0) for b in betas) < 0.05, betas
+
+
+def test_profile_is_exact_for_a_piecewise_linear_mean():
+    # Forces equal to a mean profile linear in y (no noise): band means at the bands' mean
+    # heights lie on that line, so the interpolated profile is exact inside the outer band
+    # centres and every normalised force there is 1 (to round-off).
+    y = np.linspace(0.0, 40.0, 4001)
+    f = 3.0 + 0.5 * y
+    fn = normalise_by_depth_profile(f, y, 4.0)
+    inner = (y > 2.0) & (y < 38.0)
+    np.testing.assert_allclose(fn[inner], 1.0, rtol=1e-12)
+    assert not np.allclose(normalise_by_bands(f, y, 4.0)[inner], 1.0, rtol=1e-3)
 
 
 def test_csn_scan_recovers_fmin_and_beta():
@@ -89,7 +109,8 @@ def test_block_bootstrap_covers_on_correlated_forces_where_the_naive_one_does_no
     # 120 correlated planes (4032 samples each, truncated exponential beta 1 on [1, 4]):
     # the 95 % block interval (8-unit cells, 63 cells) must cover beta = 1 in 87-99 % of
     # the trials (binomial sd 2.5 % at 120 trials; a block bootstrap of ~60 cells may
-    # under-cover by a few %: measured 91.7 %); the naive contact bootstrap, blind to the
+    # under-cover by a few %: measured 91.7 %, and 87.5 % drawing m_s cells per band instead
+    # of m_s - 1); the naive contact bootstrap, blind to the
     # correlation (its interval is 2.4 times narrower here), must cover less than 85 %
     # (measured 55 %).
     rng = np.random.default_rng(7)

@@ -19,12 +19,17 @@ import math
 import numpy as np
 
 from taichi_dem.analysis.blocks import beta_block_interval, corrected_lr
-from taichi_dem.analysis.forces import normalise_by_bands, normalise_global
+from taichi_dem.analysis.forces import (
+    normalise_by_bands,
+    normalise_by_depth_profile,
+    normalise_global,
+)
 from taichi_dem.analysis.tails import fit_exponential_mle
 from taichi_dem.analysis.tailscan import scan_with_p_value
 
 BAND = 4.0  # depth band of the primary normalisation, grain diameters
 BAND_CHECK = (2.0, 8.0)  # the other widths, to show the result does not hang on it
+PROFILE_CHECK = (2.0, 4.0, 8.0)  # the interpolated band-mean profile at these widths
 CELL = 8.0  # block-bootstrap cells, grain diameters
 WEAK = 0.1  # weak forces: f < WEAK <f>
 CSN_BOOT = 200  # CSN synthetic sets per scan
@@ -37,7 +42,8 @@ VIEW_KEYS = ("beta", "weak_fraction", "beta_block_low", "beta_block_high", "beta
              "stretched_alpha", "csn_f_min", "csn_beta", "csn_p")
 SCALARS = (tuple(VIEW_KEYS) + tuple(f"{k}_global" for k in VIEW_KEYS)
            + tuple(f"beta_band{w:g}" for w in BAND_CHECK)
-           + tuple(f"weak_fraction_band{w:g}" for w in BAND_CHECK))
+           + tuple(f"weak_fraction_band{w:g}" for w in BAND_CHECK)
+           + tuple(f"beta_profile{w:g}" for w in PROFILE_CHECK))
 
 
 def view_statistics(f_norm, x, y, d, seed: int = 0, n_boot: int = 1000,
@@ -74,7 +80,9 @@ def tail_statistics(f, x, y, d, seed: int = 0, n_boot: int = 1000,
     """Both views of grain-grain forces f at contact points (x, y), m; d the grain diameter.
 
     Keys: VIEW_KEYS (per depth, bands of BAND d), the same with "_global", beta and the weak
-    fraction for the bands of BAND_CHECK, and the CSN curves ("csn_curve",
+    fraction for the bands of BAND_CHECK, beta with the forces over the interpolated profile
+    of band means (:func:`~taichi_dem.analysis.forces.normalise_by_depth_profile`) for the
+    widths of PROFILE_CHECK, and the CSN curves ("csn_curve",
     "csn_curve_global") for the beta(f_min) figure."""
     f = np.asarray(f, dtype=float)
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -89,6 +97,12 @@ def tail_statistics(f, x, y, d, seed: int = 0, n_boot: int = 1000,
             out[f"beta_band{w:g}"] = fit_exponential_mle(fn, n_boot=0).beta
         except ValueError:
             out[f"beta_band{w:g}"] = _NAN
+    for w in PROFILE_CHECK:
+        try:
+            out[f"beta_profile{w:g}"] = fit_exponential_mle(
+                normalise_by_depth_profile(f, y, w * d), n_boot=0).beta
+        except ValueError:
+            out[f"beta_profile{w:g}"] = _NAN
     return out
 
 
@@ -143,14 +157,17 @@ def markdown_tables(summary: dict, rows: dict, t: dict, labels: dict, fractal_ex
     lines += ["", f"Band-width check (per depth): beta and weak fraction for bands of "
               f"{BAND_CHECK[0]:g}, {BAND:g} and {BAND_CHECK[1]:g} d.", "",
               "| | beta, " + " / ".join(f"{w:g} d" for w in (BAND_CHECK[0], BAND, BAND_CHECK[1]))
-              + " | weak fraction, same bands |", "|---|---|---|"]
+              + " | weak fraction, same bands | beta over the interpolated profile, "
+              + " / ".join(f"{w:g} d" for w in PROFILE_CHECK) + " |", "|---|---|---|---|"]
     for m, label in labels.items():
         s = summary[m]
         b = [s[f"beta_band{BAND_CHECK[0]:g}"], s["beta"], s[f"beta_band{BAND_CHECK[1]:g}"]]
         w = [s[f"weak_fraction_band{BAND_CHECK[0]:g}"], s["weak_fraction"],
              s[f"weak_fraction_band{BAND_CHECK[1]:g}"]]
+        pr = [s[f"beta_profile{v:g}"] for v in PROFILE_CHECK]
         lines.append(f"| {label} | " + " / ".join(_cell(v) for v in b) + " | "
-                     + " / ".join(_cell(v) for v in w) + " |")
+                     + " / ".join(_cell(v) for v in w) + " | "
+                     + " / ".join(_cell(v) for v in pr) + " |")
     lines += ["", "CSN scan (KS-minimising f_min of the exponential above it, p-value from "
               f"{CSN_BOOT} semi-parametric synthetic sets; p <= 0.1 rules it out):", "",
               "| | view | f_min | beta(f_min) | p | piles with p <= 0.1 |",
