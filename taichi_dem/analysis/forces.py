@@ -160,7 +160,7 @@ def normalise_by_depth_profile(f: np.ndarray, y: np.ndarray, band: float) -> np.
     leave the gradient inside each band (largest near the top, where the mean force changes
     fastest), which fattens the tail more the wider the band; the profile removes it to
     first order, so the result hangs much less on ``band`` (on the paper pile, seed 0, the
-    tail exponent moves by 1 % from 1 to 8 diameters against 9 % with plain bands). A
+    tail exponent moves by 1.1 % from 1 to 8 diameters against 8.5 % with plain bands). A
     profile value <= 0 gives 0. ValueError for a non-positive band.
     """
     f = np.asarray(f, dtype=float)
