@@ -15,12 +15,13 @@ relative), the duration is found by interpolating the overlap's zero crossings, 
 sampled peak force lies within (pi / 250)^2 / 2 of the true one. Measured errors are printed.
 """
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from taichi_dem.config.material import hertz_moduli
+from taichi_dem.config.material import hertz_moduli, tsuji_factor
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import mass_and_inertia
 
@@ -38,11 +39,12 @@ def hertz(m_star: float, r_star: float, v: float) -> dict:
             "t_c": 2.868 * (m_star**2 / (r_star * E_STAR**2 * v)) ** 0.2}
 
 
-def impact(rt, kind: str, v: float, restitution: float = 1.0) -> dict:
+def impact(rt, kind: str, v: float, restitution: float = 1.0, clamp: bool = True) -> dict:
     """Run one head-on impact; returns the measured largest overlap, force, duration and
     restitution beside Hertz theory's."""
     cfg = scene(material={"law": "hertz_mindlin", "youngs_modulus": E, "poisson_ratio": NU,
-                          "restitution": restitution, "mu": 0.0, "mu_wall": 0.0},
+                          "restitution": restitution, "mu": 0.0, "mu_wall": 0.0,
+                          "clamp_normal": clamp},
                 packing={"max_initial_speed": v})
     m = float(mass_and_inertia(np.array([R]), cfg.material)[0][0])
     m_star, r_star = (m / 2.0, R / 2.0) if kind == "pair" else (m, R)
@@ -90,19 +92,66 @@ def test_elastic_impact_matches_hertz_theory(rt, kind, v):
     assert got["e"] == pytest.approx(1.0, abs=1e-3)  # elastic: no dashpot at e = 1
 
 
+def clamped_tsuji_bounce(e: float, steps: int = 20_000) -> float:
+    """Independent reference: the head-on impact of Hertz's law with Tsuji's dashpot set for
+    e, the force clamped at f_n >= 0, integrated by RK4 in units where m* = v0 =
+    (4/3) E* sqrt(R*) = 1 (Tsuji's dashpot makes the result speed-free); the restitution is
+    the speed when the clamped force lets go. 20,000 steps per contact time: ~1e-7."""
+    c = tsuji_factor(e) * math.sqrt(1.5)  # b sqrt(...) = c delta^(1/4): S = 1.5 sqrt(delta)
+
+    def accel(d, v):
+        return -max(d**1.5 + c * d**0.25 * v, 0.0) if d > 0 else 0.0
+
+    dt = 2.868 * (1.0 / 0.75**2) ** 0.2 / steps
+    d, v = 0.0, 1.0  # overlap and its rate
+    for _ in range(20 * steps):
+        k1d, k1v = v, accel(d, v)
+        k2d, k2v = v + dt / 2 * k1v, accel(d + dt / 2 * k1d, v + dt / 2 * k1v)
+        k3d, k3v = v + dt / 2 * k2v, accel(d + dt / 2 * k2d, v + dt / 2 * k2v)
+        k4d, k4v = v + dt * k3v, accel(d + dt * k3d, v + dt * k3v)
+        d += dt / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
+        v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        if v < 0 and accel(d, v) >= 0:
+            return -v
+    raise AssertionError("the contact never ended")
+
+
+def test_delivered_restitution_is_the_clamped_law_s():
+    """Material.normal_restitution() is what a clamped contact delivers, not the e asked for:
+    against the RK4 impact above, within 1e-6 (measured 3e-7 for e = 0.5 and 0.8, converging
+    with the step), and without the clamp the e asked for."""
+    for e in (0.3, 0.5, 0.8):
+        mat = scene(material={"law": "hertz_mindlin", "youngs_modulus": E,
+                              "poisson_ratio": NU, "restitution": e}).material
+        assert mat.normal_restitution() == pytest.approx(clamped_tsuji_bounce(e), abs=1e-6)
+        assert mat.normal_restitution() > e
+        assert dataclasses.replace(mat, clamp_normal=False).normal_restitution() == e
+
+
 @pytest.mark.parametrize("kind", ["pair", "wall"])
 def test_restitution_is_independent_of_impact_speed(rt, kind):
     """Tsuji's dashpot grows as delta^(1/4), so the restitution does not depend on the speed
     (unlike a constant dashpot on a Hertz spring). Measured at 0.2 and 2 m/s: equal within 1 %
-    (measured: 1e-4). The speed-free value is not the e asked for: Tsuji's factor
-    2 sqrt(5/6) beta is the linear law's e(zeta) carried over, not exact for Hertz, and the
-    clamp f_n >= 0 cuts the dashpot's pull at the end (measured 0.550 for e = 0.5, as
-    docs/MODEL.md, 3.7, says; within 0.06 here)."""
+    (measured: 7e-4). The speed-free value is not the e asked for: the clamp f_n >= 0 lets go
+    before the overlap closes, so e = 0.5 delivers 0.5503, what normal_restitution() says
+    (docs/MODEL.md, 3.7): within 2e-3, the step's error at 250 steps a contact (measured
+    5e-4)."""
     e_in = 0.5
     slow, fast = impact(rt, kind, 0.2, e_in)["e"], impact(rt, kind, 2.0, e_in)["e"]
     print(kind, "e(0.2 m/s) =", slow, "e(2 m/s) =", fast)
     assert fast == pytest.approx(slow, rel=0.01)
-    assert slow == pytest.approx(e_in, abs=0.06)
+    delivered = scene(material={"law": "hertz_mindlin", "youngs_modulus": E,
+                                "poisson_ratio": NU, "restitution": e_in}).material
+    for e in (slow, fast):
+        assert e == pytest.approx(delivered.normal_restitution(), abs=2e-3)
+
+
+def test_tsuji_s_factor_is_exact_without_the_clamp(rt):
+    """Without the clamp Tsuji's 2 sqrt(5/6) beta gives the e asked for, exactly (the RK4
+    impact: to 1e-8): the engine's pair at 2 m/s within 2e-3 (the step's error)."""
+    got = impact(rt, "pair", 2.0, 0.5, clamp=False)["e"]
+    print("unclamped e =", got)
+    assert got == pytest.approx(0.5, abs=2e-3)
 
 
 def test_an_impact_too_fast_for_the_step_stops_with_the_reason(rt):

@@ -43,6 +43,19 @@ def restitution_from_damping_ratio(zeta: float) -> float:
     return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2))
 
 
+def clamped_restitution(e: float) -> float:
+    """The restitution a head-on linear contact delivers with the force clamp f_n >= 0, its
+    dashpot set for ``e`` without it: the clamped force reaches zero before the overlap does,
+    at tan(w_d t) = -2 zeta sqrt(1 - zeta^2) / (1 - 2 zeta^2), and the disks leave at the
+    speed they have then (docs/MODEL.md, 3.6; 0.609 for e = 0.572). Hertz's law with Tsuji's
+    dashpot set for the same e delivers the same value (docs/MODEL.md, 3.7: integrated,
+    tests/test_hertz_mindlin.py)."""
+    zeta = damping_ratio_from_restitution(e)
+    wd = math.sqrt(1.0 - zeta * zeta)
+    t = (math.pi - math.atan2(2.0 * zeta * wd, 1.0 - 2.0 * zeta * zeta)) / wd  # w0 = 1
+    return math.exp(-zeta * t) * (zeta * math.sin(wd * t) - wd * math.cos(wd * t)) / wd
+
+
 @dataclass(frozen=True)
 class Material:
     """The disks and the contact law (docs/MODEL.md, sections 2-4; Yi, Mu & Miao 2009, Table 1)."""
@@ -124,12 +137,20 @@ class Material:
     def hertz(self) -> bool:
         return self.law == "hertz_mindlin"
 
-    def normal_restitution(self) -> float:
-        """The normal restitution: ``restitution`` under Hertz-Mindlin (Tsuji's damping keeps
-        it independent of the impact speed), that of the unclamped linear dashpot for this
-        zeta_n under the linear law."""
+    def dashpot_restitution(self) -> float:
+        """The restitution the normal dashpot is set for, as if the force were not clamped:
+        ``restitution`` under Hertz-Mindlin, that of zeta_n under the linear law. Exact for
+        both laws without the clamp (Tsuji's 2 sqrt(5/6) beta included)."""
         if self.hertz:
             return self.restitution
         return restitution_from_damping_ratio(self.zeta_n)
+
+    def normal_restitution(self) -> float:
+        """The normal restitution a head-on contact delivers: :meth:`dashpot_restitution`, or
+        with ``clamp_normal`` (the default) the higher one of the clamped force, which lets go
+        before the overlap closes (0.550 for e = 0.5; 0.609 for the paper's zeta_n = 0.175).
+        Independent of the impact speed under both laws."""
+        e = self.dashpot_restitution()
+        return clamped_restitution(e) if self.clamp_normal and e < 1.0 else e
 
 

@@ -79,7 +79,7 @@ class Controller:
                                 else self._check_steps(steps_per_frame))
         self.colour_mode, self.overlay = "size", False
         self.friction = cfg.material.mu
-        self.restitution = cfg.material.normal_restitution()
+        self.restitution = cfg.material.dashpot_restitution()  # what the slider sets
         self.tilt = cfg.run.gravity_angle
         self.grabbed, self.target = None, None
         self.orifice = None
