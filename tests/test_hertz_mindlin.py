@@ -147,8 +147,9 @@ def test_restitution_is_independent_of_impact_speed(rt, kind):
 
 
 def test_tsuji_s_factor_is_exact_without_the_clamp(rt):
-    """Without the clamp Tsuji's 2 sqrt(5/6) beta gives the e asked for, exactly (the RK4
-    impact: to 1e-8): the engine's pair at 2 m/s within 2e-3 (the step's error)."""
+    """Without the clamp Tsuji's 2 sqrt(5/6) beta gives the e asked for (an RK4 impact: to
+    2e-7, converging with the step): the engine's pair at 2 m/s within 2e-3, the step's error
+    at 250 steps a contact (measured 0.4997)."""
     got = impact(rt, "pair", 2.0, 0.5, clamp=False)["e"]
     print("unclamped e =", got)
     assert got == pytest.approx(0.5, abs=2e-3)
