@@ -57,7 +57,7 @@ def production_compile():
 # (LAMMPS, the ovito and vtk packages), test_interactive_window.py (Xvfb, Vulkan),
 # test_vulkan.py, test_ggui_renderer.py (Vulkan); mpirun for LAMMPS runs on several ranks.
 TOOL_SKIP = re.compile(r"LAMMPS not found|LAMMPS \(lmp\) is not installed|\bmpirun\b|Xvfb"
-                       r"|no Vulkan driver|the Vulkan probe|the (ovito|vtk) package is not "
+                       r"|no Vulkan driver|the Vulkan probe|the (ovito|vtk|pyvista) package is not "
                        r"installed")
 
 
