@@ -31,9 +31,10 @@ three disks of known radii (two touching, one apart): each disk's rendered exten
 within a pixel (the scale taken from the distance of the centres), the bond between the
 touching pair must show along the line of centres, and be thinner than the smallest disk.
 
-Cost, warm kernel cache, on the loaded 2-core machine: the session's first command ~20 s; the
-README's Python block ~5 s; the frames run ~10 s; the OVITO script ~3 s, the pyvista one ~2 s,
-each again on the three disks; docs/MODELS.md's q-model ~2 s; the parsing well under 1 s.
+Cost, warm kernel cache, measured on the loaded 2-core machine (2026-12-23): the session's
+first command 14 s (the fixture, README.md's first block); the frames run 12 s; the README's
+Python block 5 s; the OVITO script 4 s and the pyvista one 2.5 s, and again on the three
+disks 2 s and 2.5 s; docs/MODELS.md's q-model 1 s; the parsing 0.5 s: 51 s for the file.
 """
 
 from __future__ import annotations
@@ -427,6 +428,15 @@ def check_picture(png: Path) -> dict[str, float]:
     assert 0 < m["bond_width"] < 2 * R[2] * s, f"{png}: bond as wide as a disk ({m})"
     assert m["red_near_lone"] == 0, f"{png}: a bond on the disk that touches nothing ({m})"
     return m
+
+
+def test_the_docs_pictures_are_there_and_small():
+    """The recipes' pictures of the small pile (README.md) are committed, referenced and a
+    few tens of kB each."""
+    text = (ROOT / "README.md").read_text()
+    for name in ("ovito_small.png", "paraview_small.png"):
+        assert f"](docs/img/{name})" in text, f"README.md does not show docs/img/{name}"
+        assert 5_000 < (ROOT / "docs" / "img" / name).stat().st_size < 64_000, name
 
 
 def _recipe(word: str) -> Block:
