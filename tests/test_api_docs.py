@@ -24,7 +24,10 @@ DOC = ROOT / "docs" / "API.md"
 
 
 def scripts() -> list[str]:
-    return re.findall(r"^```python\n(.*?)^```$", DOC.read_text(), re.S | re.M)
+    """The blocks marked as this file's (tests/test_doc_recipes.py: the rule for every block);
+    docs/API.md's other python block is a two-line fragment."""
+    return re.findall(r"^<!-- recipe: tested-by tests/test_api_docs.py -->\n```python\n(.*?)^```$",
+                      DOC.read_text(), re.S | re.M)
 
 
 def _run(tmp_path: Path, k: int) -> str:

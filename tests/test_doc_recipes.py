@@ -14,6 +14,7 @@ The rule, for each fenced block:
   ``setup`` the README's install block (the session fixture runs its deposit command);
   ``long`` too long for the suite (``why`` says how long); ``window`` opens a window;
   ``tested-by tests/FILE.py`` run as written by that test file (docs/API.md's scripts).
+  ``fragment`` a python block too short to run alone (it must compile);
   ``file NAME`` (on any fence) the block is the text of the file NAME that a later command
   reads (docs/INTERACTIVE.md's demo.txt): the session writes it.
   The shell blocks of every kind are still checked: each ``taichi-dem``, ``apps/*.py`` or
@@ -22,7 +23,9 @@ The rule, for each fenced block:
   written by an earlier command; any other command must be one of a few named tools
   (``EXTERNAL``). A ``long`` python block must compile.
 * Every other fence (no language, ``text``, ``console``, ``toml``, ...) is output or a file's
-  text and is not run; ``toml`` blocks must parse.
+  text and is not run; ``toml`` blocks must parse, and none may begin like a command or a
+  script (``import``, ``python``, ``taichi-dem``, ``.venv/bin/``, ...: ``LOOKS_PASTED``), which
+  would slip a recipe past the rule.
 
 A marker on any other block, an unknown kind, or an unmarked paste block fails the test.
 
@@ -58,7 +61,9 @@ except ModuleNotFoundError:  # Python 3.10
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 PASTE = {"bash", "sh", "shell", "python", "py"}
-KINDS = {"setup", "long", "window", "tested-by", "file"}
+KINDS = {"setup", "long", "window", "tested-by", "file", "fragment"}
+# The first line of a block a user would paste: such a block must be marked as one.
+LOOKS_PASTED = re.compile(r"^(import |from \S+ import |\.venv/bin/|python3? |taichi-dem |pip )")
 MARK = re.compile(r"^<!-- recipe: (\S+)\s*(.*?)\s*-->$")
 FENCE = re.compile(r"^```(\S*)\s*$")
 FIRST = ".venv/bin/python apps/deposit.py"  # the README's first command: out/small
@@ -264,6 +269,10 @@ def test_every_paste_block_is_run_or_marked():
             test = ROOT / b.why
             assert test.is_file(), f"{b.name}: {b.why} is not there"
             assert Path(b.doc).name in test.read_text(), f"{b.name}: {b.why} does not read {b.doc}"
+    for b in BLOCKS:
+        first = next((s for s in b.text.splitlines() if s.strip()), "")
+        assert b.lang in PASTE or not LOOKS_PASTED.match(first), \
+            f"{b.name}: a ```{b.lang or '(none)'} block that begins like a recipe: {first!r}"
     setup = [b for b in BLOCKS if b.kind == "setup"]
     assert len(setup) == 1 and setup[0] is PASTED[0], "the setup block is the README's first"
     assert FIRST in setup[0].text
@@ -279,7 +288,7 @@ def test_every_shell_command_parses_and_reads_what_is_there():
             continue
         elif b.shell:
             check_block_commands(b, written, per_doc.setdefault(b.doc, set()))
-        elif b.kind in ("long", "window"):
+        elif b.kind in ("long", "window", "fragment"):
             compile(b.text, b.name, "exec")
 
 
