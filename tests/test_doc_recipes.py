@@ -34,10 +34,12 @@ three disks of known radii (two touching, one apart): each disk's rendered exten
 within a pixel (the scale taken from the distance of the centres), the bond between the
 touching pair must show along the line of centres, and be thinner than the smallest disk.
 
-Cost, warm kernel cache, measured on the loaded 2-core machine (2026-12-23): the session's
-first command 14 s (the fixture, README.md's first block); the frames run 12 s; the README's
-Python block 5 s; the OVITO script 4 s and the pyvista one 2.5 s, and again on the three
-disks 2 s and 2.5 s; docs/MODELS.md's q-model 1 s; the parsing 0.5 s: 51 s for the file.
+Cost, measured on the loaded 2-core machine (2026-12-23, `-n 0`, three runs: 51 s warm,
+44 s from an empty kernel cache, 64 s warm at a busier moment): the session's first command
+14 - 20 s (the fixture, README.md's first block); the frames run 10 - 15 s; the README's
+``Simulation`` block 5 - 9 s and its API pile 4 s (docs/API.md's kernels); the OVITO script
+3 - 4 s and the pyvista one 2.5 - 4 s, and again on the three disks 2 s and 2.5 s;
+docs/MODELS.md's q-model 1 s; the parsing 0.5 s.
 """
 
 from __future__ import annotations
@@ -63,7 +65,8 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 PASTE = {"bash", "sh", "shell", "python", "py"}
 KINDS = {"setup", "long", "window", "tested-by", "file", "fragment"}
 # The first line of a block a user would paste: such a block must be marked as one.
-LOOKS_PASTED = re.compile(r"^(import |from \S+ import |\.venv/bin/|python3? |taichi-dem |pip )")
+LOOKS_PASTED = re.compile(
+    r"^(\$ |import |from \S+ import |\.venv/bin/|python3? |taichi-dem |pip )")
 MARK = re.compile(r"^<!-- recipe: (\S+)\s*(.*?)\s*-->$")
 FENCE = re.compile(r"^```(\S*)\s*$")
 FIRST = ".venv/bin/python apps/deposit.py"  # the README's first command: out/small
