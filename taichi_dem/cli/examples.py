@@ -2,7 +2,7 @@
 
     taichi-dem examples my_examples               # the scenes and the render script
     taichi-dem deposit --scene my_examples/polydisperse.toml
-    python my_examples/render_trajectory_ovito.py out/small/trajectory frame.png
+    python my_examples/render_trajectory_ovito.py out/small_frames/trajectory frame.png
 
 A pip install carries no clone's examples/ or apps/: the package holds its own copy
 (taichi_dem/examples_data, package data; a clone's examples/*.toml and

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Render one frame of a deposition's LAMMPS dumps with OVITO, offscreen (Tachyon: no GPU).
 
-    python apps/render_trajectory_ovito.py out/small/trajectory out/frame.png          # last
-    python apps/render_trajectory_ovito.py out/small/trajectory out/frame.png --frame 3
+    python apps/render_trajectory_ovito.py out/small_frames/trajectory out/frame.png          # last
+    python apps/render_trajectory_ovito.py out/small_frames/trajectory out/frame.png --frame 3
 
 (From a pip install, ``taichi-dem examples DIR`` copies this script into DIR.)
 
