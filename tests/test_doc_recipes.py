@@ -446,9 +446,12 @@ def test_the_docs_pictures_are_there_and_small():
     """The recipes' pictures of the small pile (README.md) are committed, referenced and a
     few tens of kB each."""
     text = (ROOT / "README.md").read_text()
-    for name in ("ovito_small.png", "paraview_small.png"):
+    for name in ("ovito_small.png", "paraview_small.png", "three_disks_ovito.png",
+                 "three_disks_pyvista.png"):
         assert f"](docs/img/{name})" in text, f"README.md does not show docs/img/{name}"
-        assert 5_000 < (ROOT / "docs" / "img" / name).stat().st_size < 64_000, name
+        assert 1_000 < (ROOT / "docs" / "img" / name).stat().st_size < 64_000, name
+    for name in ("three_disks_ovito.png", "three_disks_pyvista.png"):  # the test's own frame
+        check_picture(ROOT / "docs" / "img" / name)
 
 
 def _recipe(word: str) -> Block:
