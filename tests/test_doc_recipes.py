@@ -355,7 +355,8 @@ def clone(tmp_path_factory) -> Path:
     return folder
 
 
-RUN = [b for b in PASTED if b.kind is None]
+RUN = [b for b in PASTED if b.kind is None]  # in the docs' order, which the runs keep
+_DONE: set[str] = set()  # the blocks run in this session's clone
 
 
 @pytest.mark.parametrize("block", RUN, ids=[b.name for b in RUN])
@@ -364,7 +365,12 @@ def test_block_runs_as_written(clone, block):
         pytest.importorskip("ovito", reason="the ovito package is not installed")
     if "pyvista" in block.text:
         pytest.importorskip("pyvista", reason="the pyvista package is not installed")
+    for earlier in RUN[:RUN.index(block)]:  # what it reads, when run alone (-k)
+        if earlier.name not in _DONE:
+            _run(clone, earlier)
+            _DONE.add(earlier.name)
     _run(clone, block)
+    _DONE.add(block.name)
     for png in re.findall(r'"(out/[^"]+\.png)"', block.text):
         assert (clone / png).stat().st_size > 1000, f"{block.name}: {png} is empty"
 
