@@ -119,16 +119,37 @@ PASTED = [b for b in BLOCKS if b.lang in PASTE]
 
 # --- command lines: parsed by the real parsers --------------------------------------------
 
+FOR_LOOP = re.compile(r"^for (\w+) in ([^;#]+); do[^\n]*\n(.*?)^done\b[^\n]*$", re.M | re.S)
+BRACES = re.compile(r"\{(\d+)\.\.(\d+)\}")
+
+
+def _unrolled(text: str) -> str:
+    """A ``for VAR in A B ...; do ... done`` loop written out once per value, as bash runs it."""
+    def body(m):
+        return "".join(m.group(3).replace(f"${m.group(1)}", value)
+                       for value in m.group(2).split())
+    return FOR_LOOP.sub(body, text)
+
+
+def _expanded(word: str) -> list[str]:
+    """bash's brace expansion of ``{N..M}`` in one word."""
+    m = BRACES.search(word)
+    if m is None:
+        return [word]
+    return [w for k in range(int(m.group(1)), int(m.group(2)) + 1)
+            for w in _expanded(word[:m.start()] + str(k) + word[m.end():])]
+
+
 def commands(text: str) -> list[list[str]]:
-    """The block's commands as argv lists: continuations joined, comments dropped, split at
-    ``&&``, ``;`` and ``|``."""
+    """The block's commands as argv lists: continuations joined, comments dropped, loops
+    unrolled, braces expanded, ``nice -n N`` taken off, split at ``&&``, ``;`` and ``|``."""
     out = []
-    for line in text.replace("\\\n", " ").splitlines():
-        words, cmd = shlex.split(line, comments=True), []
+    for line in _unrolled(text.replace("\\\n", " ")).splitlines():
+        words, cmd = [w for word in shlex.split(line, comments=True) for w in _expanded(word)], []
         for w in [*words, "&&"]:
             if w in {"&&", ";", "|", "||"}:
                 if cmd:
-                    out.append(cmd)
+                    out.append(cmd[3:] if cmd[:2] == ["nice", "-n"] else cmd)
                 cmd = []
             else:
                 cmd.append(w)
