@@ -122,6 +122,21 @@ def normalise_by_depth(f: np.ndarray, y: np.ndarray, n_layers: int = 8) -> np.nd
     return np.divide(f, per_contact, out=np.zeros_like(f), where=per_contact > 0)
 
 
+def _bands(f, y, band: float):
+    """(f, y, band index of each contact, number of bands), checked: the depth bands of
+    height ``band`` counted from min(y)."""
+    f = np.asarray(f, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if f.shape != y.shape:
+        raise ValueError(f"f and y must have the same shape; got {f.shape} and {y.shape}")
+    if not (np.isfinite(band) and band > 0):
+        raise ValueError(f"depth band must be > 0; got {band}")
+    if f.size == 0:
+        return f, y, np.zeros(0, dtype=np.int64), 0
+    layer = np.floor((y - y.min()) / band).astype(np.int64)
+    return f, y, layer, int(layer.max()) + 1
+
+
 def normalise_by_bands(f: np.ndarray, y: np.ndarray, band: float) -> np.ndarray:
     """f divided by the mean force of its depth band, bands of height ``band`` (same unit as
     y: m, or grain diameters) counted from min(y); shape (M,).
@@ -133,16 +148,9 @@ def normalise_by_bands(f: np.ndarray, y: np.ndarray, band: float) -> np.ndarray:
     ``band`` (docs/MODELS.md shows 2, 4 and 8 diameters). A band whose forces are all zero
     gives zeros. ValueError for a non-positive band.
     """
-    f = np.asarray(f, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if f.shape != y.shape:
-        raise ValueError(f"f and y must have the same shape; got {f.shape} and {y.shape}")
-    if not (np.isfinite(band) and band > 0):
-        raise ValueError(f"depth band must be > 0; got {band}")
+    f, y, layer, n_layers = _bands(f, y, band)
     if f.size == 0:
         return f.copy()
-    layer = np.floor((y - y.min()) / band).astype(np.int64)
-    n_layers = int(layer.max()) + 1
     total = np.bincount(layer, weights=f, minlength=n_layers)
     count = np.bincount(layer, minlength=n_layers)
     mean = np.divide(total, count, out=np.zeros(n_layers), where=count > 0)
@@ -163,16 +171,9 @@ def normalise_by_depth_profile(f: np.ndarray, y: np.ndarray, band: float) -> np.
     tail exponent moves by 1.1 % from 1 to 8 diameters against 8.5 % with plain bands). A
     profile value <= 0 gives 0. ValueError for a non-positive band.
     """
-    f = np.asarray(f, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if f.shape != y.shape:
-        raise ValueError(f"f and y must have the same shape; got {f.shape} and {y.shape}")
-    if not (np.isfinite(band) and band > 0):
-        raise ValueError(f"depth band must be > 0; got {band}")
+    f, y, layer, n_layers = _bands(f, y, band)
     if f.size == 0:
         return f.copy()
-    layer = np.floor((y - y.min()) / band).astype(np.int64)
-    n_layers = int(layer.max()) + 1
     count = np.bincount(layer, minlength=n_layers)
     used = count > 0
     mean = np.bincount(layer, weights=f, minlength=n_layers)[used] / count[used]
