@@ -84,7 +84,7 @@ def test_deposit_app_writes_every_output(tmp_path):
 def test_the_kernel_compile_is_announced_and_timed(rt, tmp_path):
     """A cold kernel cache makes the first run compile for tens of seconds: the Simulation
     says so before its first kernel and says when they are ready, through the log it is
-    given (none: silent); deposit passes its own log."""
+    given (none: silent, as every other test's Simulation); deposit passes its own log."""
     import re
 
     from taichi_dem.runs.deposition import Options, deposit
@@ -97,7 +97,6 @@ def test_the_kernel_compile_is_announced_and_timed(rt, tmp_path):
     assert lines[0] == "compiling kernels (first run only)..."
     assert re.fullmatch(r"kernels ready in \d+\.\d s", lines[1]), lines
     assert len(lines) == 2
-    Simulation(cfg, rt)  # no log: nothing said
     lines.clear()
     deposit(cfg, tmp_path / "run", Options(progress=False), log=lines.append)
     at = lines.index("compiling kernels (first run only)...")
