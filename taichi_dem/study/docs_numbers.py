@@ -1,0 +1,322 @@
+"""Every number README.md and docs/ quote from a run, regenerated (issue 27, item 8).
+
+    python -m taichi_dem.study.docs_numbers --check              # cheap runs; exit 1 if stale
+    python -m taichi_dem.study.docs_numbers --write              # rewrite the stale quotes
+    python -m taichi_dem.study.docs_numbers --check --expensive  # + the paper scene's run
+    python -m taichi_dem.study.docs_numbers --write --expensive  # + docs/numbers_expensive.md
+
+A quote is a phrase of a doc with the numbers in it as regex groups (:data:`QUOTES`): the
+file, the phrase (a space in it matches any run of whitespace, line breaks included, so a
+reflowed paragraph still matches), the keys of the numbers and how each is printed. The
+phrase must occur exactly once in its file: a quote that lost its phrase is reported, not
+skipped. Each key names a *source* (the run that gives it, before the dot) and a value of
+that run's results. The cheap sources (``small``: the README's first command, one deposition
+of the ``small`` preset, 120,000 steps, seed 0, serial, compiled as production runs are;
+``lattice``: the NumPy checks of docs/MODELS.md) run in the suite
+(tests/test_docs_numbers.py). The expensive one (``paper``: the paper scene, 300,000 steps,
+seed 0, serial, the README's reference run) runs with ``--expensive`` and writes its
+table to docs/numbers_expensive.md. Timings (speed, benchmarks) are never regenerated here:
+the docs give them as measured, with date and machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+EXPENSIVE_TABLE = "docs/numbers_expensive.md"
+CHEAP = ("small", "lattice")
+EXPENSIVE = ("paper",)
+SMALL_STEPS = 120_000
+NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
+
+
+def fixed(digits: int) -> Callable[[float], str]:
+    return lambda v: f"{v:.{digits}f}"
+
+
+def signed(digits: int) -> Callable[[float], str]:
+    return lambda v: f"{v:+.{digits}f}"
+
+
+def sci1(v: float) -> str:
+    """2.1e-3, -1.2e-2: one decimal, the exponent unpadded."""
+    m, e = f"{v:.1e}".split("e")
+    return f"{m}e{int(e)}"
+
+
+def integer(v: float) -> str:
+    return f"{int(round(v))}"
+
+
+def grouped(v: float) -> str:
+    return f"{int(round(v)):,}"
+
+
+@dataclass(frozen=True)
+class Quote:
+    """One phrase of one doc with numbers in it: ``{}`` in ``phrase`` stands for each number
+    (in the order of ``keys``), a space for any whitespace; the rest is literal text."""
+
+    file: str
+    phrase: str
+    keys: tuple[str, ...]
+    fmts: tuple[Callable[[float], str], ...]
+
+    def pattern(self) -> re.Pattern:
+        parts = [re.escape(p) for p in self.phrase.split("{}")]
+        body = NUM.join(parts).replace(r"\ ", r"\s+").replace(" ", r"\s+")
+        return re.compile(body)
+
+    @property
+    def sources(self) -> set[str]:
+        return {k.split(".", 1)[0] for k in self.keys}
+
+
+def q(file, phrase, *keys_fmts) -> Quote:
+    return Quote(file, phrase, tuple(keys_fmts[0::2]), tuple(keys_fmts[1::2]))
+
+
+R, MODELS, REL = "README.md", "docs/MODELS.md", "docs/RELIABILITY.md"
+QUOTES: tuple[Quote, ...] = (
+    # README, deposition outputs: the force_chains.png title of the first command's run
+    q(R, '"{} disk-disk contacts + {} wall contacts"', "small.n_contacts", integer,
+      "small.n_wall_contacts", integer),
+    # README, the LAMMPS cross-check's taichi_dem row (seed 0, small, 120,000 steps)
+    q(R, "| taichi_dem | {} | {} | {} | {} |", "small.n_contacts", integer,
+      "small.packing_fraction", fixed(4), "small.floor_share", fixed(4),
+      "small.side_share", signed(4)),
+    q(R, "(this tree's CPU run: {} contacts, packing fraction {};", "small.n_contacts",
+      integer, "small.packing_fraction", fixed(4)),
+    # docs/RELIABILITY.md 5: the chaos table's column of this tree's serial run
+    q(REL, "| disk-disk contacts | {} | 644 |", "small.n_contacts", integer),
+    q(REL, "| mean coordination | {} | 3.22 |", "small.mean_coordination", fixed(3)),
+    q(REL, "| packing fraction | {} | 0.8121 |", "small.packing_fraction", fixed(4)),
+    q(REL, "| floor force, N (the weight is {} N in every run) | {} | 10.816 |",
+      "small.total_weight", fixed(4), "small.bottom_wall_force_y", fixed(3)),
+    q(REL, "| side-wall vertical force, N | {} | 0.190 |", "small.side_wall_force_y", fixed(3)),
+    q(REL, "| (floor + side walls) / weight - 1 | {} | 2.1e-3 |", "small.balance", sci1),
+    q(REL, "| force-tail exponent, global mean | {} | 0.86 |", "small.force_tail_beta",
+      fixed(2)),
+    q(REL, "| force-tail exponent, mean at each depth | {} | 1.43 |",
+      "small.force_tail_beta_local", fixed(2)),
+    q(REL, "| box-counting dimension | {} | 1.705 |", "small.fractal_dimension", fixed(3)),
+    q(REL, "this tree's serial run is {} off", "small.balance_abs", sci1),
+    # docs/MODELS.md: the lattice checks
+    q(MODELS, "bond forces of one deep row, normalised, are {} (KS) from e^(-f) and {} from "
+      "the site-load law", "lattice.q_bond_ks_exp", fixed(4), "lattice.q_bond_ks_site", fixed(2)),
+    q(MODELS, "box show inner and outer halves more than 0.3 apart ({} against {})",
+      "lattice.seg1000_inner", fixed(2), "lattice.seg1000_outer", fixed(2)),
+    q(MODELS, "give D = {} (1000 segments, R^2 {}) and {} (2500, R^2 {})",
+      "lattice.seg1000_d", fixed(2), "lattice.seg1000_r2", fixed(3),
+      "lattice.seg2500_d", fixed(2), "lattice.seg2500_r2", fixed(3)),
+    # README, Results: the paper reference run (serial, seed 0): expensive
+    q(R, "The settled pile is {} m high; {} disk-disk contacts, mean coordination {} ({} "
+      "without the {} rattlers), packing fraction {};",
+      "paper.height", fixed(2), "paper.n_contacts", integer, "paper.mean_coordination",
+      fixed(2), "paper.mean_coordination_no_rattlers", fixed(2), "paper.n_rattlers", integer,
+      "paper.packing_fraction", fixed(3)),
+    q(R, "The floor carries {} N and the side walls {} N of the {} N weight",
+      "paper.bottom_wall_force_y", fixed(2), "paper.side_wall_force_y", fixed(2),
+      "paper.total_weight", fixed(2)),
+    q(R, "`_local`): {} normalised by the global mean, {} by the mean in each of 8 depth "
+      "layers", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local", fixed(2)),
+    q(R, "measured on this branch's seed-0 pile, are {} and {}",
+      "paper.force_tail_beta_mle", fixed(2), "paper.force_tail_beta_mle_depth", fixed(2)),
+    q(R, "network {} (R^2 {}; this does not make it a fractal", "paper.fractal_dimension",
+      fixed(2), "paper.fractal_r2", fixed(3)),
+    q(R, "coefficient of variation of the floor forces {}.", "paper.bottom_cv", fixed(2)),
+)
+
+# -- the sources -----------------------------------------------------------------------------
+
+def deposition(preset: str, rt, steps: int | None = None) -> dict:
+    """One deposition of a preset, seed 0, serial mode, and its scalar results: summarise's
+    keys, plus n_wall_contacts, floor_share and side_share (of the weight), balance ((floor +
+    side walls) / weight - 1) and its size, and height (the top of the highest disk, m)."""
+    from taichi_dem import config
+    from taichi_dem.analysis import summarise
+    from taichi_dem.engine.simulation import Simulation
+
+    cfg = config.preset(preset).replace(numerics={"mode": "serial"})
+    sim = Simulation(cfg, rt)
+    sim.advance(cfg.run.steps if steps is None else steps)
+    snap = sim.snapshot()
+    out = dict(summarise(snap))
+    out["n_wall_contacts"] = len(np.asarray(snap["wall_contact_i"]))
+    out["floor_share"] = out["bottom_wall_force_y"] / out["total_weight"]
+    out["side_share"] = out["side_wall_force_y"] / out["total_weight"]
+    out["balance"] = out["floor_share"] + out["side_share"] - 1.0
+    out["balance_abs"] = abs(out["balance"])
+    pos, radius = np.asarray(snap["pos"]).reshape(-1, 2), np.asarray(snap["radius"])
+    out["height"] = float((pos[:, 1] + radius).max())
+    return out
+
+
+def lattice() -> dict:
+    """The NumPy checks docs/MODELS.md quotes: the q-model's bond forces at one depth
+    against e^(-f) and the site-load law (tests/test_models_qmodel.py's lattice), and box
+    counting of random one-diameter segments in the paper's box (seed 0)."""
+    from taichi_dem.analysis.fractal import box_counting, random_segments
+    from taichi_dem.models import run_qmodel
+
+    res = run_qmodel(10_000, 600, q="uniform", sides="periodic", seed=11)
+    f = np.concatenate([res.to_left[-1], res.to_right[-1]])
+    f = np.sort(f / f.mean())
+    i = np.arange(1, f.size + 1) / f.size
+
+    def ks(cdf):
+        c = cdf(f)
+        return float(max(np.max(i - c), np.max(c - (i - 1.0 / f.size))))
+
+    out = {"q_bond_ks_exp": ks(lambda x: 1 - np.exp(-x)),
+           "q_bond_ks_site": ks(lambda x: 1 - np.exp(-2 * x) * (1 + 2 * x))}
+    d = 0.0165  # the paper's mean diameter, m
+    for n in (1000, 2500):
+        p0, p1 = random_segments(np.full(n, d), [0, 0], [1.188, 0.9],
+                                 np.random.default_rng(0))
+        bc = box_counting(p0, p1, min_box=d)
+        out.update({f"seg{n}_d": bc.dimension, f"seg{n}_r2": bc.r2,
+                    f"seg{n}_inner": bc.inner, f"seg{n}_outer": bc.outer})
+    return out
+
+
+def compute(sources, rt=None) -> dict[str, float]:
+    """``source.key -> value`` for the named sources (``rt``: a Taichi runtime, needed by the
+    depositions; the caller inits and resets Taichi)."""
+    values: dict[str, float] = {}
+    for src in sources:
+        if src == "lattice":
+            got = lattice()
+        elif src in ("small", "paper"):
+            got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
+        else:
+            raise ValueError(f"unknown source {src!r}; known: {CHEAP + EXPENSIVE}")
+        values.update({f"{src}.{k}": v for k, v in got.items()})
+    return values
+
+
+# -- checking and writing --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Stale:
+    file: str
+    line: int
+    key: str
+    quoted: str
+    regenerated: str
+
+    def __str__(self) -> str:
+        return (f"{self.file}:{self.line}: {self.key} quoted {self.quoted!r}, "
+                f"regenerated {self.regenerated!r}")
+
+
+def _match(text: str, quote: Quote) -> re.Match:
+    found = list(quote.pattern().finditer(text))
+    if len(found) != 1:
+        raise LookupError(f"{quote.file}: the phrase {quote.phrase!r} occurs {len(found)} "
+                          "times (it must occur once): restore it or update docs_numbers.QUOTES")
+    return found[0]
+
+
+def check(values: dict, root: Path = ROOT, quotes=QUOTES, texts: dict | None = None):
+    """Every quote whose sources are all in ``values``: the stale ones (file, line, key,
+    quoted, regenerated). ``texts``: file -> text instead of reading ``root``."""
+    stale = []
+    for quote in quotes:
+        if not all(k in values for k in quote.keys):
+            continue
+        text = texts[quote.file] if texts else (root / quote.file).read_text()
+        m = _match(text, quote)
+        for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts), start=1):
+            new = fmt(values[key])
+            if m.group(g) != new:
+                line = text.count("\n", 0, m.start(g)) + 1
+                stale.append(Stale(quote.file, line, key, m.group(g), new))
+    return stale
+
+
+def rewrite(text: str, file: str, values: dict, quotes=QUOTES) -> str:
+    """``text`` with every quote of ``file`` whose sources are in ``values`` regenerated."""
+    edits = []
+    for quote in quotes:
+        if quote.file != file or not all(k in values for k in quote.keys):
+            continue
+        m = _match(text, quote)
+        edits += [(m.start(g), m.end(g), fmt(values[key]))
+                  for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts), start=1)]
+    for start, end, new in sorted(edits, reverse=True):
+        text = text[:start] + new + text[end:]
+    return text
+
+
+def expensive_table(values: dict, when: str) -> str:
+    """docs/numbers_expensive.md: every value of the expensive sources, as regenerated."""
+    lines = ["# Numbers of the expensive runs", "",
+             "Written by `python -m taichi_dem.study.docs_numbers --write --expensive` "
+             f"({when}). `paper`: the paper scene, 300,000 steps, seed 0, serial mode, f64, "
+             "CPU (README.md, Results, quotes these). Not regenerated by this command yet: "
+             "the 8-seed paper ensemble (docs/MODELS.md), Janssen's column, the biaxial "
+             "test and the gallery, whose commands are beside their tables.", "",
+             "| run | value | regenerated |", "|---|---|---|"]
+    for key in sorted(values):
+        src, name = key.split(".", 1)
+        if src in EXPENSIVE:
+            lines.append(f"| {src} | `{name}` | {values[key]:.6g} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m taichi_dem.study.docs_numbers",
+                                     description=__doc__.split("\n\n")[0])
+    mode = parser.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--check", action="store_true", help="exit 1 listing each stale quote")
+    mode.add_argument("--write", action="store_true", help="rewrite the stale quotes")
+    parser.add_argument("--expensive", action="store_true",
+                        help="also the paper scene's run (minutes) and its table")
+    args = parser.parse_args(argv)
+    import datetime
+    import platform
+
+    import taichi as ti
+
+    from taichi_dem.engine.backend import runtime
+
+    sources = CHEAP + (EXPENSIVE if args.expensive else ())
+    rt = runtime.init("cpu", "f64", threads=2)
+    try:
+        values = compute(sources, rt)
+    finally:
+        ti.reset()
+    if args.write:
+        for file in sorted({q.file for q in QUOTES}):
+            path = ROOT / file
+            old = path.read_text()
+            new = rewrite(old, file, values)
+            if new != old:
+                path.write_text(new)
+                print(f"rewrote {file}")
+        if args.expensive:
+            when = (f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
+                    f"{platform.machine()} {platform.processor() or ''}".strip())
+            (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, when))
+            print(f"wrote {EXPENSIVE_TABLE}")
+        return 0
+    stale = check(values)
+    for s in stale:
+        print(s)
+    skipped = sum(1 for q in QUOTES if not q.sources <= set(sources))
+    print(f"{len(stale)} stale of {len(QUOTES) - skipped} quotes checked"
+          + (f" ({skipped} need --expensive)" if skipped else ""))
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
