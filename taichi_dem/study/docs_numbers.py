@@ -26,7 +26,7 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -235,7 +235,7 @@ def check(values: dict, root: Path = ROOT, quotes=QUOTES, texts: dict | None = N
             continue
         text = texts[quote.file] if texts else (root / quote.file).read_text()
         m = _match(text, quote)
-        for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts), start=1):
+        for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts, strict=True), start=1):
             new = fmt(values[key])
             if m.group(g) != new:
                 line = text.count("\n", 0, m.start(g)) + 1
@@ -251,7 +251,7 @@ def rewrite(text: str, file: str, values: dict, quotes=QUOTES) -> str:
             continue
         m = _match(text, quote)
         edits += [(m.start(g), m.end(g), fmt(values[key]))
-                  for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts), start=1)]
+                  for g, (key, fmt) in enumerate(zip(quote.keys, quote.fmts, strict=True), start=1)]
     for start, end, new in sorted(edits, reverse=True):
         text = text[:start] + new + text[end:]
     return text

@@ -1,0 +1,58 @@
+"""The numbers README.md and docs/ quote from the cheap runs are what those runs give now
+(taichi_dem.study.docs_numbers, issue 27 item 8): the README's first command's deposition
+(the ``small`` preset, 120,000 steps, seed 0, serial, compiled as production runs are, about
+5 s warm) and the lattice checks of docs/MODELS.md (NumPy, under a second). A stale quote
+fails with its file, line, the quoted and the regenerated text; ``python -m
+taichi_dem.study.docs_numbers --write`` rewrites it. The paper scene's numbers are the
+expensive part (``--expensive``), not run here."""
+
+import pytest
+
+from taichi_dem.study import docs_numbers as dn
+
+from .helpers import production_compile
+
+
+@pytest.fixture(scope="module")
+def values():
+    import taichi as ti
+
+    from taichi_dem.engine.backend import runtime
+
+    with production_compile():
+        rt = runtime.init("cpu", "f64", threads=2)
+    try:
+        return dn.compute(dn.CHEAP, rt)
+    finally:
+        ti.reset()
+
+
+def test_every_cheap_quote_is_what_its_run_gives(values):
+    checked = [q for q in dn.QUOTES if q.sources <= set(dn.CHEAP)]
+    assert len(checked) >= 15  # the registry did not lose its cheap quotes
+    stale = dn.check(values)
+    assert not stale, ("stale quotes (python -m taichi_dem.study.docs_numbers --write):\n"
+                       + "\n".join(map(str, stale)))
+
+
+def test_a_reflowed_quote_matches_and_a_stale_one_is_reported_where_it_stands():
+    quote = dn.q("X.md", "| run | {} | {} |", "s.n", dn.integer, "s.phi", dn.fixed(4))
+    text = "intro\n\n| run | 633 |\n0.8121 |\n"  # the row broken over a line
+    stale = dn.check({"s.n": 633, "s.phi": 0.81417}, quotes=[quote], texts={"X.md": text})
+    assert [(s.line, s.key, s.quoted, s.regenerated) for s in stale] == [
+        (4, "s.phi", "0.8121", "0.8142")]
+    new = dn.rewrite(text, "X.md", {"s.n": 633, "s.phi": 0.81417}, quotes=[quote])
+    assert new == "intro\n\n| run | 633 |\n0.8142 |\n"
+    assert not dn.check({"s.n": 633, "s.phi": 0.81417}, quotes=[quote], texts={"X.md": new})
+
+
+def test_a_quote_whose_phrase_is_gone_or_doubled_is_an_error():
+    quote = dn.q("X.md", "gave {} contacts", "s.n", dn.integer)
+    for text in ("no such phrase", "gave 1 contacts; gave 2 contacts"):
+        with pytest.raises(LookupError, match="must occur once"):
+            dn.check({"s.n": 1}, quotes=[quote], texts={"X.md": text})
+
+
+def test_formats():
+    assert dn.sci1(-0.01203) == "-1.2e-2" and dn.sci1(2.1e-3) == "2.1e-3"
+    assert dn.signed(4)(0.00343) == "+0.0034" and dn.grouped(6016) == "6,016"
