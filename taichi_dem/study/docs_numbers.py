@@ -123,9 +123,10 @@ QUOTES: tuple[Quote, ...] = (
       "paper.height", fixed(2), "paper.n_contacts", integer, "paper.mean_coordination",
       fixed(2), "paper.mean_coordination_no_rattlers", fixed(2), "paper.n_rattlers", integer,
       "paper.packing_fraction", fixed(3)),
-    q(R, "The floor carries {} N and the side walls {} N of the {} N weight",
+    q(R, "largest overlap {} of a radius.", "paper.max_overlap_ratio", sci1),
+    q(R, "The floor carries {} N and the side walls {} N of the {} N weight (balance to {})",
       "paper.bottom_wall_force_y", fixed(2), "paper.side_wall_force_y", fixed(2),
-      "paper.total_weight", fixed(2)),
+      "paper.total_weight", fixed(2), "paper.balance_abs", sci1),
     q(R, "`_local`): {} normalised by the global mean, {} by the mean in each of 8 depth "
       "layers", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local", fixed(2)),
     q(R, "measured on this branch's seed-0 pile, are {} and {}",
@@ -133,6 +134,12 @@ QUOTES: tuple[Quote, ...] = (
     q(R, "network {} (R^2 {}; this does not make it a fractal", "paper.fractal_dimension",
       fixed(2), "paper.fractal_r2", fixed(3)),
     q(R, "coefficient of variation of the floor forces {}.", "paper.bottom_cv", fixed(2)),
+    # docs/MODEL.md 7.2: the same run's tail exponents
+    q("docs/MODEL.md", "the least-squares beta is {} globally against {} per depth (README's "
+      "reference run,", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local",
+      fixed(2)),
+    q("docs/MODEL.md", "the maximum-likelihood beta {} against {} (seed 0,",
+      "paper.force_tail_beta_mle", fixed(2), "paper.force_tail_beta_mle_depth", fixed(2)),
 )
 
 # -- the sources -----------------------------------------------------------------------------
@@ -140,7 +147,8 @@ QUOTES: tuple[Quote, ...] = (
 def deposition(preset: str, rt, steps: int | None = None) -> dict:
     """One deposition of a preset, seed 0, serial mode, and its scalar results: summarise's
     keys, plus n_wall_contacts, floor_share and side_share (of the weight), balance ((floor +
-    side walls) / weight - 1) and its size, and height (the top of the highest disk, m)."""
+    side walls) / weight - 1) and its size, height (the top of the highest disk, m) and
+    max_overlap_ratio (the largest overlap over the radius, the run-time guard's)."""
     from taichi_dem import config
     from taichi_dem.analysis import summarise
     from taichi_dem.engine.simulation import Simulation
@@ -150,6 +158,7 @@ def deposition(preset: str, rt, steps: int | None = None) -> dict:
     sim.advance(cfg.run.steps if steps is None else steps)
     snap = sim.snapshot()
     out = dict(summarise(snap))
+    out["max_overlap_ratio"] = float(sim.check().max_overlap)
     out["n_wall_contacts"] = len(np.asarray(snap["wall_contact_i"]))
     out["floor_share"] = out["bottom_wall_force_y"] / out["total_weight"]
     out["side_share"] = out["side_wall_force_y"] / out["total_weight"]
@@ -273,6 +282,17 @@ def expensive_table(values: dict, when: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cpu() -> str:
+    """The CPU's model name (Linux), else 'unknown CPU'."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown CPU"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m taichi_dem.study.docs_numbers",
                                      description=__doc__.split("\n\n")[0])
@@ -283,6 +303,7 @@ def main(argv=None) -> int:
                         help="also the paper scene's run (minutes) and its table")
     args = parser.parse_args(argv)
     import datetime
+    import os
     import platform
 
     import taichi as ti
@@ -305,7 +326,7 @@ def main(argv=None) -> int:
                 print(f"rewrote {file}")
         if args.expensive:
             when = (f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
-                    f"{platform.machine()} {platform.processor() or ''}".strip())
+                    f"{_cpu()}, {os.cpu_count()} cores, {platform.machine()}")
             (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, when))
             print(f"wrote {EXPENSIVE_TABLE}")
         return 0
