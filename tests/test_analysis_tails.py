@@ -71,8 +71,8 @@ def test_intervals_cover_the_truth_about_95_percent():
 
 def test_least_squares_on_histogram_counts_does_worse():
     """On the same samples (N = 5000 in range, 100 trials, beta = 1.2) the LS fit of log
-    counts has a larger RMS error than the MLE (measured over 300 trials: 0.031 against
-    0.021; LS bias +0.009, MLE +0.001; at N = 1500, 0.069 against 0.037)."""
+    counts has a larger RMS error than the MLE (measured over 300 trials, rng 3: 0.031 against
+    0.021; LS bias +0.007, MLE +0.000; at N = 1500, 0.065 against 0.037: docs_numbers.tails)."""
     rng = np.random.default_rng(3)
     beta = 1.2
     err_mle, err_ls = [], []

@@ -12,7 +12,7 @@ phrase must occur exactly once in its file: a quote that lost its phrase is repo
 skipped. Each key names a *source* (the run that gives it, before the dot) and a value of
 that run's results. The cheap sources (``small``: the README's first command, one deposition
 of the ``small`` preset, 120,000 steps, seed 0, serial, compiled as production runs are;
-``lattice``: the NumPy checks of docs/MODELS.md) run in the suite
+``lattice`` and ``tails``: the NumPy checks of docs/MODELS.md) run in the suite
 (tests/test_docs_numbers.py). The expensive one (``paper``: the paper scene, 300,000 steps,
 seed 0, serial, the README's reference run) runs with ``--expensive`` and writes its
 table to docs/numbers_expensive.md. Timings (speed, benchmarks) are never regenerated here:
@@ -32,7 +32,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
-CHEAP = ("small", "lattice")
+CHEAP = ("small", "lattice", "tails")
 EXPENSIVE = ("paper",)
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
@@ -117,6 +117,13 @@ QUOTES: tuple[Quote, ...] = (
     q(MODELS, "give D = {} (1000 segments, R^2 {}) and {} (2500, R^2 {})",
       "lattice.seg1000_d", fixed(2), "lattice.seg1000_r2", fixed(3),
       "lattice.seg2500_d", fixed(2), "lattice.seg2500_r2", fixed(3)),
+    # docs/MODELS.md and MODEL.md 7.3: least squares against the MLE on synthetic tails
+    q(MODELS, "(measured, 300 trials, beta = 1.2: {} against {} at N = 5000, {} against {} at "
+      "N = 1500, where LS is biased by {} +- {} %;", "tails.rms_ls_5000", fixed(3),
+      "tails.rms_mle_5000", fixed(3), "tails.rms_ls_1500", fixed(3), "tails.rms_mle_1500",
+      fixed(3), "tails.ls_bias_pct_1500", signed(1), "tails.ls_bias_pct_err_1500", fixed(1)),
+    q("docs/MODEL.md", "dropping empty bins biases it ({} +- {} % at 1500 samples in range",
+      "tails.ls_bias_pct_1500", signed(1), "tails.ls_bias_pct_err_1500", fixed(1)),
     # README, Results: the paper reference run (serial, seed 0): expensive
     q(R, "The settled pile is {} m high; {} disk-disk contacts, mean coordination {} ({} "
       "without the {} rattlers), packing fraction {};",
@@ -197,6 +204,32 @@ def lattice() -> dict:
     return out
 
 
+def tails(trials: int = 300, beta: float = 1.2, seed: int = 3) -> dict:
+    """The least squares through histogram densities (``fit_exponential_tail``, empty bins
+    dropped) against the truncated-exponential MLE on samples of beta e^(-beta f) on [1, 4]
+    (docs/MODELS.md "Tail exponents", MODEL.md 7.3): RMS errors and the LS bias in % of
+    beta with its Monte Carlo standard error, ``trials`` sets of N = 5000 and of 1500, each
+    N from a fresh ``default_rng(seed)``."""
+    from taichi_dem.analysis.forces import fit_exponential_tail
+    from taichi_dem.analysis.tails import fit_exponential_mle
+
+    a, b = 1.0, 4.0
+    out = {}
+    for n in (5000, 1500):
+        rng = np.random.default_rng(seed)
+        err_mle, err_ls = np.empty(trials), np.empty(trials)
+        for t in range(trials):
+            u = rng.random(n)
+            f = a - np.log1p(u * np.expm1(-beta * (b - a))) / beta  # inverse CDF
+            err_mle[t] = fit_exponential_mle(f, n_boot=0).beta - beta
+            err_ls[t] = fit_exponential_tail(f, lo=a, hi=b).beta - beta
+        out[f"rms_mle_{n}"] = float(np.sqrt(np.mean(err_mle**2)))
+        out[f"rms_ls_{n}"] = float(np.sqrt(np.mean(err_ls**2)))
+        out[f"ls_bias_pct_{n}"] = float(100 * err_ls.mean() / beta)
+        out[f"ls_bias_pct_err_{n}"] = float(100 * err_ls.std(ddof=1) / np.sqrt(trials) / beta)
+    return out
+
+
 def compute(sources, rt=None) -> dict[str, float]:
     """``source.key -> value`` for the named sources (``rt``: a Taichi runtime, needed by the
     depositions; the caller inits and resets Taichi)."""
@@ -204,6 +237,8 @@ def compute(sources, rt=None) -> dict[str, float]:
     for src in sources:
         if src == "lattice":
             got = lattice()
+        elif src == "tails":
+            got = tails()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
         else:
@@ -330,7 +365,11 @@ def main(argv=None) -> int:
             (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, when))
             print(f"wrote {EXPENSIVE_TABLE}")
         return 0
-    stale = check(values)
+    try:
+        stale = check(values)
+    except LookupError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     for s in stale:
         print(s)
     skipped = sum(1 for q in QUOTES if not q.sources <= set(sources))
