@@ -56,3 +56,15 @@ def test_a_quote_whose_phrase_is_gone_or_doubled_is_an_error():
 def test_formats():
     assert dn.sci1(-0.01203) == "-1.2e-2" and dn.sci1(2.1e-3) == "2.1e-3"
     assert dn.signed(4)(0.00343) == "+0.0034" and dn.grouped(6016) == "6,016"
+
+
+def test_an_ensemble_row_that_moved_is_reported_beside_the_docs_row():
+    tables = ("| | beta | D |\n|---|---|---|\n| DEM (8) | 1.258 +- 0.126 | 1.694 |\n"
+              "| q-model (10) | 1.176 +- 0.080 | 1.762 |\n")
+    doc = ("text\n\n| | beta | D |\n|---|---|---|\n| DEM (8) | 1.258 +- 0.126 | 1.694 |\n"
+           "| q-model (10) | 1.176 +- 0.081 | 1.762 |\n")
+    assert dn.table_rows(tables) == ["| DEM (8) | 1.258 +- 0.126 | 1.694 |",
+                                     "| q-model (10) | 1.176 +- 0.080 | 1.762 |"]
+    (row,) = dn.stale_rows(tables, doc, "X.md")
+    assert "0.080" in row.splitlines()[0] and "0.081" in row.splitlines()[1]
+    assert not dn.stale_rows(tables, tables, "X.md")

@@ -2,8 +2,9 @@
 
     python -m taichi_dem.study.docs_numbers --check              # cheap runs; exit 1 if stale
     python -m taichi_dem.study.docs_numbers --write              # rewrite the stale quotes
-    python -m taichi_dem.study.docs_numbers --check --expensive  # + the paper scene's run
+    python -m taichi_dem.study.docs_numbers --check --expensive  # + the paper run, ensembles
     python -m taichi_dem.study.docs_numbers --write --expensive  # + docs/numbers_expensive.md
+    python -m taichi_dem.study.docs_numbers --check --expensive --ensembles small8
 
 A quote is a phrase of a doc with the numbers in it as regex groups (:data:`QUOTES`): the
 file, the phrase (a space in it matches any run of whitespace, line breaks included, so a
@@ -14,8 +15,12 @@ that run's results. The cheap sources (``small``: the README's first command, on
 of the ``small`` preset, 120,000 steps, seed 0, serial, compiled as production runs are;
 ``lattice`` and ``tails``: the NumPy checks of docs/MODELS.md) run in the suite
 (tests/test_docs_numbers.py). The expensive one (``paper``: the paper scene, 300,000 steps,
-seed 0, serial, the README's reference run) runs with ``--expensive`` and writes its
-table to docs/numbers_expensive.md. Timings (speed, benchmarks) are never regenerated here:
+seed 0, serial, the README's reference run) runs with ``--expensive``, with the
+ensembles of docs/MODELS.md (``small8``, ``paper8``: 8 DEM seeds against 10 of each lattice
+model, the doc's own commands run as subprocesses into ``--runs``; every regenerated table
+row must stand in the doc verbatim, and ``--write`` lists the rows that moved instead of
+rewriting them, since the prose beside each table reads it); ``--write --expensive`` writes
+all of it to docs/numbers_expensive.md. Timings (speed, benchmarks) are never regenerated here:
 the docs give them as measured, with date and machine.
 """
 
@@ -247,6 +252,58 @@ def compute(sources, rt=None) -> dict[str, float]:
     return values
 
 
+# -- the ensembles: the comparison tables of docs/MODELS.md, regenerated row by row ---------
+
+# name -> (scene, DEM seeds, the doc whose tables they are). The runs are the commands the doc
+# gives (apps/deposit.py one seed at a time, then apps/compare_models.py), as subprocesses.
+ENSEMBLES = {"small8": ("small", 8, MODELS), "paper8": ("paper", 8, MODELS)}
+
+
+def ensemble_tables(name: str, out: Path, log=print) -> str:
+    """The tables.md of one ensemble's comparison, run into ``out/name`` (a deposition whose
+    final.npz is there already is kept: an interrupted run goes on where it stopped)."""
+    import subprocess
+
+    scene, seeds, _ = ENSEMBLES[name]
+    py = [sys.executable, str(ROOT / "apps")]
+    base = out / name
+    states = []
+    for s in range(seeds):
+        folder = base / f"{scene}_s{s}"
+        states.append(str(folder / "final.npz"))
+        if not (folder / "final.npz").exists():
+            log(f"{name}: deposition seed {s} into {folder}")
+            subprocess.run([py[0], f"{py[1]}/deposit.py", "--scene", scene, "--seed", str(s),
+                            "--frames", "0", "--out", str(folder), "--overwrite", "--quiet"],
+                           check=True)
+    cmp = base / "compare"
+    log(f"{name}: comparison into {cmp}")
+    subprocess.run([py[0], f"{py[1]}/compare_models.py", "--state", *states, "--out",
+                    str(cmp), "--quiet"], check=True)
+    return (cmp / "tables.md").read_text()
+
+
+def table_rows(tables: str) -> list[str]:
+    """The data rows of the markdown tables in ``tables`` (not headers or rules)."""
+    rows = [ln.strip() for ln in tables.splitlines() if ln.strip().startswith("|")]
+    return [r for r in rows if not set(r) <= set("|-: ") and not r.startswith("| |")]
+
+
+def stale_rows(tables: str, doc_text: str, file: str) -> list[str]:
+    """Each regenerated row that the doc does not hold verbatim, with the doc's row of the
+    same label (the first cell) when there is one."""
+    doc_rows = table_rows(doc_text)
+    out = []
+    for row in table_rows(tables):
+        if row in doc_rows:
+            continue
+        label = row.split("|")[1]
+        near = [r for r in doc_rows if r.split("|")[1] == label]
+        out.append(f"{file}: row not in the doc: {row}"
+                   + "".join(f"\n    the doc has: {r}" for r in near))
+    return out
+
+
 # -- checking and writing --------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -301,19 +358,26 @@ def rewrite(text: str, file: str, values: dict, quotes=QUOTES) -> str:
     return text
 
 
-def expensive_table(values: dict, when: str) -> str:
-    """docs/numbers_expensive.md: every value of the expensive sources, as regenerated."""
+def expensive_table(values: dict, tables: dict[str, str], when: str) -> str:
+    """docs/numbers_expensive.md: every value of the expensive sources and each ensemble's
+    tables, as regenerated."""
+    runs = ", ".join(f"`{n}` ({ENSEMBLES[n][0]} scene, {ENSEMBLES[n][1]} DEM seeds against "
+                     "10 of each lattice model)" for n in tables) or "none"
     lines = ["# Numbers of the expensive runs", "",
              "Written by `python -m taichi_dem.study.docs_numbers --write --expensive` "
              f"({when}). `paper`: the paper scene, 300,000 steps, seed 0, serial mode, f64, "
-             "CPU (README.md, Results, quotes these). Not regenerated by this command yet: "
-             "the 8-seed paper ensemble (docs/MODELS.md), Janssen's column, the biaxial "
-             "test and the gallery, whose commands are beside their tables.", "",
-             "| run | value | regenerated |", "|---|---|---|"]
-    for key in sorted(values):
-        src, name = key.split(".", 1)
-        if src in EXPENSIVE:
-            lines.append(f"| {src} | `{name}` | {values[key]:.6g} |")
+             "CPU (README.md, Results, and docs/MODEL.md 7.2 quote these). Ensembles run "
+             f"this time: {runs}; their tables are docs/MODELS.md's. Not regenerated by this "
+             "command yet: Janssen's column, the biaxial test and the gallery, whose "
+             "commands are beside their tables.", ""]
+    if any(k.split(".", 1)[0] in EXPENSIVE for k in values):
+        lines += ["| run | value | regenerated |", "|---|---|---|"]
+        for key in sorted(values):
+            src, name = key.split(".", 1)
+            if src in EXPENSIVE:
+                lines.append(f"| {src} | `{name}` | {values[key]:.6g} |")
+    for name, text in tables.items():
+        lines += ["", f"## `{name}`", "", text.strip()]
     return "\n".join(lines) + "\n"
 
 
@@ -335,7 +399,12 @@ def main(argv=None) -> int:
     mode.add_argument("--check", action="store_true", help="exit 1 listing each stale quote")
     mode.add_argument("--write", action="store_true", help="rewrite the stale quotes")
     parser.add_argument("--expensive", action="store_true",
-                        help="also the paper scene's run (minutes) and its table")
+                        help="also the paper scene's run (minutes) and the ensembles (hours)")
+    parser.add_argument("--ensembles", nargs="*", choices=sorted(ENSEMBLES),
+                        default=sorted(ENSEMBLES), help="with --expensive: which ensembles")
+    parser.add_argument("--runs", default="out/docs_numbers",
+                        help="with --expensive: folder of the ensembles' runs (kept: a "
+                        "deposition already there is not run again)")
     args = parser.parse_args(argv)
     import datetime
     import os
@@ -351,6 +420,10 @@ def main(argv=None) -> int:
         values = compute(sources, rt)
     finally:
         ti.reset()
+    tables = ({n: ensemble_tables(n, Path(args.runs)) for n in args.ensembles}
+              if args.expensive else {})
+    rows = [r for n, t in tables.items() for r in
+            stale_rows(t, (ROOT / ENSEMBLES[n][2]).read_text(), ENSEMBLES[n][2])]
     if args.write:
         for file in sorted({q.file for q in QUOTES}):
             path = ROOT / file
@@ -362,8 +435,10 @@ def main(argv=None) -> int:
         if args.expensive:
             when = (f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
                     f"{_cpu()}, {os.cpu_count()} cores, {platform.machine()}")
-            (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, when))
+            (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, tables, when))
             print(f"wrote {EXPENSIVE_TABLE}")
+        for r in rows:  # the prose beside these tables reads them: a person updates both
+            print(f"to update by hand (the prose beside the table reads it): {r}")
         return 0
     try:
         stale = check(values)
@@ -372,10 +447,13 @@ def main(argv=None) -> int:
         return 1
     for s in stale:
         print(s)
+    for r in rows:
+        print(r)
     skipped = sum(1 for q in QUOTES if not q.sources <= set(sources))
     print(f"{len(stale)} stale of {len(QUOTES) - skipped} quotes checked"
-          + (f" ({skipped} need --expensive)" if skipped else ""))
-    return 1 if stale else 0
+          + (f" ({skipped} need --expensive)" if skipped else "")
+          + (f"; {len(rows)} stale table rows" if tables else ""))
+    return 1 if stale or rows else 0
 
 
 if __name__ == "__main__":
