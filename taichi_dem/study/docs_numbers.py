@@ -146,6 +146,8 @@ QUOTES: tuple[Quote, ...] = (
     q(R, "network {} (R^2 {}; this does not make it a fractal", "paper.fractal_dimension",
       fixed(2), "paper.fractal_r2", fixed(3)),
     q(R, "coefficient of variation of the floor forces {}.", "paper.bottom_cv", fixed(2)),
+    q("docs/MODEL.md", "the pile weighs {} kg, {} N.", "paper.total_mass", fixed(2),
+      "paper.total_weight", fixed(2)),
     # docs/MODEL.md 7.2: the same run's tail exponents
     q("docs/MODEL.md", "the least-squares beta is {} globally against {} per depth (README's "
       "reference run,", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local",
@@ -160,7 +162,8 @@ def deposition(preset: str, rt, steps: int | None = None) -> dict:
     """One deposition of a preset, seed 0, serial mode, and its scalar results: summarise's
     keys, plus n_wall_contacts, floor_share and side_share (of the weight), balance ((floor +
     side walls) / weight - 1) and its size, height (the top of the highest disk, m) and
-    max_overlap_ratio (the largest overlap over the radius, the run-time guard's)."""
+    max_overlap_ratio (the largest overlap over the radius, the run-time guard's) and
+    total_mass (kg)."""
     from taichi_dem import config
     from taichi_dem.analysis import summarise
     from taichi_dem.engine.simulation import Simulation
@@ -171,6 +174,7 @@ def deposition(preset: str, rt, steps: int | None = None) -> dict:
     snap = sim.snapshot()
     out = dict(summarise(snap))
     out["max_overlap_ratio"] = float(sim.check().max_overlap)
+    out["total_mass"] = float(np.asarray(snap["mass"]).sum())
     out["n_wall_contacts"] = len(np.asarray(snap["wall_contact_i"]))
     out["floor_share"] = out["bottom_wall_force_y"] / out["total_weight"]
     out["side_share"] = out["side_wall_force_y"] / out["total_weight"]
