@@ -68,3 +68,14 @@ def test_an_ensemble_row_that_moved_is_reported_beside_the_docs_row():
     (row,) = dn.stale_rows(tables, doc, "X.md")
     assert "0.080" in row.splitlines()[0] and "0.081" in row.splitlines()[1]
     assert not dn.stale_rows(tables, tables, "X.md")
+
+
+def test_the_main_table_rows_are_written_as_docs_models_writes_them():
+    cell = {"mean": 0.0071, "std": 0.0342, "n": 8}
+    u = {k: {c: dict(cell) for c, _ in dn.MAIN_COLUMNS} for k in dn.MAIN_LABELS}
+    t = {k: {c: 13.27 for c, _ in dn.MAIN_COLUMNS} for k in dn.MAIN_T}
+    rows = dn.main_table_rows({"uncertainty": u, "dem_vs_model_t": t})
+    assert rows[0] == ("| DEM (8) | 0.007 +- 0.034 | 0.007 +- 0.034 | 0.007 +- 0.034 | "
+                       "0.007 +- 0.034 | 0.007 +- 0.034 | +0.007 +- 0.034 | +0.007 +- 0.034 | "
+                       "0.007 +- 0.034 | 0.01 +- 0.03 |")
+    assert rows[-1] == "| t, DEM vs alpha | " + " | ".join(["13.3"] * 9) + " |"
