@@ -164,8 +164,11 @@ def test_imported_run_works_with_figures_summary_and_compare(lammps_run, tmp_pat
         import compare_models
     finally:
         sys.path.pop(0)
+    # 20 bootstrap draws for the tail's p-value, as test_compare_app.py: the estimators are
+    # tested there; here that compare takes an imported run (200 cost 20 s more)
     assert compare_models.main(["--state", str(out / "final.npz"), "--out",
-                                str(tmp_path / "cmp"), "--pixels-per-grain", "4"]) == 0
+                                str(tmp_path / "cmp"), "--pixels-per-grain", "4",
+                                "--csn-boot", "20"]) == 0
     report = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
     assert report["extra"]["dem"]["n_contacts"] == len(s["contact_i"])
 
