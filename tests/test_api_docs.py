@@ -1,7 +1,8 @@
 """The four scripts of docs/API.md, run exactly as the doc shows them: each ```python block
 is written to a file in a fresh folder and run there in a subprocess (Taichi's CPU backend;
 the suite's compile settings are inherited), its outputs under out/. Each printed number is
-checked against the physics the doc states under the script:
+checked against the physics the doc states under the script, and the doc's quote of the
+script's last printed line must be that line, verbatim:
 
 1. a pile at rest between frictionless walls stands on its floor: floor force = m g (1 %);
 2. a servoed lid at rest pushes with its target, and the floor carries lid + weight (1 %);
@@ -37,7 +38,16 @@ def _run(tmp_path: Path, k: int) -> str:
     done = subprocess.run([sys.executable, path.name], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
+    _quoted_in_the_doc(done.stdout.strip().splitlines()[-1])
     return done.stdout
+
+
+def _quoted_in_the_doc(line: str) -> None:
+    """The doc quotes each script's last printed line ("printed here: `...`"): it must be
+    what the script prints now, verbatim (line breaks aside), so a stale quote fails."""
+    flat = " ".join(DOC.read_text().split())
+    assert f"printed here: `{' '.join(line.split())}`" in flat, \
+        f"docs/API.md does not quote the script's output {line!r}: update its 'printed here'"
 
 
 def _number(out: str, label: str) -> float:
