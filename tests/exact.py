@@ -1,8 +1,12 @@
-"""Exact serial-mode states: the guard of engine refactors (``assets/exact_serial.npz``).
+"""Exact serial-mode states: the guard of engine refactors (``assets/exact_serial.npz``,
+compiled as production runs are; ``assets/exact_serial_suite.npz``, compiled as the suite
+compiles).
 
-    python -m tests.exact            # compare the current engine with the stored states
+    python -m tests.exact            # compare the current engine with both stored sets
     python -m tests.exact --write    # store new states (only after a deliberate change of the
                                      # arithmetic, said so in the commit message)
+    python -m tests.exact --write-suite   # store the suite-compile set alone, once the
+                                          # production set is identical
 
 A refactor of the engine must leave the serial mode's arithmetic unchanged to the last bit:
 these end states are compared with ``==``, not within a tolerance. They validate nothing (the
@@ -11,6 +15,15 @@ Each variant exercises another compiled path: the paper lattice for 20,000 steps
 disks, the first collisions and rebuilds), every integrator, mixed precision, the model
 switches off, an open orifice (walls with a gap, disks parked as they leave), and a small
 lattice renumbered by cell as it falls (taichi_dem/engine/reorder.py).
+
+Two compiles, two stored sets. Production runs compile with Taichi's advanced IR optimisation,
+which changes the arithmetic at round-off (other fused and folded operations), so the bits
+depend on the compile. From an empty kernel cache that compile takes 13 - 30 s a variant
+against 3 - 5 s without it (measured 2026-12-23: 157 s for the nine, the largest single cost
+of a cold suite), so tests/test_exact.py checks every variant under the suite's compile
+(``assets/exact_serial_suite.npz``, generated from the engine that reproduced the production
+set to the bit) and the PRODUCTION_CHECKED variants under the production compile as well. This
+command checks all nine under both.
 """
 
 import sys
@@ -18,9 +31,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .helpers import production_compile
+from .helpers import production_compile, suite_compile
 
-EXACT = Path(__file__).resolve().parents[1] / "assets" / "exact_serial.npz"
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+EXACT = ASSETS / "exact_serial.npz"  # compiled as production runs are
+EXACT_SUITE = ASSETS / "exact_serial_suite.npz"  # compiled as the suite compiles
+# The variants the suite also checks under the production compile: the paper lattice (the
+# production path: collisions, rebuilds) and mixed precision (its casts are where a compile
+# could round differently).
+PRODUCTION_CHECKED = ("paper_20k", "mixed")
 KEYS = ("pos", "vel", "omega", "contact_force", "wall_force")
 SMALL = {"n_columns": 10, "n_rows": 12}
 
@@ -47,8 +66,9 @@ def variants() -> dict[str, tuple[str, dict, int, tuple | None]]:
     }
 
 
-def run(name: str) -> dict:
-    """End state of one variant in serial mode (``ti.init`` and ``ti.reset`` around it)."""
+def run(name: str, production: bool = True) -> dict:
+    """End state of one variant in serial mode (``ti.init`` and ``ti.reset`` around it),
+    compiled as production runs are, or (``production=False``) as the suite compiles."""
     import taichi as ti
 
     from taichi_dem import config
@@ -56,7 +76,7 @@ def run(name: str) -> dict:
     from taichi_dem.engine.simulation import Simulation
 
     precision, changes, steps, orifice = variants()[name]
-    with production_compile():
+    with production_compile() if production else suite_compile():
         rt = runtime.init("cpu", precision, threads=2)
     try:
         sort_every = changes.get("numerics", {}).get("sort_every", 0)
@@ -73,15 +93,19 @@ def run(name: str) -> dict:
 
 
 def main(argv) -> int:
-    states = {f"{name}.{k}": v for name in variants() for k, v in run(name).items()}
-    if "--write" in argv:
-        np.savez_compressed(EXACT, **states)
-        print(f"wrote {EXACT} ({EXACT.stat().st_size} bytes)")
-        return 0
-    ref = np.load(EXACT)
-    bad = [k for k in states if not np.array_equal(states[k], ref[k])]
-    print("identical" if not bad else f"differ: {bad}")
-    return 1 if bad else 0
+    failed = False
+    for path, production in ((EXACT, True), (EXACT_SUITE, False)):
+        states = {f"{name}.{k}": v for name in variants()
+                  for k, v in run(name, production).items()}
+        if "--write" in argv or ("--write-suite" in argv and not production and not failed):
+            np.savez_compressed(path, **states)
+            print(f"wrote {path} ({path.stat().st_size} bytes)")
+            continue
+        ref = np.load(path)
+        bad = [k for k in states if not np.array_equal(states[k], ref[k])]
+        print(f"{path.name}: " + ("identical" if not bad else f"differ: {bad}"))
+        failed |= bool(bad)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

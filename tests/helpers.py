@@ -38,11 +38,9 @@ def in_contact_pair(sim) -> bool:
 
 
 @contextlib.contextmanager
-def production_compile():
-    """``ti.init`` inside this compiles as production runs do (Taichi's advanced IR
-    optimisation on: tests/conftest.py turns it off for speed), for the bit-exact tests."""
+def _advanced_optimization(value: str):
     key, old = "TI_ADVANCED_OPTIMIZATION", os.environ.get("TI_ADVANCED_OPTIMIZATION")
-    os.environ[key] = "1"
+    os.environ[key] = value
     try:
         yield
     finally:
@@ -50,6 +48,18 @@ def production_compile():
             os.environ.pop(key, None)
         else:
             os.environ[key] = old
+
+
+def production_compile():
+    """``ti.init`` inside this compiles as production runs do (Taichi's advanced IR
+    optimisation on: tests/conftest.py turns it off for speed), for the bit-exact tests."""
+    return _advanced_optimization("1")
+
+
+def suite_compile():
+    """``ti.init`` inside this compiles as the suite does (tests/conftest.py), also where
+    it runs outside pytest (``python -m tests.exact``)."""
+    return _advanced_optimization("0")
 
 
 # The skip reasons of a missing tool, as the tests word them (grep -rn "skip" tests):

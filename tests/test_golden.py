@@ -18,7 +18,7 @@ def _largest_differences(state, ref):
 
 @pytest.fixture(scope="module")
 def ref():
-    return dict(np.load(golden.GOLDEN))
+    return dict(np.load(golden.GOLDEN_SUITE))  # the suite's compile (tests/golden.py)
 
 
 @pytest.mark.parametrize("mode", ["serial", "team", "parallel"])
