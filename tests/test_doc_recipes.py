@@ -359,6 +359,18 @@ def _run(folder: Path, block: Block, text: str | None = None, name: str | None =
     return done
 
 
+def _quoted_last_line(block: Block) -> str | None:
+    """What the paragraph after a block says it prints ("It prints X as its last line")."""
+    lines = (ROOT / block.doc).read_text().splitlines()
+    after = lines[block.line + len(block.text.splitlines()) + 1:]  # past the closing fence
+    while after and not after[0].strip():
+        after = after[1:]
+    paragraph = " ".join(after[:next((k for k, t in enumerate(after) if not t.strip()),
+                                     len(after))])
+    m = re.search(r"\bIt prints (\S+) as its last line", paragraph)
+    return m.group(1) if m else None
+
+
 @pytest.fixture(scope="session")
 def clone(tmp_path_factory) -> Path:
     """A folder that looks like the clone after the README's first command: out/small."""
@@ -390,8 +402,12 @@ def test_block_runs_as_written(clone, block):
         if earlier.name not in _DONE:
             _run(clone, earlier)
             _DONE.add(earlier.name)
-    _run(clone, block)
+    done = _run(clone, block)
     _DONE.add(block.name)
+    quoted = _quoted_last_line(block)
+    if quoted is not None:  # the prose quotes its output: that must be today's
+        last = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else ""
+        assert last == quoted, f"{block.name} prints {last!r}; the doc says {quoted!r}"
     for png in re.findall(r'"(out/[^"]+\.png)"', block.text):
         assert (clone / png).stat().st_size > 1000, f"{block.name}: {png} is empty"
 
