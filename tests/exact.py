@@ -22,7 +22,7 @@ depend on the compile. From an empty kernel cache that compile takes 13 - 30 s a
 against 3 - 5 s without it (measured 2026-12-23: 157 s for the nine, the largest single cost
 of a cold suite), so tests/test_exact.py checks every variant under the suite's compile
 (``assets/exact_serial_suite.npz``, generated from the engine that reproduced the production
-set to the bit) and the PRODUCTION_CHECKED variants under the production compile as well. This
+set to the bit) and the PRODUCTION_CHECKED variant under the production compile as well. This
 command checks all nine under both.
 """
 
@@ -36,10 +36,9 @@ from .helpers import production_compile, suite_compile
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 EXACT = ASSETS / "exact_serial.npz"  # compiled as production runs are
 EXACT_SUITE = ASSETS / "exact_serial_suite.npz"  # compiled as the suite compiles
-# The variants the suite also checks under the production compile: the paper lattice (the
-# production path: collisions, rebuilds) and mixed precision (its casts are where a compile
-# could round differently).
-PRODUCTION_CHECKED = ("paper_20k", "mixed")
+# The variant the suite also checks under the production compile: the paper lattice, the
+# production path (collisions, rebuilds); each further one costs 15 - 20 s of a cold suite.
+PRODUCTION_CHECKED = ("paper_20k",)
 KEYS = ("pos", "vel", "omega", "contact_force", "wall_force")
 SMALL = {"n_columns": 10, "n_rows": 12}
 

@@ -2,7 +2,7 @@
 (tests/exact.py), compared with ``==``. A regression file: it validates nothing (the physics
 tests do), it proves that a reorganisation of the engine changed no arithmetic. Every variant
 is checked as the suite compiles (``assets/exact_serial_suite.npz``), and the
-``exact.PRODUCTION_CHECKED`` ones also as production runs compile (``assets/exact_serial.npz``:
+``exact.PRODUCTION_CHECKED`` one also as production runs compile (``assets/exact_serial.npz``:
 that compile costs 13 - 30 s a variant from an empty kernel cache; ``python -m tests.exact``
 checks all nine under both). A deliberate change of the arithmetic regenerates both
 (``python -m tests.exact --write``) and says so in its commit message."""
