@@ -172,39 +172,42 @@ class ContactTable:
         if ti.static(self.kind == HALF):
             lo = i + 1
         cx, cy = grid.cell_coords(x_i)
-        for dx, dy in ti.static(ti.ndrange((-1, 2), (-1, 2))):
-            nx, ny = cx + dx, cy + dy
-            if ti.static(self.period_x > 0.0):  # the columns wrap (at least 3: no repeats)
-                nx = (nx + grid.nx) % grid.nx
-            if 0 <= nx < grid.nx and 0 <= ny < grid.ny:
-                c = ny * grid.nx + nx
-                for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
-                    j = grid.sorted_ids[k]
-                    d = self.separation(x_i, state.pos[j])
-                    r = reach + props.radius[j]
-                    if j >= lo and j != i and d.dot(d) < r * r:
-                        if count < self.slots:
-                            m_i, m_j = props.mass[i], props.mass[j]
-                            self.partner[i, count] = j
-                            if ti.static(isinstance(rows, RowsBefore)):  # a change of kind
-                                self._carry_either(rows, i, count, j)
+        # dx unrolled, dy a loop: the same cells in the same order, a third of the unrolled
+        # copies of this body (most of a kernel's frontend and compile time; a build is as fast)
+        for dx in ti.static(range(-1, 2)):
+            for dy in range(-1, 2):
+                nx, ny = cx + dx, cy + dy
+                if ti.static(self.period_x > 0.0):  # the columns wrap (at least 3: no repeats)
+                    nx = (nx + grid.nx) % grid.nx
+                if 0 <= nx < grid.nx and 0 <= ny < grid.ny:
+                    c = ny * grid.nx + nx
+                    for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
+                        j = grid.sorted_ids[k]
+                        d = self.separation(x_i, state.pos[j])
+                        r = reach + props.radius[j]
+                        if j >= lo and j != i and d.dot(d) < r * r:
+                            if count < self.slots:
+                                m_i, m_j = props.mass[i], props.mass[j]
+                                self.partner[i, count] = j
+                                if ti.static(isinstance(rows, RowsBefore)):  # a change of kind
+                                    self._carry_either(rows, i, count, j)
+                                else:
+                                    xi = ti.Vector.zero(real, 2)
+                                    m = ti.cast(0.0, real)
+                                    for q in ti.static(range(slots)):
+                                        if q < old_count and old_partner[q] == j:
+                                            xi = ti.Vector([old_x[q], old_y[q]])
+                                            m = old_roll[q]
+                                    self.xi[i, count] = xi
+                                    if ti.static(self.rolling):
+                                        self.roll[i, count] = m
+                                    # 1 = "stores due": the next force pass writes this slot
+                                    # (zeros, if the carried spring's pair is apart by then).
+                                    self.touching[i, count] = 1
+                                self.sqrt_m_eff[i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
                             else:
-                                xi = ti.Vector.zero(real, 2)
-                                m = ti.cast(0.0, real)
-                                for q in ti.static(range(slots)):
-                                    if q < old_count and old_partner[q] == j:
-                                        xi = ti.Vector([old_x[q], old_y[q]])
-                                        m = old_roll[q]
-                                self.xi[i, count] = xi
-                                if ti.static(self.rolling):
-                                    self.roll[i, count] = m
-                                # 1 = "stores due": the next force pass writes this slot
-                                # (zeros, if the carried spring's pair is apart by then).
-                                self.touching[i, count] = 1
-                            self.sqrt_m_eff[i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
-                        else:
-                            flags.set(CONTACT_SLOTS, i)
-                        count += 1
+                                flags.set(CONTACT_SLOTS, i)
+                            count += 1
         self.count[i] = ti.min(count, self.slots)
         self.ref_pos[i] = x_i
 
