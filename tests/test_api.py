@@ -179,16 +179,44 @@ def test_a_row_at_rest_its_view_by_id_callbacks_pours_and_frames(rt, tmp_path):
     assert sim.wall("bottom").position == pytest.approx(-2e-5, abs=1e-18)
 
 
+def test_an_external_force_by_id_takes_its_disks_weight_off_the_floor(rt):
+    """sim.set_external_force (the window's mouse spring): the resting row of the test above
+    (renumbered by the cell sort), disk 3 given an upward force of its own weight by id
+    leaves the floor, which then carries the other nine, m g to 1e-6; bad ids and forces
+    are refused; clear_external_forces removes it."""
+    radius = np.where(np.arange(10) % 2, 0.007, 0.009)
+    pos = np.stack([(np.arange(10) + 0.5) * 0.02, radius], axis=1)
+    mix = np.random.default_rng(0).permutation(10)
+    scene = dem.scene(pos[mix], radius[mix], BOX, material={"gamma_t": 50.0},
+                      numerics={"sort_every": 1})
+    sim = dem.simulation(scene, rt, spare=90)
+    dem.run(sim, 2000)
+    view = sim.state_view()
+    mass, g = view.mass[:10], 9.81
+    assert sim.slots_of([3])[0] != 3  # the slot is not the id: the force must go by id
+    sim.set_external_force(3, (0.0, mass[3] * g))
+    dem.run(sim, 2000)
+    assert sim.state_view().pos[3, 1] > radius[mix][3]  # off the floor
+    assert sim.wall("bottom").force == pytest.approx((mass.sum() - mass[3]) * g, rel=1e-6)
+    with pytest.raises(ValueError, match=r"ids must lie in \[0, 100\), got 100..100"):
+        sim.set_external_force(100, (0.0, 1.0))
+    with pytest.raises(ValueError, match="must be finite"):
+        sim.set_external_force([1, 2], [(0.0, 1.0), (np.nan, 0.0)])
+    sim.clear_external_forces()
+    assert not sim.state.ext_force.to_numpy().any()
+
+
 # The engine's parts whose fields are in memory order (or hold the walls' raw planes).
 ENGINE_PARTS = {"state", "props", "gear", "table", "grid", "walls", "servo", "order"}
-APPS = ("runs", "study", "cli", "trajectory", "api")
+APPS = ("runs", "study", "cli", "trajectory", "api", "interactive", "bench")
 
 
 def test_the_apps_and_the_deposit_path_use_only_the_public_methods():
-    """No module of the apps, the run layer (the CLI's deposit path), the trajectory
-    writers or the API reads or writes a simulation's raw parts (``sim.walls.origin``,
-    ``sim.state.pos``...): they go through wall(name), wall_forces(), state_view(),
-    snapshot(). Read from the source with ast (``sim``, ``s``, ``self.sim``, ``self._sim``)."""
+    """No module of the apps, the run layer (the CLI's deposit path), the window, the
+    benchmarks, the trajectory writers or the API reads or writes a simulation's raw parts
+    (``sim.walls.origin``, ``sim.state.pos``...): they go through wall(name), wall_forces(),
+    state_view(), snapshot(), set_external_force(), n_builds. Read from the source with ast
+    (``sim``, ``s``, ``self.sim``, ``self._sim``)."""
     import ast
     from pathlib import Path
 

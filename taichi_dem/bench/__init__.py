@@ -127,11 +127,11 @@ def run_job(job: TaichiJob) -> TaichiRun:
     if job.warmup:
         sim.advance(job.warmup)  # compiles the step kernel
     setup = time.perf_counter() - t0
-    builds0 = int(sim.table.n_builds[None])
+    builds0 = sim.n_builds
     w0, c0 = time.perf_counter(), time.process_time()
     sim.advance(job.steps)
     loop, loop_cpu = time.perf_counter() - w0, time.process_time() - c0
-    builds = int(sim.table.n_builds[None]) - builds0
+    builds = sim.n_builds - builds0
     snap = sim.snapshot()
     stats = pile_stats(snap["pos"], snap["radius"], disks.box[0])
     stats["kinetic_energy_J"] = sim.kinetic_energy()

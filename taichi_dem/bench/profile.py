@@ -193,9 +193,9 @@ def profile_phases(cfg, rt, disks) -> dict:
 
     reps = _reps_for(real)
     restore()
-    b0 = int(sim.table.n_builds[None])
+    b0 = sim.n_builds
     w, c = _time(real, reps)
-    builds = int(sim.table.n_builds[None]) - b0
+    builds = sim.n_builds - b0
     restore()
     out["step_us"], out["step_cpu_us"] = w * 1e6, c * 1e6
     out["builds_per_step"] = builds / (3 * reps)

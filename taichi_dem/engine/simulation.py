@@ -239,6 +239,28 @@ class Simulation:
                       self.state.omega):
             state.set_rows(field, 0.0, idx)
 
+    def set_external_force(self, ids, force) -> None:
+        """A constant external force on the disks of ids ``ids``, N: one (fx, fy) for all of
+        them or an (n, 2) array, added to their force at every step until set again; (0, 0)
+        removes it (F_ext in docs/MODEL.md 4). The window's mouse spring drags a disk with it."""
+        ids = np.atleast_1d(np.asarray(ids, dtype=np.int64))
+        if ids.size and (ids.min() < 0 or ids.max() >= self.n):
+            raise ValueError(f"set_external_force: disk ids must lie in [0, {self.n}), got "
+                             f"{ids.min()}..{ids.max()}")
+        f = np.broadcast_to(np.asarray(force, dtype=np.float64), (len(ids), 2))
+        if not np.all(np.isfinite(f)):
+            raise ValueError(f"set_external_force: the force must be finite, got {f.tolist()}")
+        slots = self.slots_of(ids)
+        if len(slots) <= 8:  # a dragged disk, every frame: no copy of the whole field
+            for slot, (fx, fy) in zip(slots, f, strict=True):
+                self.state.ext_force[int(slot)] = (float(fx), float(fy))
+        else:
+            state.set_rows(self.state.ext_force, f, slots)
+
+    def clear_external_forces(self) -> None:
+        """No external force on any disk."""
+        self.state.ext_force.fill(0)
+
     # -- walls and disks by name and id, for scripts (docs/API.md) ----------------------------
 
     @property
@@ -314,6 +336,11 @@ class Simulation:
     def _sort_due(self) -> bool:
         every = self.cfg.numerics.sort_every
         return bool(every) and self.table.n_builds[None] - self._sorted_at >= every
+
+    @property
+    def n_builds(self) -> int:
+        """Neighbour-table builds so far (the benchmarks count them)."""
+        return int(self.table.n_builds[None])
 
     def request_rebuild(self) -> None:
         """Rebuild the neighbour table at the next step (after disks were added or removed)."""

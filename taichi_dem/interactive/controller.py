@@ -61,7 +61,8 @@ class Controller:
         if spare < 0:
             raise ConfigError(f"spare = {spare}: must be >= 0 (parked slots to pour into)")
         self.spare = spare
-        # The window picks, pours and drains by memory slot: no sorting by cell under it.
+        # No sorting by cell under the window (its picks, pours and drains go by id, through
+        # the Simulation's public methods, either way; a sort rebuilds the table mid-drag).
         cfg = cfg.replace(numerics={"sort_every": 0})
         self.cfg, self.rt = cfg, rt
         self.sim = Simulation(cfg, rt, disks, spare=spare, orifice_edges=True, log=log)
@@ -69,7 +70,7 @@ class Controller:
         radii = self.sim.disks.radius[: self.n_scene]
         self.r_min, self.r_max = float(radii.min()), float(radii.max())
         self._initial = _checkpoint(self.sim)
-        self._active = self.sim.state.active.to_numpy().astype(bool)
+        self._active = self.sim.state_view().active.copy()
         self.out_dir = Path(out_dir)
         self._rng = np.random.default_rng(seed)
         self._clock = clock
@@ -153,9 +154,9 @@ class Controller:
         if sim.n > self.n_scene:
             sim.park(np.arange(self.n_scene, sim.n))
         restore_checkpoint(sim, ck)  # positions, velocities, forces, history, step, time
-        sim.state.ext_force.fill(0)
+        sim.clear_external_forces()
         sim.request_rebuild()  # the neighbour table of these disks
-        self._active = sim.state.active.to_numpy().astype(bool)
+        self._active = sim.state_view().active.copy()
         self.error, self.drained, self.escaped = None, 0, 0
         self.set_friction(self.friction)
         self.set_restitution(self.restitution)
@@ -191,15 +192,14 @@ class Controller:
 
     def pick(self, x: float, y: float) -> int | None:
         """The active disk under (x, y) m (within 1.5 of its radius), or None."""
-        pos = self.sim.state.pos.to_numpy()
-        radius = self.sim.props.radius.to_numpy()
-        dist = np.linalg.norm(pos - np.array([x, y]), axis=1) / radius
+        view = self.sim.state_view()
+        dist = np.linalg.norm(view.pos - np.array([x, y]), axis=1) / view.radius
         dist[~self._active] = np.inf
         i = int(np.argmin(dist))
         return i if dist[i] <= 1.5 else None
 
     def grab(self, x: float, y: float) -> int | None:
-        """Hook the disk under (x, y) to the cursor; returns its slot, or None."""
+        """Hook the disk under (x, y) to the cursor; returns its id, or None."""
         self.release()
         i = self.pick(x, y)
         if i is not None:
@@ -215,7 +215,7 @@ class Controller:
 
     def release(self) -> None:
         if self.grabbed is not None:
-            self.sim.state.ext_force[self.grabbed] = (0.0, 0.0)
+            self.sim.set_external_force(self.grabbed, (0.0, 0.0))
         self.grabbed, self.target = None, None
 
     def _apply_drag(self, frame_time: float) -> None:
@@ -226,8 +226,8 @@ class Controller:
         i = self.grabbed
         if i is None:
             return
-        st = self.sim.state
-        x, v, m = st.pos[i].to_numpy(), st.vel[i].to_numpy(), float(self.sim.props.mass[i])
+        view = self.sim.state_view()
+        x, v, m = view.pos[i].astype(float), view.vel[i].astype(float), float(view.mass[i])
         tau = DRAG_TAU_FRAMES * frame_time
         v_want = (np.asarray(self.target) - x) / tau
         speed = np.linalg.norm(v_want)
@@ -239,7 +239,7 @@ class Controller:
         norm = np.linalg.norm(force)
         if norm > f_max:
             force *= f_max / norm
-        st.ext_force[i] = tuple(force)
+        self.sim.set_external_force(i, force)
 
     # -- pouring, the orifice, lost disks -------------------------------------------------
 
@@ -287,7 +287,7 @@ class Controller:
         inside = ((pts[:, 0] >= r) & (pts[:, 0] <= self.box[0] - r)
                   & (pts[:, 1] >= r) & (pts[:, 1] <= top))
         pts = pts[inside]
-        pos = self.sim.state.pos.to_numpy()[self._active]
+        pos = self.sim.state_view().pos[self._active]
         if len(pos) and len(pts):
             d = np.linalg.norm(pts[:, None, :] - pos[None, :, :], axis=2)
             pts = pts[d.min(axis=1) >= 2.0 * r * POUR_GAP]
@@ -312,8 +312,8 @@ class Controller:
         if self.orifice is None:
             return
         x0, x1 = self.orifice
-        st = self.sim.state
-        pos, radius = st.pos.to_numpy(), self.sim.props.radius.to_numpy()
+        view = self.sim.state_view()
+        pos, radius = view.pos, view.radius
         caught = self._active & (pos[:, 0] > x0) & (pos[:, 0] < x1) & (pos[:, 1] < radius)
         if caught.any():
             self.sim.park(np.flatnonzero(caught))
@@ -330,10 +330,10 @@ class Controller:
         """Park disks that have left: below the floor by DRAIN_DEPTH_R radii (through the
         orifice; also those the engine parked itself), or near the domain top (thrown out).
         Their slots become free for pouring. Returns how many left now."""
-        st = self.sim.state
-        active = st.active.to_numpy().astype(bool)
+        view = self.sim.state_view()
+        active = view.active.copy()
         by_engine = self._active & ~active
-        y = st.pos.to_numpy()[:, 1]
+        y = view.pos[:, 1]
         below = active & (y < -DRAIN_DEPTH_R * self.r_max)
         above = active & (y > self.box[1] - ESCAPE_MARGIN_R * self.r_max)
         gone = below | above
@@ -362,7 +362,7 @@ class Controller:
         values, the overlay's segments, the spring, the orifice, the box."""
         spring = None
         if self.grabbed is not None:
-            spring = (self.sim.state.pos[self.grabbed].to_numpy().astype(float),
+            spring = (self.sim.state_view().pos[self.grabbed].astype(float),
                       np.asarray(self.target, float))
         return frame_view(self.sim, self._active, self.colour_mode, self.overlay,
                           (self.r_min, self.r_max), spring, self.orifice, self.box)

@@ -56,9 +56,8 @@ def frame_view(sim, active: np.ndarray, colour_mode: str, overlay: bool,
     if overlay or colour_mode == "pressure":
         snap = sim.snapshot()
     else:
-        st = sim.state
-        snap = {"pos": st.pos.to_numpy()[active], "radius": sim.props.radius.to_numpy()[active],
-                "vel": st.vel.to_numpy()[active]}
+        view = sim.state_view()
+        snap = {"pos": view.pos[active], "radius": view.radius[active], "vel": view.vel[active]}
     values, lo, hi = colour_values(snap, colour_mode, size_range)
     return {"pos": snap["pos"].astype(float), "radius": snap["radius"].astype(float),
             "values": values, "vmin": lo, "vmax": hi,
