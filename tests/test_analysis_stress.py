@@ -217,3 +217,24 @@ def test_kinetic_stress_is_the_velocity_fluctuation(stack):
     f = stress.coarse_grained_stress(pair, 1.0, 0.5, include_walls=False)
     np.testing.assert_allclose(f.kinetic[..., 0, 0], 2 * 2.0 * f.rho / 4.0, rtol=1e-12)
     np.testing.assert_allclose(f.kinetic[..., 1, 1], 0.0, atol=1e-12)
+
+
+def test_wall_sliding_profile_counts_the_contacts_at_the_coulomb_limit_per_bin():
+    """Side-wall contacts built by hand at known heights: in the lower bin 3 of 4 at the
+    limit (|F_t| = mu F_n, one of them downward, and one just inside the 1e-3 tolerance), in
+    the upper bin none; floor contacts and an empty bin are left out. The whole range agrees
+    with wall_sliding_fraction."""
+    from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+
+    mu = 0.3
+    y = [0.05, 0.10, 0.15, 0.18, 0.30, 0.35, 0.01]
+    wall = [WALL_LEFT, WALL_RIGHT, WALL_LEFT, WALL_RIGHT, WALL_LEFT, WALL_RIGHT, WALL_BOTTOM]
+    fn = [2.0, 1.0, 4.0, 3.0, 1.0, 2.0, 5.0]
+    ft = [mu * 2.0, -mu * 1.0, mu * 4.0 * (1 - 5e-4), 0.5 * mu * 3.0, 0.9 * mu, 0.0, 5.0]
+    state = {"pos": np.column_stack([np.full(7, 0.05), y]),
+             "wall_contact_i": np.arange(7), "wall_id": np.array(wall),
+             "wall_force": np.column_stack([fn, ft])}
+    fraction, count = janssen.wall_sliding_profile(state, mu, np.array([0.0, 0.2, 0.4, 0.6]))
+    assert count.tolist() == [4, 2, 0]
+    assert fraction[0] == pytest.approx(0.75) and fraction[1] == 0.0 and np.isnan(fraction[2])
+    assert janssen.wall_sliding_fraction(state, mu, (0.0, 0.6)) == pytest.approx(3 / 6)

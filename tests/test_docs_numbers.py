@@ -79,3 +79,17 @@ def test_the_main_table_rows_are_written_as_docs_models_writes_them():
                        "0.007 +- 0.034 | 0.007 +- 0.034 | +0.007 +- 0.034 | +0.007 +- 0.034 | "
                        "0.007 +- 0.034 | 0.01 +- 0.03 |")
     assert rows[-1] == "| t, DEM vs alpha | " + " | ".join(["13.3"] * 9) + " |"
+
+
+def test_a_write_that_reruns_no_ensemble_keeps_their_tables_with_their_date():
+    """docs/numbers_expensive.md: the ensembles take hours, so a write of the other expensive
+    sources carries their sections over, dated by the write that ran them (and that date
+    survives a second carry-over); an ensemble that is rerun is not kept."""
+    old = dn.expensive_table({}, {"small8": "| DEM (8) | 1.0 |"}, "2026-01-02 03:04 UTC, X")
+    kept = dn.kept_sections(old, rerun=set())
+    assert set(kept) == {"small8"} and kept["small8"][0] == "2026-01-02 03:04 UTC"
+    assert "| DEM (8) | 1.0 |" in kept["small8"][1]
+    again = dn.expensive_table({}, {}, "2026-02-03 04:05 UTC, Y", kept)
+    assert "(kept from the write of 2026-01-02 03:04 UTC)" in again
+    assert dn.kept_sections(again, set())["small8"][0] == "2026-01-02 03:04 UTC"
+    assert dn.kept_sections(old, rerun={"small8"}) == {}

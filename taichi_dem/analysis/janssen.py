@@ -139,6 +139,30 @@ def wall_sliding_fraction(state, mu_w: float, y_range: tuple[float, float],
     return float(np.mean(np.abs(f[pick, 1]) >= (1.0 - tol) * mu_w * np.abs(f[pick, 0])))
 
 
+def wall_sliding_profile(state, mu_w: float, edges: np.ndarray, tol: float = 1e-3
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The Coulomb-limit fraction of :func:`wall_sliding_fraction` in height bins (edges, m):
+    ``(fraction, count)``, each (B,), the fraction of the side-wall contacts with centres in
+    the bin that slide (NaN where a bin has none) and how many contacts the bin has.
+    Janssen's full mobilisation means every wall contact slides upward, at every depth: a
+    fraction of 1 in every bin. Unlike the fitted mu K, which the slices' balance fixes
+    whatever the contacts do, this reads the contacts themselves."""
+    wid = state_array(state, "wall_id").astype(np.int64)
+    wi = state_array(state, "wall_contact_i").astype(np.int64)
+    f = state_array(state, "wall_force").reshape(-1, 2)
+    side = (wid == WALL_LEFT) | (wid == WALL_RIGHT)
+    y = np.asarray(state["pos"], dtype=float).reshape(-1, 2)[wi[side], 1]
+    slides = np.abs(f[side, 1]) >= (1.0 - tol) * mu_w * np.abs(f[side, 0])
+    edges = np.asarray(edges, dtype=float)
+    k = np.digitize(y, edges) - 1
+    inside = (k >= 0) & (k < len(edges) - 1)
+    count = np.bincount(k[inside], minlength=len(edges) - 1)
+    sliding = np.bincount(k[inside], slides[inside].astype(float), len(edges) - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = np.where(count > 0, sliding / count, np.nan)
+    return fraction, count
+
+
 @dataclass(frozen=True)
 class ColumnMeasurement:
     """Janssen's analysis of a settled column (docs/ANALYSIS.md, section 5).

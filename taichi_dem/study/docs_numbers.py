@@ -39,7 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
 CHEAP = ("small", "lattice", "tails")
-EXPENSIVE = ("paper",)
+EXPENSIVE = ("paper", "janssen")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
 
@@ -91,6 +91,7 @@ def q(file, phrase, *keys_fmts) -> Quote:
 
 
 R, MODELS, REL = "README.md", "docs/MODELS.md", "docs/RELIABILITY.md"
+A = "docs/ANALYSIS.md"
 QUOTES: tuple[Quote, ...] = (
     # README, deposition outputs: the force_chains.png title of the first command's run
     q(R, '"{} disk-disk contacts + {} wall contacts"', "small.n_contacts", integer,
@@ -149,6 +150,24 @@ QUOTES: tuple[Quote, ...] = (
     q(R, "coefficient of variation of the floor forces {}.", "paper.bottom_cv", fixed(2)),
     q("docs/MODEL.md", "the pile weighs {} kg, {} N.", "paper.total_mass", fixed(2),
       "paper.total_weight", fixed(2)),
+    # docs/ANALYSIS.md 5: Janssen's column over five seeds
+    q(A, "(full mobilisation, as Janssen assumes): K = {} +- {} (rms residual {} % of the mean "
+      "stress);", "janssen.k_full_mean", fixed(3), "janssen.k_full_sd", fixed(3),
+      "janssen.rms_rel_pct_mean", fixed(1)),
+    q(A, "k_direct = {} +- {}; from the walls' normal stress: k_wall = {} +- {};",
+      "janssen.k_direct_mean", fixed(3), "janssen.k_direct_sd", fixed(3),
+      "janssen.k_wall_mean", fixed(3), "janssen.k_wall_sd", fixed(3)),
+    q(A, "at the side walls = {} +- {}, that is {} +- {} of `mu_w`. With the measured mobilised "
+      "friction the fit gives K = {} +- {} (the same curve", "janssen.mobilised_mean",
+      fixed(3), "janssen.mobilised_sd", fixed(3), "janssen.mobilised_ratio_mean", fixed(2),
+      "janssen.mobilised_ratio_sd", fixed(2), "janssen.k_mobilised_mean", fixed(3),
+      "janssen.k_mobilised_sd", fixed(3)),
+    q(A, "the side walls carry {} +- {} % of the weight;", "janssen.side_share_pct_mean",
+      fixed(1), "janssen.side_share_pct_sd", fixed(1)),
+    q(A, "Over the fitted heights {} +- {} % of them do, and in depth bins of 20 mean diameters "
+      "the largest fraction is {} +- {} %", "janssen.sliding_pct_mean", fixed(1),
+      "janssen.sliding_pct_sd", fixed(1), "janssen.sliding_max_pct_mean", fixed(1),
+      "janssen.sliding_max_pct_sd", fixed(1)),
     # docs/MODEL.md 7.2: the same run's tail exponents
     q("docs/MODEL.md", "the least-squares beta is {} globally against {} per depth (README's "
       "reference run,", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local",
@@ -251,6 +270,10 @@ def compute(sources, rt=None) -> dict[str, float]:
             got = tails()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
+        elif src == "janssen":
+            from taichi_dem.study import janssen_column
+
+            got = janssen_column.summary(rt)
         else:
             raise ValueError(f"unknown source {src!r}; known: {CHEAP + EXPENSIVE}")
         values.update({f"{src}.{k}": v for k, v in got.items()})
@@ -394,19 +417,39 @@ def rewrite(text: str, file: str, values: dict, quotes=QUOTES) -> str:
     return text
 
 
-def expensive_table(values: dict, tables: dict[str, str], when: str) -> str:
+def kept_sections(old: str, rerun) -> dict[str, tuple[str, str]]:
+    """The ensemble sections of an earlier docs/numbers_expensive.md (``old``) for the
+    ensembles not in ``rerun``: name -> (the date of the write that ran it, its markdown).
+    An ensemble takes hours; a write that reran only the other sources keeps its table."""
+    made = re.search(r"--write --expensive` \(([^,]+),", old)
+    written = made.group(1) if made else "an earlier write"
+    out = {}
+    for m in re.finditer(r"^## `(\w+)`: docs/MODELS.md's table([^\n]*)\n(.*?)(?=^## |\Z)",
+                         old, re.M | re.S):
+        if m.group(1) not in rerun:
+            earlier = re.search(r"\(kept from the write of ([^)]+)\)", m.group(2))
+            out[m.group(1)] = (earlier.group(1) if earlier else written, m.group(3).strip())
+    return out
+
+
+def expensive_table(values: dict, tables: dict[str, str], when: str,
+                    kept: dict[str, tuple[str, str]] | None = None) -> str:
     """docs/numbers_expensive.md: every value of the expensive sources and each ensemble's
-    tables, as regenerated."""
+    tables, as regenerated (``kept``: ensembles' sections carried over from an earlier write,
+    name -> (its date, its markdown))."""
     runs = ", ".join(f"`{n}` ({ENSEMBLES[n][0]} scene, {ENSEMBLES[n][1]} DEM seeds against "
                      "10 of each lattice model)" for n in tables) or "none"
     lines = ["# Numbers of the expensive runs", "",
              "Written by `python -m taichi_dem.study.docs_numbers --write --expensive` "
              f"({when}). `paper`: the paper scene, 300,000 steps, seed 0, serial mode, f64, "
-             "CPU (README.md, Results, and docs/MODEL.md 7.2 quote these). Ensembles run "
+             "CPU (README.md, Results, and docs/MODEL.md 7.2 quote these); `janssen`: the "
+             "`column` preset over seeds 0-4, floor lowered by 1e-4 m "
+             "(taichi_dem/study/janssen_column.py; docs/ANALYSIS.md 5 quotes these). "
+             "Ensembles run "
              f"this time: {runs}; their main tables are docs/MODELS.md's (compare's own "
              "tables.md and comparison.json are in the runs' folders). Not regenerated by this "
-             "command yet: Janssen's column, the biaxial test and the gallery, whose "
-             "commands are beside their tables.", ""]
+             "command yet: the biaxial test and the gallery, whose commands are beside "
+             "their tables.", ""]
     if any(k.split(".", 1)[0] in EXPENSIVE for k in values):
         lines += ["| run | value | regenerated |", "|---|---|---|"]
         for key in sorted(values):
@@ -418,6 +461,9 @@ def expensive_table(values: dict, tables: dict[str, str], when: str) -> str:
               "floor CV |\n" + "|---" * (len(MAIN_COLUMNS) + 1) + "|")
     for name, text in tables.items():
         lines += ["", f"## `{name}`: docs/MODELS.md's table", "", header, text.strip()]
+    for name, (made, body) in (kept or {}).items():
+        lines += ["", f"## `{name}`: docs/MODELS.md's table (kept from the write of {made})",
+                  "", body]
     return "\n".join(lines) + "\n"
 
 
@@ -475,7 +521,9 @@ def main(argv=None) -> int:
         if args.expensive:
             when = (f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
                     f"{_cpu()}, {os.cpu_count()} cores, {platform.machine()}")
-            (ROOT / EXPENSIVE_TABLE).write_text(expensive_table(values, tables, when))
+            old = ROOT / EXPENSIVE_TABLE
+            kept = kept_sections(old.read_text() if old.exists() else "", set(tables))
+            old.write_text(expensive_table(values, tables, when, kept))
             print(f"wrote {EXPENSIVE_TABLE}")
         for r in rows:  # the prose beside these tables reads them: a person updates both
             print(f"to update by hand (the prose beside the table reads it): {r}")
