@@ -183,6 +183,9 @@ def test_column_measurement_of_the_stack(stack):
     assert m.k_direct == pytest.approx(0.5, rel=0.05)  # the imposed lateral squeeze
     assert m.mobilised == 0.0 and math.isnan(m.fit.k)  # frictionless walls: no Janssen K
     assert m.share.side_share == 0.0
+    d = stress.mean_diameter(stack)  # the heights the wall sums span: the margins' own
+    assert m.heights == pytest.approx((2.0 * d, m.H - 2.0 * d), rel=1e-12)
+    assert np.all(m.y[m.fit_mask] > m.heights[0]) and np.all(m.y[m.fit_mask] < m.heights[1])
 
 
 def test_stress_report_writes_its_figures(stack, tmp_path):

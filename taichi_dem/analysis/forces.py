@@ -115,6 +115,12 @@ def normalise_by_depth(f: np.ndarray, y: np.ndarray, n_layers: int = 8) -> np.nd
     if span <= 0:
         return normalise_global(f)
     layer = np.minimum(((y - y_lo) / span * n_layers).astype(np.int64), n_layers - 1)
+    return _by_layer_means(f, layer, n_layers)
+
+
+def _by_layer_means(f: np.ndarray, layer: np.ndarray, n_layers: int) -> np.ndarray:
+    """f divided by the mean force of its layer (``layer``: each contact's index in
+    [0, n_layers)); a layer whose forces are all zero gives zeros."""
     total = np.bincount(layer, weights=f, minlength=n_layers)
     count = np.bincount(layer, minlength=n_layers)
     mean = np.divide(total, count, out=np.zeros(n_layers), where=count > 0)
@@ -151,11 +157,7 @@ def normalise_by_bands(f: np.ndarray, y: np.ndarray, band: float) -> np.ndarray:
     f, y, layer, n_layers = _bands(f, y, band)
     if f.size == 0:
         return f.copy()
-    total = np.bincount(layer, weights=f, minlength=n_layers)
-    count = np.bincount(layer, minlength=n_layers)
-    mean = np.divide(total, count, out=np.zeros(n_layers), where=count > 0)
-    per_contact = mean[layer]
-    return np.divide(f, per_contact, out=np.zeros_like(f), where=per_contact > 0)
+    return _by_layer_means(f, layer, n_layers)
 
 
 def normalise_by_depth_profile(f: np.ndarray, y: np.ndarray, band: float) -> np.ndarray:

@@ -176,7 +176,9 @@ class ColumnMeasurement:
     (mu_w when fully mobilised upward), sliding (the fraction of those contacts at the
     Coulomb limit: :func:`wall_sliding_fraction`), fit_mobilised (the fit with mu_w replaced by that
     measured mobilised friction: Janssen's law fixes only the product mu K), share
-    (:class:`WallShare`)."""
+    (:class:`WallShare`), heights (lo, hi) m: the range those wall quantities are summed
+    over, the fitted samples' (``floor_margin`` diameters above the floor, ``top_margin``
+    below H)."""
 
     y: np.ndarray
     z: np.ndarray
@@ -196,6 +198,7 @@ class ColumnMeasurement:
     sliding: float
     fit_mobilised: JanssenFit
     share: WallShare
+    heights: tuple[float, float]
 
 
 def wall_friction_of(state) -> float:
@@ -237,8 +240,8 @@ def measure_column(state, mu_w: float | None = None, width: float = 1.0,
     kernel = np.ones(win)
     p_wall = np.convolve(p_bins, kernel, "same") / np.convolve(np.ones_like(p_bins), kernel,
                                                                "same")
-    _, mob_all = wall_pressure(state, np.array([floor_margin * d,
-                                                b.fill_height - top_margin * d]))
+    heights = (floor_margin * d, b.fill_height - top_margin * d)
+    _, mob_all = wall_pressure(state, np.array(heights))
     none = JanssenFit(float("nan"), float("nan"), float("nan"), float("inf"), float("inf"))
     mobilised = float(mob_all[0])
     fit = fit_janssen(z[mask], sv[mask], b.rho_b * g, box_w, mu_w) if mu_w > 0 else none
@@ -247,6 +250,5 @@ def measure_column(state, mu_w: float | None = None, width: float = 1.0,
     return ColumnMeasurement(
         y, z, sv, sh, p_wall, mask, b.rho_b, g, b.fill_height, box_w, float(mu_w), fit,
         float(sh[mask].sum() / sv[mask].sum()), float(p_wall[mask].sum() / sv[mask].sum()),
-        mobilised, wall_sliding_fraction(state, mu_w, (floor_margin * d,
-                                                        b.fill_height - top_margin * d)),
-        fit_mob, wall_share(state))
+        mobilised, wall_sliding_fraction(state, mu_w, heights), fit_mob, wall_share(state),
+        heights)

@@ -58,9 +58,8 @@ def measure(state) -> dict[str, float]:
     from taichi_dem.analysis.stress import mean_diameter
 
     m = measure_column(state)
-    d = mean_diameter(state)
-    lo, hi = 4.0 * d, m.H - 3.0 * d  # measure_column's fitted heights
-    edges = np.arange(lo, hi + 1e-12, BIN_D * d)
+    lo, hi = m.heights
+    edges = np.arange(lo, hi + 1e-12, BIN_D * mean_diameter(state))
     fraction, count = wall_sliding_profile(state, m.mu_w, edges)
     return {"k_full": m.fit.k, "k_direct": m.k_direct, "k_wall": m.k_wall,
             "mobilised": m.mobilised, "mobilised_ratio": m.mobilised / m.mu_w,
