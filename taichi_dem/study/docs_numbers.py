@@ -38,7 +38,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
-CHEAP = ("small", "lattice", "tails")
+CHEAP = ("small", "lattice", "tails", "restitution")
 EXPENSIVE = ("paper", "janssen")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
@@ -150,6 +150,16 @@ QUOTES: tuple[Quote, ...] = (
     q(R, "coefficient of variation of the floor forces {}.", "paper.bottom_cv", fixed(2)),
     q("docs/MODEL.md", "the pile weighs {} kg, {} N.", "paper.total_mass", fixed(2),
       "paper.total_weight", fixed(2)),
+    # docs/MODEL.md 3.6-3.7 and README's deck notes: the head-on restitution, analytic
+    q("docs/MODEL.md", "`e = {}` at `zeta = 0.175`", "restitution.dashpot_paper", fixed(3)),
+    q("docs/MODEL.md", "the restitution is higher: {} in exact time",
+      "restitution.clamped_paper", fixed(3)),
+    q("docs/MODEL.md", "converging with the step), {} for e = 0.5, at 0.2 and 2 m/s alike",
+      "restitution.clamped_half", fixed(4)),
+    q(R, "dashpot ({} at zeta = 0.175); the clamp ends a bounce early, so a head-on one comes "
+      "out at {} (analytic {};", "restitution.dashpot_paper", fixed(3),
+      "restitution.clamped_paper", fixed(3), "restitution.clamped_paper", fixed(4)),
+    q(R, "(analytic, clamped: {};", "restitution.clamped_paper", fixed(4)),
     # docs/ANALYSIS.md 5: Janssen's column over five seeds
     q(A, "(full mobilisation, as Janssen assumes): K = {} +- {} (rms residual {} % of the mean "
       "stress);", "janssen.k_full_mean", fixed(3), "janssen.k_full_sd", fixed(3),
@@ -259,6 +269,18 @@ def tails(trials: int = 300, beta: float = 1.2, seed: int = 3) -> dict:
     return out
 
 
+def restitution() -> dict:
+    """The linear law's head-on restitution (docs/MODEL.md 3.6, README's deck notes): the
+    unclamped dashpot's at the paper's zeta_n = 0.175, and the clamped force's for it and
+    for e = 0.5 (config.material: analytic; tests/test_contact_law.py and
+    test_hertz_mindlin.py integrate them)."""
+    from taichi_dem.config.material import clamped_restitution, restitution_from_damping_ratio
+
+    e = restitution_from_damping_ratio(0.175)
+    return {"dashpot_paper": e, "clamped_paper": clamped_restitution(e),
+            "clamped_half": clamped_restitution(0.5)}
+
+
 def compute(sources, rt=None) -> dict[str, float]:
     """``source.key -> value`` for the named sources (``rt``: a Taichi runtime, needed by the
     depositions; the caller inits and resets Taichi)."""
@@ -268,6 +290,8 @@ def compute(sources, rt=None) -> dict[str, float]:
             got = lattice()
         elif src == "tails":
             got = tails()
+        elif src == "restitution":
+            got = restitution()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
         elif src == "janssen":
