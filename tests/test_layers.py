@@ -10,6 +10,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "taichi_dem"
 # Bottom first. Folders on one line are side by side: they may not import each other.
 LAYERS = [
     ["core"],
+    ["parts"],
     ["config"],
     ["files"],
     ["setup"],

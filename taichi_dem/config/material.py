@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from ..parts import FAMILIES, MODEL_KEY, NONE, PARTS
 from .checks import _check_number, _choice, _fail, _in_range, _positive
 
 LAWS = ("linear", "hertz_mindlin")
@@ -85,6 +86,10 @@ class Material:
     rolling: str = "none"
     mu_roll: float = 0.0  # rolling friction coefficient (epsd only), >= 0
     zeta_roll: float = 0.3  # damping ratio of the rolling spring (epsd only), in [0, 1)
+    # Cohesion: a [material.cohesion] table, model = "none" or the name of a cohesion part
+    # (taichi_dem.parts; its equations in docs/MODEL.md) with that part's parameters,
+    # checked and filled in by the part's declaration.
+    cohesion: dict = field(default_factory=lambda: {MODEL_KEY: NONE})
 
     def __post_init__(self):
         for key in ("density", "k_n", "k_t", "k_wall", "thickness"):
@@ -104,6 +109,8 @@ class Material:
             _fail("material.clamp_normal", self.clamp_normal, "must be true or false")
         self._check_law()
         self._check_rolling()
+        for family in FAMILIES:
+            object.__setattr__(self, family, PARTS.choose(family, getattr(self, family)))
 
     def _check_law(self) -> None:
         _choice("material.law", self.law, LAWS)

@@ -17,6 +17,7 @@ from ..config import Material, SceneConfig, lid_height
 from ..core.errors import ConfigError, SimulationError
 from ..core.permutation import inverse
 from ..core.walls import WALL_BOTTOM
+from ..parts import FAMILIES, MODEL_KEY
 from ..setup.memory import check_memory
 from ..setup.scene import Disks, initial_disks, mass_and_inertia
 from ..setup.stability import (
@@ -147,7 +148,7 @@ class Simulation:
                 self.mode, self.team = "serial", None
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
         self.stop_requested = False
-        self.Params = params_type(rt.real)
+        self.Params = params_type(rt.real, cfg.material)
         self.phases = Phases(self.state, self.props, self.gear, self.table, self.grid,
                              self.walls, self.flags, self.model, cfg.run.integrator, self.skin,
                              cfg.numerics.rebuild == "every_step")
@@ -192,11 +193,19 @@ class Simulation:
 
     def set_material(self, **changes) -> None:
         """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
-        (mass_model, clamp_normal, law, rolling: compiled in) cannot change here."""
+        (mass_model, clamp_normal, law, rolling, a contact part's model: compiled in) cannot
+        change here; a part's parameters can (``cohesion={"model": "sjkr",
+        "energy_density": 2e4}``)."""
         for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling"):
             if key in changes and changes[key] != getattr(self.material, key):
                 raise ConfigError(f"material.{key} cannot change during a run")
-        self.material = replace(self.material, **changes)
+        material = replace(self.material, **changes)
+        for family in FAMILIES:  # a part's values may change, not the part: it is compiled in
+            was, now = getattr(self.material, family), getattr(material, family)
+            if now[MODEL_KEY] != was[MODEL_KEY]:
+                raise ConfigError(f"material.{family}.model cannot change during a run "
+                                  f"({was[MODEL_KEY]!r} is compiled in)")
+        self.material = material
 
     def set_gravity(self, gx: float, gy: float) -> None:
         self.gravity = (float(gx), float(gy))

@@ -65,6 +65,7 @@ import numpy as np
 
 from ..config import SceneConfig
 from ..config.material import restitution_from_damping_ratio
+from ..parts import PARTS
 from ..setup.scene import Disks, mass_and_inertia
 
 WALL_STYLES = ("granular", "hooke/history")
@@ -160,6 +161,7 @@ class LammpsModel:
     type_inertia: np.ndarray | None = None  # (T,) mean moment of inertia of each type, kg m^2
     spin_drag: bool = False  # -gamma_r I w is in the deck (modern form: fix viscous/sphere)
     restitution: float = 1.0  # e = exp(-pi zeta_n / sqrt(1 - zeta_n^2)): coeff_restitution's
+    part_words: str = ""  # the contact parts' sub-model words, after the tangential ones
 
     @property
     def per_type(self) -> bool:
@@ -206,6 +208,15 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False,
     if m.rolling != "none":
         raise ValueError(f"material.rolling = {m.rolling!r}: the LAMMPS export has no rolling "
                          f"resistance yet (LAMMPS's rolling sds is another stiffness)")
+    words = []
+    for part, values in PARTS.chosen(m):  # their declarations say how, or why not
+        key = f"material.{part.family}.model = {part.name!r}"
+        if part.lammps is None:
+            raise ValueError(f"{key}: {part.lammps_refusal}")
+        if not exact_damping:
+            raise ValueError(f"{key}: the benchmark's deck (gran/hooke/history) takes no "
+                             "sub-models; the export's (pair_style granular) does")
+        words.append(part.lammps(values))
     radius = np.asarray(disks.radius, dtype=np.float64)
     uniq, inverse, counts = np.unique(radius, return_inverse=True, return_counts=True)
     notes = []
@@ -259,7 +270,8 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False,
         k_wall=m.k_wall, gamma_wall=gamma_w, gamma_wall_t=gamma_wt, mu_wall=mu_wall,
         skin=cfg.numerics.skin * d_max, notes=notes, exact_damping=exact_damping,
         m_eff_type=m_eff_type, form=form, type_inertia=type_inertia,
-        spin_drag=spin_drag and modern, restitution=restitution_from_damping_ratio(m.zeta_n))
+        spin_drag=spin_drag and modern, restitution=restitution_from_damping_ratio(m.zeta_n),
+        part_words="".join(" " + w for w in words))
 
 
 def _g(x: float) -> str:
@@ -339,8 +351,11 @@ def _wall_law(lm: LammpsModel, scale: float, wall_style: str, clamp: bool, val: 
                 f"{damping} tangential linear_history "
                 f"{val('k_t', lm.k_t, 'tangential stiffness (N/m)')} "
                 f"{val('x_t_wall', ratio, 'wall tangential / normal dashpot')} "
-                f"{val('mu_wall', lm.mu_wall, 'disk-wall friction')}"
+                f"{val('mu_wall', lm.mu_wall, 'disk-wall friction')}{lm.part_words}"
                 + (" limit_damping" if clamp else ""))
+    if lm.part_words:
+        raise ValueError(f"wall_style = {wall_style!r} takes no contact parts "
+                         f"({lm.part_words.strip()}): use wall_style='granular'")
     # No limit_damping for this wall style in LAMMPS 29Sep2021: wall forces may pull.
     return (f"hooke/history {_g(lm.k_wall)} {_g(lm.k_t)} {_g(gamma_w)} "
             f"{_g(gamma_wt)} {_g(lm.mu_wall)} 1")
@@ -361,7 +376,7 @@ def _pair_lines(lm: LammpsModel, limit: str, val: _Values) -> list[str]:
     k_n = val("k_n", lm.k_n, "disk-disk normal stiffness (N/m)")
     tangential = (f"tangential linear_history {val('k_t', lm.k_t, 'tangential stiffness (N/m)')}"
                   f" {val('x_t', x_t, 'tangential / normal dashpot')} "
-                  f"{val('mu', lm.mu, 'disk-disk friction')}")
+                  f"{val('mu', lm.mu, 'disk-disk friction')}{lm.part_words}")
     if lm.form == "modern":
         e_n = val("e_n", lm.restitution, "restitution e of the linear dashpot")
         return ["pair_style      granular",

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..config import Material
 from ..config.material import hertz_moduli, tsuji_factor
+from ..parts import PARTS
 from .scene import inertia_factor
 
 
@@ -72,12 +73,19 @@ def _modes(material: Material, mass: np.ndarray) -> dict[str, tuple[float, float
     m = float(np.min(mass))
     c = 1.0 + 1.0 / inertia_factor(material)  # m R^2 / I: 2.5 sphere, 2 disc
     z_n, z_t = material.zeta_n, material.zeta_t * math.sqrt(c)
+    k_parts = parts_stiffness(material)
     return {
-        "disk-disk normal": (material.k_n / (m / 2.0), z_n),
+        "disk-disk normal": ((material.k_n + k_parts) / (m / 2.0), z_n),
         "disk-disk tangential": (material.k_t / (m / (2.0 * c)), z_t),
-        "disk-wall normal": (material.k_wall / m, z_n),
+        "disk-wall normal": ((material.k_wall + k_parts) / m, z_n),
         "disk-wall tangential": (material.k_t / (m / c), z_t),
     }
+
+
+def parts_stiffness(material: Material) -> float:
+    """N/m the material's contact parts add to the normal stiffness (their declarations,
+    taichi_dem.parts; 0 for a part that declares it adds none)."""
+    return sum(part.extra_stiffness(values) for part, values in PARTS.chosen(material))
 
 
 def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
@@ -138,7 +146,7 @@ def expected_overlap(material: Material, mass: np.ndarray, radius: np.ndarray,
         e_star, _ = hertz_moduli(material.youngs_modulus, material.poisson_ratio)
         r_star = float(np.mean(radius)) / 2.0
         return (load / (4.0 / 3.0 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)
-    return load / material.k_n
+    return load / (material.k_n + parts_stiffness(material))
 
 
 def warn_precision(precision: str, box: tuple[float, float], overlap: float) -> float | None:

@@ -16,6 +16,7 @@ contact_force` with geometry from :mod:`taichi_dem.engine.physics.geometry` and
 
 import taichi as ti
 
+from ...parts import PARTS
 from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
 from .geometry import cross2, pair_contact, relative_velocity
 
@@ -24,12 +25,15 @@ from .geometry import cross2, pair_contact, relative_velocity
 class ModelSwitches:
     """The physics a scene compiles in (config ``[model]``, ``material.law``,
     ``material.rolling``): ``pair_law`` and ``wall_law`` (:class:`LawSwitches`), ``rotation``
-    (spins and torques), ``global_damping``. Rolling resistance needs rotation."""
+    (spins and torques), ``global_damping``. Rolling resistance needs rotation.
+    ``cohesion``: the Taichi side of each cohesion part compiled in (``taichi_dem.parts``),
+    added to the normal force of pairs and walls alike, after the law."""
 
     def __init__(self, rotation=True, friction=True, tangential_damping=True,
                  global_damping=True, wall_friction=True, clamp=True, hertz=False,
-                 rolling=False):
+                 rolling=False, cohesion=()):
         self.rotation = bool(rotation)
+        self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
         rolling = bool(rolling) and self.rotation
         self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
@@ -38,13 +42,17 @@ class ModelSwitches:
 
 
 def model_switches(cfg) -> ModelSwitches:
-    """The compiled-in physics of a scene: its ``[model]`` table and ``material.clamp_normal``."""
+    """The compiled-in physics of a scene: its ``[model]`` table, ``material.clamp_normal``,
+    its law and its contact parts (their kernels made here, after ``ti.init``)."""
     m = cfg.model
+    chosen = PARTS.chosen(cfg.material)
     return ModelSwitches(rotation=m.rotation, friction=m.friction,
                          tangential_damping=m.tangential_damping,
                          global_damping=m.global_damping, wall_friction=m.wall_friction,
                          clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
-                         rolling=cfg.material.rolling != "none")
+                         rolling=cfg.material.rolling != "none",
+                         cohesion=[part.kernels() for part, _ in chosen
+                                   if part.family == "cohesion"])
 
 
 @ti.data_oriented
@@ -83,7 +91,6 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
         k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
     f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
                                p.dt, model.wall_law)
-    force += f
     if ti.static(model.rotation):
         torque += r_i * cross2(n, f_t)
     if ti.static(model.wall_law.rolling):
@@ -96,6 +103,9 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
         tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
         torque += tau
         table.wall_roll[i, w] = m_new
+    for part in ti.static(model.cohesion):  # after the law: friction and rolling see the push
+        f += part.wall(delta, r_i, p) * n
+    force += f
     if ti.static(model.wall_law.friction):
         table.wall_xi[i, w] = xi
     table.wall_f[i, w] = f
@@ -191,6 +201,8 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             w_rel = w_i - ti.cast(state.omega[j], real)
             tau_roll, m_roll = rolling_torque(table.roll[i, k], w_rel, -(f - f_t).dot(n), k_n,
                                               r_star, i_r, p)
+        for part in ti.static(model.cohesion):  # after the law, as at a wall
+            f += part.pair(delta, ti.cast(r_i, real), ti.cast(r_j, real), p) * n
         touching = 1
     # A slot that was and stays apart already holds zeros: no stores (most listed pairs in
     # a settled pile are never touching).

@@ -1,0 +1,20 @@
+"""Contact parts: the sub-models a scene composes its contact law from (docs/ARCHITECTURE.md,
+"Contact parts"; docs/MODEL.md for each part's equations).
+
+:mod:`~taichi_dem.parts.kit` says what a part declares; each other module here is one part,
+registered by one line of :data:`PART_MODULES`. No Taichi at import: a part's kernels are
+made by the engine after ``ti.init``.
+"""
+
+from importlib import import_module
+
+from .kit import FAMILIES, MODEL_KEY, NONE, History, Param, Part, Registry
+
+# One line a part: the module that defines it as PART.
+PART_MODULES = (
+)
+
+PARTS = Registry(import_module(f"{__name__}.{name}").PART for name in PART_MODULES)
+
+__all__ = ["FAMILIES", "MODEL_KEY", "NONE", "PARTS", "PART_MODULES", "History", "Param", "Part",
+           "Registry"]
