@@ -12,6 +12,7 @@ from .kit import FAMILIES, MODEL_KEY, NONE, History, Param, Part, Registry
 
 # One line a part: the module that defines it as PART.
 PART_MODULES = (
+    "cohesion_sjkr",
 )
 
 PARTS = Registry(import_module(f"{__name__}.{name}").PART for name in PART_MODULES)
