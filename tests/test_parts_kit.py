@@ -5,13 +5,14 @@ compile here (the engine's side is tested with a real part, tests/test_cohesion_
 
 import math
 
+import numpy as np
 import pytest
 
 from taichi_dem import config
 from taichi_dem.config import from_dict, loads_toml, to_toml
 from taichi_dem.core.errors import ConfigError
 from taichi_dem.interop import lammps_deck
-from taichi_dem.parts import PARTS, Param, Part, Registry
+from taichi_dem.parts import PARTS, History, Param, Part, Registry
 from taichi_dem.setup.scene import initial_disks, mass_and_inertia
 from taichi_dem.setup.stability import critical_step
 
@@ -120,3 +121,104 @@ def test_the_lammps_deck_writes_a_part_by_its_words_or_refuses_it_with_its_reaso
         lammps_deck.model(dusty, disks, exact_damping=True)
     plain = lammps_deck.law_lines(base, disks, lammps_deck.model(base, disks, True, "modern"))
     assert not any("glue" in line for line in plain)
+
+
+# -- a part's declared history in the engine ------------------------------------------------
+
+def _quiet_kernels():
+    """A cohesion part that pulls with nothing: the engine compiles it in, and its declared
+    history rides in the contact table."""
+    import taichi as ti
+
+    @ti.data_oriented
+    class Quiet:
+        @ti.func
+        def pair(self, delta, r_i, r_j, p):
+            return 0.0 * delta
+
+        @ti.func
+        def wall(self, delta, r_i, p):
+            return 0.0 * delta
+
+    return Quiet()
+
+
+# Three components signed (a 3D vector: the width is the declaration's), one not.
+QUIET = Part(family="cohesion", name="quiet", doc="tests/test_parts_kit.py", params=(),
+             kernels=_quiet_kernels, history=(History("bond", 3, signed=True),
+                                              History("age", 1, signed=False)),
+             no_stiffness_because="it pulls with nothing", lammps_refusal="a test part")
+
+
+def _bond(a, b):  # seen from a, of the pair (a, b): minus seen from b
+    return np.stack([a - b, 2.0 * (a - b), 0.5 * (a - b)], axis=-1).astype(float)
+
+
+def _listed(sim):
+    """{(id_i, id_j): (bond, age)} of every listed slot, by the disks' ids."""
+    arrays = sim.field_arrays()
+    ids = sim.ids_of(np.arange(sim.n))
+    out = {}
+    for i in range(sim.n):
+        for k in range(arrays["table.count"][i]):
+            j = arrays["table.partner"][i, k]
+            out[(int(ids[i]), int(ids[j]))] = (arrays["table.bond"][i, k],
+                                               arrays["table.age"][i, k])
+    return out
+
+
+def _holds_the_written_history(sim, written: dict) -> None:
+    listed = _listed(sim)
+    assert listed, "no listed pair: vacuous"
+    for (a, b), (bond, age) in listed.items():
+        if (a, b) in written:
+            assert np.array_equal(bond, written[(a, b)][0]) and age == written[(a, b)][1]
+        else:  # the pair seen from its other side
+            assert np.array_equal(bond, -written[(b, a)][0]) and age == written[(b, a)][1]
+
+
+@pytest.fixture
+def quiet_part():
+    PARTS.add(QUIET)
+    yield
+    PARTS.remove(QUIET)
+
+
+def test_a_declared_history_rides_a_rebuild_a_renumbering_and_a_change_of_kind(
+        rt, quiet_part, tmp_path):
+    from taichi_dem import api
+    from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
+    from taichi_dem.files import io
+
+    # a row of touching disks on the floor, numbered against the cell order
+    r = 0.008
+    x = 0.05 + 2 * r * (1 - 1e-7) * np.arange(6)[::-1]
+    scene = api.scene(np.stack([x, np.full(6, r)], 1), r, (0.3, 0.3),
+                      material={"cohesion": "quiet"}, numerics={"mode": "serial"})
+    sim = api.simulation(scene, rt)
+    assert sim.table.histories[1:] == QUIET.history
+    assert sim.table.bond.n == 3  # the declared width
+    arrays = sim.field_arrays()
+    ids = sim.ids_of(np.arange(sim.n))
+    bond, age, written = arrays["table.bond"], arrays["table.age"], {}
+    for i in range(sim.n):
+        for k in range(arrays["table.count"][i]):
+            a, b = int(ids[i]), int(ids[arrays["table.partner"][i, k]])
+            bond[i, k], age[i, k] = _bond(a, b), a + b
+            written[(a, b)] = (bond[i, k].copy(), float(a + b))
+    assert len(written) == 5
+    sim.table.bond.from_numpy(bond)
+    sim.table.age.from_numpy(age)
+    sim.request_rebuild()
+    sim.advance(1)
+    _holds_the_written_history(sim, written)  # carried to the slots of the new build
+    sim.reorder()
+    assert sim._ids is not None, "already in cell order: the renumbering is vacuous"
+    _holds_the_written_history(sim, written)
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
+    full = api.simulation(api.Scene(scene.config.replace(numerics={"mode": "parallel"}),
+                                    scene.disks), rt)
+    restore_checkpoint(full, ck)  # a half table into a full one: both sides of each pair
+    listed = _listed(full)
+    assert len(listed) == 2 * len(written)
+    _holds_the_written_history(full, written)

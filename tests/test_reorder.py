@@ -59,7 +59,8 @@ def test_renumbered_table_holds_the_same_pairs_and_springs(half):
     partner, count, xi = _random_table(rng, n, slots, half)
     perm = rng.permutation(n)
     out = reorder.permute_table({"partner": partner, "count": count, "xi": xi,
-                                 "touching": np.ones((n, slots), np.int32)}, perm, half)
+                                 "touching": np.ones((n, slots), np.int32)}, perm, half,
+                                signed=("xi",), symmetric=("touching",))
     assert _pairs(out["partner"], out["count"], out["xi"], perm) == _pairs(partner, count, xi)
     listed = np.arange(slots)[None, :] < out["count"][:, None]
     if half:  # each pair once, on the row of its lower slot
@@ -73,11 +74,17 @@ def test_cell_order_sorts_by_cell_keeps_ties_and_puts_parked_last():
     assert perm.tolist() == [1, 3, 0, 2, 4]
 
 
+class _HalfTable:
+    """What permute_fields reads of a contact table, for a table with no fields but these."""
+
+    kind, signed_slots, symmetric_slots, disk_rows = "half", ("xi",), ("touching",), ()
+
+
 def test_a_per_disk_field_of_the_wrong_length_is_refused():
     with pytest.raises(ValueError, match="state.odd"):
         reorder.permute_fields({"table.partner": np.zeros((3, 2), np.int32),
                                 "table.count": np.zeros(3, np.int32),
-                                "state.odd": np.zeros(4)}, np.arange(3), "half")
+                                "state.odd": np.zeros(4)}, np.arange(3), _HalfTable())
 
 
 def _shuffled_pile():

@@ -18,11 +18,6 @@ import numpy as np
 
 from ..core.permutation import inverse
 
-# Slot arrays of the contact table (n, slots[, 2]) whose value for pair (i, j) seen from j is
-# minus the value seen from i (the half table keeps each pair once, on the side of min(i, j)).
-TABLE_SIGNED = ("xi", "f_pair", "roll")
-TABLE_SYMMETRIC = ("touching", "sqrt_m_eff")
-
 
 def cell_order(pos: np.ndarray, active: np.ndarray, nx: int, ny: int, cell_w: float,
                cell_h: float) -> np.ndarray:
@@ -35,12 +30,14 @@ def cell_order(pos: np.ndarray, active: np.ndarray, nx: int, ny: int, cell_w: fl
     return np.argsort(key, kind="stable")
 
 
-def permute_table(arrays: dict[str, np.ndarray], perm: np.ndarray, half: bool
+def permute_table(arrays: dict[str, np.ndarray], perm: np.ndarray, half: bool,
+                  signed: tuple[str, ...], symmetric: tuple[str, ...]
                   ) -> dict[str, np.ndarray]:
-    """The contact table's rows (``partner``, ``count`` and the slot arrays of
-    :data:`TABLE_SIGNED` and :data:`TABLE_SYMMETRIC` present in ``arrays``) for the disks
-    renumbered by ``perm``: partners renamed, and in a ``half`` table a pair whose new first
-    disk is the larger moved to the other's row, its signed values negated. Rows are refilled
+    """The contact table's rows (``partner``, ``count`` and the slot arrays (n, slots[, w])
+    named in ``signed`` and ``symmetric`` present in ``arrays``) for the disks renumbered by
+    ``perm``: partners renamed, and in a ``half`` table a pair whose new first disk is the
+    larger moved to the other's row, its ``signed`` values (for pair (i, j) seen from j,
+    minus the value seen from i: ``ContactTable.signed_slots``) negated. Rows are refilled
     from slot 0; the next build puts them in its own order."""
     n, slots = arrays["partner"].shape
     inv = inverse(perm)
@@ -48,11 +45,11 @@ def permute_table(arrays: dict[str, np.ndarray], perm: np.ndarray, half: bool
     listed = np.arange(slots)[None, :] < count[:, None]
     owner = np.broadcast_to(np.arange(n)[:, None], (n, slots))[listed]
     other = inv[arrays["partner"][perm][listed]]
-    values = {k: arrays[k][perm][listed] for k in TABLE_SIGNED + TABLE_SYMMETRIC if k in arrays}
+    values = {k: arrays[k][perm][listed] for k in (*signed, *symmetric) if k in arrays}
     if half:
         flip = other < owner
         owner, other = np.where(flip, other, owner), np.where(flip, owner, other)
-        for k in TABLE_SIGNED:
+        for k in signed:
             if k in values:
                 v = values[k]
                 values[k] = np.where(flip.reshape((-1,) + (1,) * (v.ndim - 1)), -v, v)
@@ -74,36 +71,38 @@ def permute_table(arrays: dict[str, np.ndarray], perm: np.ndarray, half: bool
     return out
 
 
-# The parts whose every field has one row per disk; the table's, the grid's and the team's
-# per-disk fields are named (their other fields are per cell, per thread or 0-d).
+# The parts whose every field has one row per disk; the grid's and the team's per-disk fields
+# are named (their other fields are per cell, per thread or 0-d), the table's come with it.
 DISK_PARTS = ("state", "props", "gear", "order")
-DISK_ROWS = {"table.ref_pos", "table.max_overlap", "table.wall_xi", "table.wall_f",
-             "table.wall_on", "table.wall_roll", "grid.particle_cell", "team.touching_before"}
+DISK_ROWS = {"grid.particle_cell", "team.touching_before"}
 
 
-def permute_fields(arrays: dict[str, np.ndarray], perm: np.ndarray, table_kind: str
-                   ) -> dict[str, np.ndarray]:
+def permute_fields(arrays: dict[str, np.ndarray], perm: np.ndarray, table) -> dict[str, np.ndarray]:
     """The per-disk fields of ``arrays`` (``{"<part>.<name>": array}``, as
     ``Simulation.fields()`` names them) with the slots renumbered by ``perm``: the rows of
-    :data:`DISK_PARTS` and :data:`DISK_ROWS`, the team's cross buffers (threads, N) along their
-    second axis, the contact table's slots by :func:`permute_table`, and the grid's list of
-    disk ids renamed. Other fields (walls, cells, counters) are left out of the result. A
-    field of a per-disk part with no axis of N rows is refused (a new field must say how it is
+    :data:`DISK_PARTS`, :data:`DISK_ROWS` and the table's ``table.disk_rows``, the team's
+    cross buffers (threads, N) along their second axis, the contact table's slots by
+    :func:`permute_table` (``table``: the contact table, whose ``kind``, ``signed_slots`` and
+    ``symmetric_slots`` say how, from its declared histories), and the grid's list of disk ids
+    renamed. Other fields (walls, cells, counters) are left out of the result. A field of a
+    per-disk part with no axis of N rows is refused (a new field must say how it is
     renumbered)."""
     n = len(perm)
     inv = inverse(perm)
-    table = {k[len("table."):]: v for k, v in arrays.items() if k.startswith("table.")}
-    slot_keys = {"partner", "count"} | {k for k in TABLE_SIGNED + TABLE_SYMMETRIC
-                                        if k in table}
+    signed, symmetric = tuple(table.signed_slots), tuple(table.symmetric_slots)
+    rows = DISK_ROWS | {"table." + k for k in table.disk_rows}
+    slots = {k[len("table."):]: v for k, v in arrays.items() if k.startswith("table.")}
+    slot_keys = {"partner", "count"} | {k for k in (*signed, *symmetric) if k in slots}
     out = {"table." + k: v for k, v in
-           permute_table({k: table[k] for k in slot_keys}, perm, table_kind == "half").items()}
+           permute_table({k: slots[k] for k in slot_keys}, perm, table.kind == "half",
+                         signed, symmetric).items()}
     for key, a in arrays.items():
         part = key.split(".", 1)[0]
         if key == "grid.sorted_ids":
             out[key] = inv[a].astype(a.dtype)  # ids of disks in cell order, renamed
         elif key.startswith("team.cross_"):
             out[key] = a[:, perm]
-        elif (part in DISK_PARTS and a.ndim) or key in DISK_ROWS:  # (0-d: counters)
+        elif (part in DISK_PARTS and a.ndim) or key in rows:  # (0-d: counters)
             if a.shape[0] != n:
                 raise ValueError(f"field {key} {a.shape}: not one row per disk ({n})")
             out[key] = a[perm]

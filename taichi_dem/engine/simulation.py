@@ -130,7 +130,7 @@ class Simulation:
                            moving=any(w.motion != "fixed" for w in cfg.walls),
                            edges=orifice_edges)
         self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
-                                  rt.pos_real, rolling=self.model.pair_law.rolling,
+                                  rt.pos_real, histories=self.model.histories,
                                   period_x=float(d.box[0]) if periodic else 0.0,
                                   n_walls=self.walls.n)
         self.servo = ServoWalls(cfg.walls, self.walls, d.box)
@@ -329,7 +329,7 @@ class Simulation:
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
             return
         arrays = self.field_arrays()
-        arrays.update(reorder.permute_fields(arrays, perm, self.table.kind))
+        arrays.update(reorder.permute_fields(arrays, perm, self.table))
         self._bulk().from_numpy(arrays)
         self._ids_from_fields()
         self.request_rebuild()

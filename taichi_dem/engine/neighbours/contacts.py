@@ -29,11 +29,29 @@ import taichi as ti
 
 from ...core.sizes import neighbour_bound  # noqa: F401 - the table's bound, re-exported
 from ...core.walls import N_WALLS
+from ...parts import History
 from ...setup.scene import touching_pairs
 from ..flags import CONTACT_SLOTS
+from ..physics.contact_law import TANGENTIAL
 from ..physics.geometry import periodic_separation
 
 HALF, FULL = "half", "full"  # table kinds
+
+
+def history_field(h: History, real, shape=None):
+    """A field of one history value per entry: a scalar, or a vector of ``h.width``."""
+    if h.width == 1:
+        return ti.field(real, shape=shape)
+    return ti.Vector.field(h.width, real, shape=shape)
+
+
+@ti.func
+def history_value(h: ti.template(), values: ti.template(), at: ti.template()):
+    """The value of history ``h`` from ``values[at], values[at + 1], ...`` (a local vector of
+    every history's components, side by side)."""
+    if ti.static(h.width == 1):
+        return values[at]
+    return ti.Vector([values[at + c] for c in ti.static(range(h.width))])
 
 
 def slots_needed(pos, radius, r_min: float, skin: float, overlap_ratio: float,
@@ -60,13 +78,18 @@ class ContactTable:
     ``wall_xi``, ``wall_f``, ``wall_on``. ``max_overlap`` (n): the largest delta / R of each
     disk's wall contacts at the last step (pair overlaps are measured by the guard from
     positions, at check time only: tracking them per contact cost ~5 %). ``kind``:
-    :data:`HALF` or :data:`FULL` (compiled in). With ``rolling`` (compiled in), ``roll``
-    (n, slots) and ``wall_roll`` (n, n_walls): the rolling springs' torques, N m, carried
-    over like the tangential springs (allocated only then). ``period_x`` (compiled in): the
+    :data:`HALF` or :data:`FULL` (compiled in). ``period_x`` (compiled in): the
     width of a box periodic in x, 0 if it is not; :meth:`separation` then takes the minimum
-    image, and the build wraps the grid's columns."""
+    image, and the build wraps the grid's columns.
 
-    def __init__(self, n: int, slots: int, kind: str, real, pos_real, rolling: bool = False,
+    ``histories``: the per-contact histories beside the tangential spring
+    (``contact_law.TANGENTIAL``, always there), declared as :class:`~taichi_dem.parts.History`
+    (the law's rolling spring, a part's): each is a field ``<name>`` (n, slots) and
+    ``wall_<name>`` (n, n_walls), carried at a rebuild, a change of kind and a renumbering,
+    zeroed when its contact opens; the renumbering's and the checkpoint's lists come from
+    :attr:`histories` too."""
+
+    def __init__(self, n: int, slots: int, kind: str, real, pos_real, histories=(),
                  period_x: float = 0.0, n_walls: int = N_WALLS):
         if kind not in (HALF, FULL):
             raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
@@ -75,8 +98,12 @@ class ContactTable:
         self.kind = kind
         # One array per attribute: measured faster than one record per slot at 36,000 disks
         # (streams from L3), slower at 3,600 with 16 slots; the table's size matters more.
+        self.histories = (TANGENTIAL, *histories)
+        names = [h.name for h in self.histories]
+        if len(set(names)) < len(names):
+            raise ValueError(f"two contact histories of one name: {names}")
         self.partner = ti.field(ti.i32, shape=(n, slots))
-        self.xi = ti.Vector.field(2, real, shape=(n, slots))
+        self.xi = history_field(TANGENTIAL, real, (n, slots))
         self.f_pair = ti.Vector.field(2, real, shape=(n, slots))
         self.touching = ti.field(ti.i32, shape=(n, slots))
         self.sqrt_m_eff = ti.field(real, shape=(n, slots))
@@ -85,15 +112,45 @@ class ContactTable:
         self.n_builds = ti.field(ti.i32, shape=())
         self.need = ti.field(ti.i32, shape=())
         self.n_walls = n_walls  # 3, or 4 with a lid
-        self.wall_xi = ti.Vector.field(2, real, shape=(n, n_walls))
+        self.wall_xi = history_field(TANGENTIAL, real, (n, n_walls))
         self.wall_f = ti.Vector.field(2, real, shape=(n, n_walls))
         self.wall_on = ti.field(ti.i32, shape=(n, n_walls))
         self.max_overlap = ti.field(real, shape=n)
-        self.rolling = bool(rolling)
         self.period_x = float(period_x)  # compiled in: 0, or the periodic box width, m
-        if self.rolling:
-            self.roll = ti.field(real, shape=(n, slots))
-            self.wall_roll = ti.field(real, shape=(n, n_walls))
+        for h in self.histories[1:]:
+            setattr(self, h.name, history_field(h, real, (n, slots)))
+            setattr(self, "wall_" + h.name, history_field(h, real, (n, n_walls)))
+        # Compiled in: the histories' slot and wall fields in their order, and where each
+        # one's components start when all of them lie side by side (the build's registers).
+        self.slot_history = [getattr(self, h.name) for h in self.histories]
+        self.wall_history = [getattr(self, "wall_" + h.name) for h in self.histories]
+        self.history_at = [sum(h.width for h in self.histories[:k])
+                           for k in range(len(self.histories))]
+        self.history_width = sum(h.width for h in self.histories)
+
+    @property
+    def signed_slots(self) -> tuple[str, ...]:
+        """The slot fields whose value seen from j is minus the one seen from i."""
+        return ("f_pair", *(h.name for h in self.histories if h.signed))
+
+    @property
+    def symmetric_slots(self) -> tuple[str, ...]:
+        """The slot fields whose value is the same seen from either disk."""
+        return ("touching", "sqrt_m_eff", *(h.name for h in self.histories if not h.signed))
+
+    @property
+    def disk_rows(self) -> tuple[str, ...]:
+        """The table's fields of one row per disk (the renumbering moves their rows)."""
+        return ("ref_pos", "max_overlap", "wall_f", "wall_on",
+                *("wall_" + h.name for h in self.histories))
+
+    @ti.func
+    def open_wall(self, i, w):
+        """Disk i's contact with wall w just opened: its history and force zeroed."""
+        for h, f in ti.static(zip(self.histories, self.wall_history, strict=True)):
+            f[i, w] = history_value(h, ti.Vector.zero(self.xi.dtype, h.width), 0)
+        self.wall_f[i, w] = ti.Vector.zero(self.xi.dtype, 2)
+        self.wall_on[i, w] = 0
 
     @ti.func
     def separation(self, x_i, x_j):
@@ -119,27 +176,27 @@ class ContactTable:
 
     @ti.func
     def _carry_either(self, rows, i, slot, j):
-        """Slot ``slot`` of i takes pair (i, j)'s spring, force and touching flag from i's list
-        in ``rows`` (the table before this build), else from j's, negated (a half table holds
-        the pair on one side only; converting needs both). Not listed: an empty slot, apart."""
+        """Slot ``slot`` of i takes pair (i, j)'s history, force and touching flag from i's
+        list in ``rows`` (the table before this build), else from j's, the signed values
+        negated (a half table holds the pair on one side only; converting needs both). Not
+        listed: an empty slot, apart."""
         owner, k, sign = i, self._slot_of(rows, i, j), 1.0
         if k < 0:
             owner, k, sign = j, self._slot_of(rows, j, i), -1.0
-        xi = ti.Vector.zero(self.xi.dtype, 2)
-        f = ti.Vector.zero(self.xi.dtype, 2)
-        m = ti.cast(0.0, self.xi.dtype)
+        real = self.xi.dtype
+        f = ti.Vector.zero(real, 2)
         touching = 0
         if k >= 0:
-            xi = sign * rows.xi[owner, k]
             f = sign * rows.f_pair[owner, k]
             touching = rows.touching[owner, k]
-            if ti.static(self.rolling):
-                m = sign * rows.roll[owner, k]
-        self.xi[i, slot] = xi
+        for h, mine, before in ti.static(zip(self.histories, self.slot_history,
+                                             rows.slot_history, strict=True)):
+            value = history_value(h, ti.Vector.zero(real, h.width), 0)
+            if k >= 0:
+                value = (sign if ti.static(h.signed) else 1.0) * before[owner, k]
+            mine[i, slot] = value
         self.f_pair[i, slot] = f
         self.touching[i, slot] = touching
-        if ti.static(self.rolling):
-            self.roll[i, slot] = m
 
     @ti.func
     def build_disk(self, i, state, props, grid, flags, skin, rows: ti.template()):
@@ -153,18 +210,23 @@ class ContactTable:
         >= 2 R_max + skin. Run for every disk, then :meth:`finish_build`."""
         real = self.xi.dtype
         slots = ti.static(self.slots)
-        # i's old row in registers (unrolled: no dynamic index into a local vector)
+        width = ti.static(self.history_width)
+        fields = ti.static(self.slot_history)
+        # i's old row in registers (unrolled: no dynamic index into a local matrix): every
+        # history's components side by side, a column per slot
         old_count = self.count[i]
         old_partner = ti.Vector.zero(ti.i32, slots)
-        old_x = ti.Vector.zero(real, slots)
-        old_y = ti.Vector.zero(real, slots)
-        old_roll = ti.Vector.zero(real, slots)
+        old = ti.Matrix.zero(real, width, slots)
         for k in ti.static(range(slots)):  # (unused by a change of kind)
             old_partner[k] = self.partner[i, k]
-            xi_k = self.xi[i, k]
-            old_x[k], old_y[k] = xi_k[0], xi_k[1]
-            if ti.static(self.rolling):
-                old_roll[k] = self.roll[i, k]
+            for h, f, at in ti.static(zip(self.histories, fields, self.history_at,
+                                          strict=True)):
+                if ti.static(h.width == 1):
+                    old[at, k] = f[i, k]
+                else:
+                    value = f[i, k]
+                    for c in ti.static(range(h.width)):
+                        old[at + c, k] = value[c]
         x_i = state.pos[i]
         reach = props.radius[i] + skin
         count = 0
@@ -192,15 +254,14 @@ class ContactTable:
                                 if ti.static(isinstance(rows, RowsBefore)):  # a change of kind
                                     self._carry_either(rows, i, count, j)
                                 else:
-                                    xi = ti.Vector.zero(real, 2)
-                                    m = ti.cast(0.0, real)
+                                    carried = ti.Vector.zero(real, width)
                                     for q in ti.static(range(slots)):
                                         if q < old_count and old_partner[q] == j:
-                                            xi = ti.Vector([old_x[q], old_y[q]])
-                                            m = old_roll[q]
-                                    self.xi[i, count] = xi
-                                    if ti.static(self.rolling):
-                                        self.roll[i, count] = m
+                                            for c in ti.static(range(width)):
+                                                carried[c] = old[c, q]
+                                    for h, f, at in ti.static(zip(self.histories, fields,
+                                                                  self.history_at, strict=True)):
+                                        f[i, count] = history_value(h, carried, at)
                                     # 1 = "stores due": the next force pass writes this slot
                                     # (zeros, if the carried spring's pair is apart by then).
                                     self.touching[i, count] = 1
@@ -220,24 +281,21 @@ class ContactTable:
 
 @ti.data_oriented
 class RowsBefore:
-    """A copy of a table's rows (``partner``, ``xi``, ``f_pair``, ``touching``, ``count``,
-    and ``roll`` with rolling) for a change of kind, whose build reads other disks' old rows
-    while it rewrites the table. Its own fields, allocated only then; :meth:`release` frees
-    them. Not part of the engine's fields (nor of checkpoints)."""
+    """A copy of a table's rows (``partner``, ``f_pair``, ``touching``, ``count`` and every
+    history of :attr:`ContactTable.histories`) for a change of kind, whose build reads other
+    disks' old rows while it rewrites the table. Its own fields, allocated only then;
+    :meth:`release` frees them. Not part of the engine's fields (nor of checkpoints)."""
 
     def __init__(self, table: ContactTable):
         real = table.xi.dtype
         shape = (table.n, table.slots)
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
-        self.xi = ti.Vector.field(2, real)
         self.f_pair = ti.Vector.field(2, real)
         self.touching = ti.field(ti.i32)
-        fields = [self.partner, self.xi, self.f_pair, self.touching]
-        if table.rolling:
-            self.roll = ti.field(real)
-            fields.append(self.roll)
-        fb.dense(ti.ij, shape).place(*fields)
+        self.slot_history = [history_field(h, real) for h in table.histories]
+        fb.dense(ti.ij, shape).place(self.partner, self.f_pair, self.touching,
+                                     *self.slot_history)
         self.count = ti.field(ti.i32)
         fb.dense(ti.i, table.n).place(self.count)
         self._tree = fb.finalize()
@@ -249,11 +307,11 @@ class RowsBefore:
             self.count[i] = table.count[i]
             for k in range(table.slots):
                 self.partner[i, k] = table.partner[i, k]
-                self.xi[i, k] = table.xi[i, k]
                 self.f_pair[i, k] = table.f_pair[i, k]
                 self.touching[i, k] = table.touching[i, k]
-                if ti.static(table.rolling):
-                    self.roll[i, k] = table.roll[i, k]
+                for mine, theirs in ti.static(zip(self.slot_history, table.slot_history,
+                                                  strict=True)):
+                    mine[i, k] = theirs[i, k]
 
     def release(self) -> None:
         self._tree.destroy()

@@ -9,6 +9,14 @@ j" with infinite mass and zero radius, so it enters with ``m_eff = m_i`` and ``R
 
 import taichi as ti
 
+from ...parts import History
+
+# The law's own per-contact histories, until its tangential and rolling models are parts
+# (taichi_dem.parts): the tangential spring (m), in every contact table, and the rolling
+# spring's torque (N m), with rolling resistance.
+TANGENTIAL = History("xi", width=2, signed=True)
+ROLLING = History("roll", width=1, signed=True)
+
 
 @ti.func
 def normal_force(delta, v_n, k_n, b_n, clamp: ti.template()):

@@ -17,7 +17,7 @@ contact_force` with geometry from :mod:`taichi_dem.engine.physics.geometry` and
 import taichi as ti
 
 from ...parts import PARTS
-from .contact_law import LawSwitches, contact_force, hertz_mindlin, rolling_torque
+from .contact_law import ROLLING, LawSwitches, contact_force, hertz_mindlin, rolling_torque
 from .geometry import cross2, pair_contact, relative_velocity
 
 
@@ -27,11 +27,13 @@ class ModelSwitches:
     ``material.rolling``): ``pair_law`` and ``wall_law`` (:class:`LawSwitches`), ``rotation``
     (spins and torques), ``global_damping``. Rolling resistance needs rotation.
     ``cohesion``: the Taichi side of each cohesion part compiled in (``taichi_dem.parts``),
-    added to the normal force of pairs and walls alike, after the law."""
+    added to the normal force of pairs and walls alike, after the law. ``histories``: the
+    per-contact histories the contact table holds beside the tangential spring (the rolling
+    spring, then those the parts declare, ``part_histories``)."""
 
     def __init__(self, rotation=True, friction=True, tangential_damping=True,
                  global_damping=True, wall_friction=True, clamp=True, hertz=False,
-                 rolling=False, cohesion=()):
+                 rolling=False, cohesion=(), part_histories=()):
         self.rotation = bool(rotation)
         self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
@@ -39,6 +41,7 @@ class ModelSwitches:
         self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
         self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
                                     hertz, rolling)
+        self.histories = ((ROLLING,) if rolling else ()) + tuple(part_histories)
 
 
 def model_switches(cfg) -> ModelSwitches:
@@ -52,7 +55,8 @@ def model_switches(cfg) -> ModelSwitches:
                          clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
                          rolling=cfg.material.rolling != "none",
                          cohesion=[part.kernels() for part, _ in chosen
-                                   if part.family == "cohesion"])
+                                   if part.family == "cohesion"],
+                         part_histories=[h for part, _ in chosen for h in part.history])
 
 
 @ti.data_oriented
@@ -146,11 +150,7 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
                                                        force, torque, worst)
                     touching = 1
             if not touching and table.wall_on[i, w]:  # the contact just opened (no writes
-                table.wall_xi[i, w] = ti.Vector.zero(real, 2)  # for disks far away)
-                table.wall_f[i, w] = ti.Vector.zero(real, 2)
-                table.wall_on[i, w] = 0
-                if ti.static(model.wall_law.rolling):
-                    table.wall_roll[i, w] = 0.0
+                table.open_wall(i, w)  # for disks far away)
     return force, torque, worst
 
 
