@@ -3,7 +3,9 @@ registered from outside the package is checked, written back, refused or written
 LAMMPS deck, and seen by the stable time step, all from its declaration alone. No kernels
 compile here (the engine's side is tested with a real part, tests/test_cohesion_sjkr.py)."""
 
+import copy
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -213,7 +215,7 @@ def test_a_declared_history_rides_a_rebuild_a_renumbering_and_a_change_of_kind(
     sim.advance(1)
     _holds_the_written_history(sim, written)  # carried to the slots of the new build
     sim.reorder()
-    assert sim._ids is not None, "already in cell order: the renumbering is vacuous"
+    assert sim.id_map.ids is not None, "already in cell order: the renumbering is vacuous"
     _holds_the_written_history(sim, written)
     ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     full = api.simulation(api.Scene(scene.config.replace(numerics={"mode": "parallel"}),
@@ -222,3 +224,12 @@ def test_a_declared_history_rides_a_rebuild_a_renumbering_and_a_change_of_kind(
     listed = _listed(full)
     assert len(listed) == 2 * len(written)
     _holds_the_written_history(full, written)
+
+
+def test_a_chosen_part_keeps_the_config_frozen_and_hashable(toy_parts):
+    cfg = from_dict({"material": {"cohesion": {"model": "glue", "k_glue": 1.0}}})
+    assert hash(cfg) == hash(loads_toml(to_toml(cfg)))
+    assert hash(cfg) != hash(config.SceneConfig())
+    with pytest.raises(TypeError, match="cannot change"):
+        cfg.material.cohesion["k_glue"] = 2.0
+    assert pickle.loads(pickle.dumps(cfg)) == cfg and copy.deepcopy(cfg) == cfg

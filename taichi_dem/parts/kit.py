@@ -113,6 +113,22 @@ class Part:
         return 0.0 if self.stiffness is None else float(self.stiffness(values))
 
 
+class Table(dict):
+    """A scene's checked table of one family (``{"model": name, <param>: value}``): a dict
+    that cannot change and hashes by its items, as the frozen config that holds it does."""
+
+    def __hash__(self):
+        return hash(tuple(sorted(self.items())))
+
+    def _frozen(self, *args, **kwargs):
+        raise TypeError("a part's table cannot change: use cfg.replace(material={...})")
+
+    __setitem__ = __delitem__ = update = pop = popitem = clear = setdefault = _frozen
+
+    def __reduce__(self):  # copies and pickles (the study's worker processes) rebuild it whole
+        return (Table, (dict(self),))
+
+
 class Registry:
     """The parts, by family and name. :meth:`choose` checks a scene's table."""
 
@@ -139,10 +155,10 @@ class Registry:
         """The part, or None for ``none``."""
         return None if name == NONE else self._parts[family][name]
 
-    def choose(self, family: str, table: Any) -> dict[str, Any]:
+    def choose(self, family: str, table: Any) -> Table:
         """A scene's ``[material.<family>]`` table (or just its model's name) checked and
-        normalised: ``{"model": name, <param>: float, ...}``, every parameter present (the
-        defaults filled in). ConfigError names the key, the value and the fix."""
+        normalised: a :class:`Table` ``{"model": name, <param>: float, ...}``, every parameter
+        present (the defaults filled in). ConfigError names the key, the value and the fix."""
         where = f"material.{family}"
         if isinstance(table, str):
             table = {MODEL_KEY: table}
@@ -176,7 +192,7 @@ class Registry:
                 out[p.name] = float(p.default)
             else:
                 out[p.name] = p.check(f"{where}.{p.name}", table[p.name])
-        return out
+        return Table(out)
 
     def chosen(self, material) -> list[tuple[Part, dict[str, Any]]]:
         """The parts a material chose (not ``none``), each with its parameter values."""
