@@ -49,8 +49,8 @@ def test_nan_escape_and_overlap_guards_name_the_cause(rt, tmp_path):
     sim = Simulation(cfg, rt, disks([[0.3, 0.3], [0.6, r]]))
     ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
     calls = []
-    real = sim._guard
-    sim._guard = lambda: calls.append(sim.step) or real()
+    real = sim.guard
+    sim.guard = lambda: calls.append(sim.step) or real()
     sim.run(3000)
     assert calls == [500, 1000, 1500, 2000, 2500, 3000]  # never per step
 

@@ -102,7 +102,7 @@ def _run(rt, mode, renumber: bool):
     before = sim.snapshot()
     if renumber:
         sim.reorder()
-        assert sim._ids is not None, "the pile's cell order is its own: the test is vacuous"
+        assert sim.id_map.ids is not None, "the pile's cell order is its own: the test is vacuous"
     return sim, before
 
 
@@ -193,7 +193,7 @@ def test_a_snapshot_copied_in_bulk_is_the_one_read_field_by_field(make_rt, preci
     sim.park([3])
     sim.advance(100)
     bulk = sim.snapshot()
-    each = observables.snapshot(sim.state, sim.props, sim.table, {}, ids=sim._ids)
+    each = observables.snapshot(sim.state, sim.props, sim.table, {}, ids=sim.id_map.ids)
     assert len(bulk["contact_i"]) > 10
     for key, a in each.items():
         assert bulk[key].dtype == a.dtype and np.array_equal(bulk[key], a), key

@@ -57,6 +57,13 @@ class SceneConfig:
         _check_cross(self)
 
     @property
+    def opens_orifice(self) -> bool:
+        """Whether a stage opens a gap in the floor (the engine then compiles its corners in,
+        docs/MODEL.md 3.5)."""
+        return any((len(s.orifice) == 2 and s.orifice[1] > s.orifice[0])
+                   or s.orifice_diameters > 0 for s in self.stages)
+
+    @property
     def max_steps(self) -> int:
         """Steps of the whole run at most: the stages' budgets summed, or run.steps."""
         return sum(s.steps for s in self.stages) if self.stages else self.run.steps

@@ -1,9 +1,10 @@
-"""Which slots hold disks: parking disks, pouring disks into parked slots, spare slots.
+"""Which slots hold disks and which of them move: parking disks, pouring disks into parked
+slots, spare slots, holding disks in place.
 
 A parked disk keeps its slot but touches nothing and never moves (``state.active`` = 0), so
 disks can be removed and added during a run with no reallocation and no recompile. The grid
 and the contact table are sized for the scene's radii, so a poured disk's radius must lie
-between the scene's smallest and largest.
+between the scene's smallest and largest. A held disk stays in play but nothing moves it.
 """
 
 from __future__ import annotations
@@ -59,3 +60,19 @@ def activate(sim, indices, pos, vel=None, radius=None) -> None:
     if isinstance(sim.gear, GearState):  # the first predictor restarts from the forces
         set_rows(sim.gear.ready, 0, idx)
     sim.request_rebuild()
+
+
+def checked_ids(indices, n: int, what: str) -> np.ndarray:
+    """``indices`` as sorted unique ids, or a ValueError naming ``what`` and the range."""
+    idx = np.unique(np.asarray(indices, dtype=np.int64).ravel())
+    if idx.size and (idx.min() < 0 or idx.max() >= n):
+        raise ValueError(f"{what}: disk indices must lie in [0, {n}), got "
+                         f"{idx.min()}..{idx.max()}")
+    return idx
+
+
+def hold(sim, slots) -> None:
+    """Fix the disks in ``slots`` in place: inverse mass and inertia 0 (no force moves or
+    turns them), velocities 0 (``Simulation.hold`` says what a held disk keeps)."""
+    for field in (sim.props.inv_mass, sim.props.inv_inertia, sim.state.vel, sim.state.omega):
+        set_rows(field, 0.0, slots)

@@ -8,43 +8,24 @@ in :mod:`taichi_dem.engine.phases`; :mod:`taichi_dem.engine.schedules.loops` loo
 """
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
-import taichi as ti
 
-from ..config import Material, SceneConfig, lid_height
+from ..config import Material, SceneConfig
 from ..core.errors import ConfigError, SimulationError
-from ..core.permutation import inverse
 from ..core.walls import WALL_BOTTOM
 from ..parts import FAMILIES, MODEL_KEY
-from ..setup.memory import check_memory
-from ..setup.scene import Disks, initial_disks, mass_and_inertia
-from ..setup.stability import (
-    check_time_step,
-    expected_overlap,
-    hertz_unstable_ratio,
-    warn_precision,
-)
-from . import guards, observables, population, reorder, state
-from .backend import layout, registry, transfer
+from ..setup.scene import Disks
+from . import builder, guards, observables, population, reorder, state
+from .backend import registry, transfer
 from .backend.runtime import Runtime
-from .flags import Flags
-from .neighbours.contacts import ContactTable, slots_needed
-from .neighbours.grid import CellGrid
-from .phases import Phases
-from .physics.forces import model_switches
-from .physics.params import params_type, physical_params
+from .ids import IdMap
+from .physics.params import physical_params
 from .progress import Progress
-from .schedules import calibrate
 from .schedules import loops as schedules
 from .views import StateView, view_copy
-from .walls.fields import Walls
 from .walls.handles import Wall, present_names
-from .walls.motion import ServoWalls
-
-# The line a log hears before the first kernel launch (a cold cache compiles for tens of s).
-COMPILING = "compiling kernels (first run only)..."
 
 
 @dataclass
@@ -84,100 +65,32 @@ class Simulation:
         cold kernel cache, tens of seconds of silence otherwise) and how long they took to be
         ready; None says nothing."""
         self.cfg, self.rt = cfg, rt
-        d = disks if disks is not None else initial_disks(cfg)
-        self.n_scene = d.n
-        self.disks = d = population.with_spare_slots(d, int(spare)) if spare else d
-        mass, inertia = mass_and_inertia(d.radius, cfg.material)
-        self.limit, self.stable = check_time_step(cfg, mass, d.radius, d.box[0])
-        self.hertz_unstable_ratio = hertz_unstable_ratio(cfg, mass, d.radius, d.box[0])
-        self.expected_overlap = expected_overlap(cfg.material, mass, d.radius, d.box[0],
-                                                 cfg.run.gravity)
-        warn_precision(rt.precision, d.box, self.expected_overlap)
-        self.n = n = d.n
-        d_max = 2.0 * float(np.max(d.radius))
-        self.skin = cfg.numerics.skin * d_max  # m
-        # activate() accepts no smaller disk: the contact table is sized for these radii
-        self.slot_radius_min = float(np.min(d.radius[:self.n_scene]))
-        self.mode = schedules.choose(cfg.numerics.mode, rt, n)  # team and serial: a half table
-        self.state, self.props, self.gear = state.allocate(
-            n, rt, cfg.run.integrator == "gear5", layout=layout.disk_layout(rt))
-        self.order = state.DiskOrder(n)
+        engine = builder.assemble(cfg, rt, disks, spare, parked, orifice_edges, log)
+        for part in fields(engine):  # the builder's parts, by their names (builder.Engine)
+            setattr(self, part.name, getattr(engine, part.name))
+        n, d = self.n, self.disks
+        self.id_map = IdMap(n)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
         self._state_copy = None  # bulk copies of the fields state_view() reads
-        min_cell = cfg.numerics.cell_capacity_factor * d_max + self.skin
-        self.grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
-        in_play = np.ones(self.n_scene, dtype=bool)
-        if parked is not None:
-            in_play[np.asarray(parked, dtype=np.int64)] = False
-        slots = slots_needed(d.pos[:self.n_scene][in_play], d.radius[:self.n_scene][in_play],
-                             self.slot_radius_min, self.skin, cfg.numerics.max_overlap_ratio,
-                             cfg.numerics.contact_slots)
-        check_memory(n, slots, rt.precision)  # before the contact table, the largest part
-        self.model = model_switches(cfg)
-        periodic = cfg.packing.periodic_x
-        if periodic and self.grid.nx < 3:
-            raise ConfigError(
-                f"packing.periodic_x: the box is {d.box[0]:.4g} m wide, {self.grid.nx} grid "
-                f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
-                f"that a disk meets one image of each neighbour): widen it to "
-                f">= {3 * min_cell:.4g} m")
-        top = lid_height(cfg)
-        if orifice_edges is None:
-            orifice_edges = any((len(s.orifice) == 2 and s.orifice[1] > s.orifice[0])
-                                or s.orifice_diameters > 0 for s in cfg.stages)
-        self.walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic, top=top,
-                           moving=any(w.motion != "fixed" for w in cfg.walls),
-                           edges=orifice_edges)
-        self.table = ContactTable(n, slots, schedules.TABLE_KIND[self.mode], rt.real,
-                                  rt.pos_real, histories=self.model.histories,
-                                  period_x=float(d.box[0]) if periodic else 0.0,
-                                  n_walls=self.walls.n)
-        self.servo = ServoWalls(cfg.walls, self.walls, d.box)
-        self.flags = Flags()
-        # The first kernel launch (the team's handshake, or load_box below) to the priming
-        # pass: compiles, or loads from Taichi's kernel cache, nearly every kernel of a run.
-        if log is not None:
-            log(COMPILING)
-        compile_start = time.perf_counter()
-        self.mode, self.team = schedules.team_or_serial(self.mode, rt, n)
-        self.mode_probe = None  # auto's verdict between team and serial, if it had to choose
-        if cfg.numerics.mode == "auto" and self.team is not None:
-            self.mode_probe = calibrate.probe(self.team)
-            if self.mode_probe.mode == "serial":
-                self.mode, self.team = "serial", None
         self.material, self.gravity = cfg.material, cfg.run.gravity_vector
         self.stop_requested = False
-        self.Params = params_type(rt.real, cfg.material)
-        self.phases = Phases(self.state, self.props, self.gear, self.table, self.grid,
-                             self.walls, self.flags, self.model, cfg.run.integrator, self.skin,
-                             cfg.numerics.rebuild == "every_step")
-        self.schedule = schedules.build(self.mode, self.phases, self.Params, self.team, rt)
-        # f64 atomics where they exist (f64 atomics corrupted other fields on lavapipe)
-        wide = ti.f64 if rt.is_cpu or rt.arch == "cuda" else ti.f32
-        self._guard = observables.build_guard(self.state, self.props, self.table, wide)
-        # Taichi's SPIR-V layout misplaces 8-byte fields after 4 mod 8 bytes (layout.py):
-        # padded here, before the first launch builds the tree, and checked after it.
-        self._layout_padding = layout.pad_for_spirv(rt.arch)
-        self.walls.load_box()  # the first kernel launch (in serial and parallel modes)
-        layout.refuse_misaligned(rt.arch, {**self.fields(),
-                                           **registry.collect({"flags": self.flags})})
         self.servo.start()
-        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius, mass,
-                   inertia)
+        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius,
+                   self.mass, self.inertia)
         if spare:
             state.set_rows(self.state.active, 0, np.arange(self.n_scene, n))
         if parked is not None and len(parked):
             state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
         self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
-        self._ids_from_fields()  # host copies: every slot holds its own id
+        self.id_map.refresh(self.order)  # host copies: every slot holds its own id
         if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
             self.reorder()
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
         if log is not None:
-            log(f"kernels ready in {time.perf_counter() - compile_start:.1f} s")
+            log(f"kernels ready in {time.perf_counter() - self.compile_started:.1f} s")
         self.servo.lead(cfg.run.dt)
         guards.raise_flags(self)
 
@@ -239,14 +152,7 @@ class Simulation:
         m_j: the contact is damped by 1/sqrt(2) less for equal disks), and mass sums (kinetic
         energy: zero; the settle test's mean over disks) count them. Checkpoints keep the
         hold (they save the disks' properties). A parked and reused slot is free again."""
-        idx = np.unique(np.asarray(indices, dtype=np.int64).ravel())
-        if idx.size and (idx.min() < 0 or idx.max() >= self.n):
-            raise ValueError(f"hold: disk indices must lie in [0, {self.n}), got "
-                             f"{idx.min()}..{idx.max()}")
-        idx = self.slots_of(idx)
-        for field in (self.props.inv_mass, self.props.inv_inertia, self.state.vel,
-                      self.state.omega):
-            state.set_rows(field, 0.0, idx)
+        population.hold(self, self.slots_of(population.checked_ids(indices, self.n, "hold")))
 
     def set_external_force(self, ids, force) -> None:
         """A constant external force on the disks of ids ``ids``, N: one (fx, fy) for all of
@@ -302,18 +208,17 @@ class Simulation:
     # -- memory order (docs/ARCHITECTURE.md, "Memory order") ---------------------------------
 
     def slots_of(self, ids) -> np.ndarray:
-        """The slots (memory rows) of the disks of ``ids``."""
-        ids = np.asarray(ids, dtype=np.int64)
-        return ids if self._ids is None else self._slot_of[ids].astype(np.int64)
+        """The slots (memory rows) of the disks of ``ids`` (:class:`~taichi_dem.engine.ids.
+        IdMap`)."""
+        return self.id_map.slots_of(ids)
 
     def ids_of(self, slots) -> np.ndarray:
         """The ids of the disks in ``slots``."""
-        slots = np.asarray(slots, dtype=np.int64)
-        return slots if self._ids is None else self._ids[slots].astype(np.int64)
+        return self.id_map.ids_of(slots)
 
     def by_id(self, rows: np.ndarray) -> np.ndarray:
         """A per-slot NumPy array (a field's ``to_numpy()``) put in the order of the ids."""
-        return rows if self._ids is None else rows[self._slot_of]
+        return self.id_map.by_id(rows)
 
     def reorder(self) -> None:
         """Renumber the slots by grid cell (:mod:`taichi_dem.engine.reorder`), every field and the
@@ -324,27 +229,19 @@ class Simulation:
         active = self.state.active.to_numpy()
         perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
                                   self.grid.cell_h)
-        self._sorted_at = int(self.table.n_builds[None])
-        self.order.sorted_at[None] = self._sorted_at
+        self.id_map.sorted_at = int(self.table.n_builds[None])
+        self.order.sorted_at[None] = self.id_map.sorted_at
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
             return
         arrays = self.field_arrays()
         arrays.update(reorder.permute_fields(arrays, perm, self.table))
         self._bulk().from_numpy(arrays)
-        self._ids_from_fields()
+        self.id_map.refresh(self.order)
         self.request_rebuild()
-
-    def _ids_from_fields(self) -> None:
-        """Host copies of the order's fields: ``_ids`` (None while every slot holds its own
-        id), its inverse ``_slot_of``, and ``_sorted_at``."""
-        ids = self.order.ids.to_numpy()
-        self._ids = None if np.array_equal(ids, np.arange(self.n)) else ids
-        self._slot_of = None if self._ids is None else inverse(ids)
-        self._sorted_at = int(self.order.sorted_at[None])
 
     def _sort_due(self) -> bool:
         every = self.cfg.numerics.sort_every
-        return bool(every) and self.table.n_builds[None] - self._sorted_at >= every
+        return bool(every) and self.table.n_builds[None] - self.id_map.sorted_at >= every
 
     @property
     def n_builds(self) -> int:
@@ -383,7 +280,7 @@ class Simulation:
 
     def check(self) -> observables.Guard:
         """Run-time guards (one reduction): NaN state, overlaps beyond the limit."""
-        g = self._guard()
+        g = self.guard()
         guards.check_guard(self, g)
         return g
 
@@ -424,7 +321,7 @@ class Simulation:
         return observables.trimmed_ke_per_disk(self.state, self.props, self.cfg.run.settle_trim)
 
     def kinetic_energy(self) -> float:
-        return self._guard().kinetic_energy
+        return self.guard().kinetic_energy
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """NumPy copy of the active disks and of every contact with its force
@@ -440,15 +337,13 @@ class Simulation:
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
             "wall_origin": arrays["wall_origin"].astype(np.float64),
             "gravity": np.asarray(self.gravity, dtype=np.float64),
-            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self._ids,
+            "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self.id_map.ids,
             arrays=arrays)
 
     def fields(self) -> dict[str, object]:
         """Every Taichi field of the engine, ``{"<part>.<name>": field}``: the whole state a
         run needs to continue (the error flags are not included: OK between calls)."""
-        return registry.collect({"state": self.state, "props": self.props, "gear": self.gear,
-                                 "table": self.table, "grid": self.grid, "walls": self.walls,
-                                 "team": self.team, "order": self.order})
+        return registry.collect(builder.parts(self))
 
     def field_arrays(self) -> dict[str, np.ndarray]:
         """Every field of :meth:`fields` as its ``to_numpy()`` array, copied in bulk (a few
@@ -474,7 +369,7 @@ class Simulation:
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
         registry.load(self.fields(), arrays, optional="team.", write=self._write_fields)
-        self._ids_from_fields()
+        self.id_map.refresh(self.order)
         self.walls.refresh()
         self.flags.clear()
         if table_kind != self.table.kind:
