@@ -234,3 +234,36 @@ def test_render_disks_speed_3600_disks():
     for _ in range(5):
         render_disks(pos, radius, np.array([1.188, 1.2]), values=radius)
     assert (time.perf_counter() - t0) / 5 < 0.3
+
+
+def test_force_chains_draw_the_contacts_that_pull_apart(pile, tmp_path, monkeypatch):
+    """A contact whose force pulls its disks together (cohesion, docs/MODEL.md 3.10) is drawn
+    in the pull colour on the compressive contacts' scale, and counted in the title; a dry
+    pile has none, and its picture is drawn in black alone."""
+    from matplotlib.collections import LineCollection
+
+    from taichi_dem.analysis.network import contact_pulls
+    from taichi_dem.render import figures
+
+    shown = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: shown.append(fig) or path)
+    assert not contact_pulls(pile).any()
+    save_force_chains(pile, tmp_path / "dry.png")
+    dry = [c for c in shown[0].axes[0].collections if isinstance(c, LineCollection)]
+    assert len(dry) == 1 and "pull" not in shown[0].axes[0].get_title()
+    wet = dict(pile)
+    wet["contact_force"] = pile["contact_force"].copy()
+    wet["contact_force"][:5] *= -1.0  # five pairs now pull
+    wet["wall_force"] = pile["wall_force"].copy()
+    wet["wall_force"][:2] *= -1.0  # and two wall contacts
+    assert contact_pulls(wet).sum() == 7
+    save_force_chains(wet, tmp_path / "wet.png")
+    ax = shown[1].axes[0]
+    push, pull = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert "7 pull (red)" in ax.get_title()
+    assert np.allclose(pull.get_colors()[0][:3], to_rgb(figures.PULL_COLOUR))
+    drawn = np.asarray(pull.get_linewidths()) > 0
+    assert drawn.sum() == 7 and not (np.asarray(push.get_linewidths())[drawn] > 0).any()
+    # one scale for both: the widths add up to the dry picture's
+    both = np.asarray(push.get_linewidths()) + np.asarray(pull.get_linewidths())
+    assert np.allclose(both, dry[0].get_linewidths())

@@ -53,6 +53,18 @@ def contact_segments(state, include_walls: bool = True):
     return p0, p1, f
 
 
+def contact_pulls(state, include_walls: bool = True) -> np.ndarray:
+    """Which contacts pull, shape (M,) bool, in :func:`contact_segments`'s order: those whose
+    force on the disk at p0 points towards p1 (the other disk, or the wall), a tensile
+    normal force. None in a dry pile; a cohesive contact (docs/MODEL.md 3.10) or an unclamped
+    dashpot's (``material.clamp_normal = false``) may pull."""
+    p0, p1, _ = contact_segments(state, include_walls)
+    f = state_array(state, "contact_force").reshape(-1, 2)
+    if include_walls:
+        f = np.concatenate([f, state_array(state, "wall_force").reshape(-1, 2)])
+    return np.einsum("ij,ij->i", f, p1 - p0) > 0.0
+
+
 def strong_network(p0: np.ndarray, p1: np.ndarray, f: np.ndarray):
     """The segments with f > mean(f) (the strong network); same shapes as the input, M' rows."""
     f = np.asarray(f, dtype=float)

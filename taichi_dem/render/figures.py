@@ -27,7 +27,7 @@ from taichi_dem.analysis.forces import (
     normalise_global,
     state_array,
 )
-from taichi_dem.analysis.network import contact_segments
+from taichi_dem.analysis.network import contact_pulls, contact_segments
 from taichi_dem.analysis.periodic import is_periodic, period_x, split_at_seam
 from taichi_dem.analysis.structure import bottom_profile
 from taichi_dem.render.frames import add_disks, clip_to_box, disk_colour_values, draw_box, tiled
@@ -39,6 +39,7 @@ DPI = 150
 # Light fills for a few distinct sizes: with dark edges on white, voids stand out as white.
 _SIZE_PALETTE = ("#a6cee3", "#fdbf6f", "#b2df8a", "#fb9a99")
 _EDGE = "0.1"
+PULL_COLOUR = "#c0392b"  # force chains: a contact that pulls (cohesion)
 _FIG_WIDTH_IN = 8.0
 # Force lines at most this fraction of a mean diameter wide, and never wider than _MAX_LINE_PT.
 _LINE_FRACTION_OF_DIAMETER = 0.7
@@ -164,22 +165,33 @@ def save_force_chains(state, path) -> Path:
     """Force network over faint disks (Fig. 7): one segment per contact, walls included,
     centre to centre (or centre to wall contact point), width proportional to |F|; in a
     periodic state a contact across the seam is two pieces, each from its disk to the edge.
-    The title counts the disk-disk contacts (summary.json's ``n_contacts``) and the wall
-    contacts apart."""
+    Contacts that pull (cohesion, an unclamped dashpot: ``contact_pulls``) are drawn in
+    :data:`PULL_COLOUR` on the same scale, and the title counts them. The title counts the
+    disk-disk contacts (summary.json's ``n_contacts``) and the wall contacts apart."""
     fig, ax = _pile_axes(state)
     _tiled_disks(ax, state, facecolors="0.93", edgecolors="0.75", linewidth=0.3, zorder=1)
     p0, p1, f, owner = chain_pieces(state)
+    pulls = contact_pulls(state)[owner]
     if f.size:
-        lines = draw_force_network(ax, p0, p1, f, max_width=_line_width_pt(fig, ax, state))
+        width = _line_width_pt(fig, ax, state)
+        lines = [draw_force_network(ax, p0, p1, np.where(pulls, 0.0, f), max_width=width,
+                                    f_ref=f.max())]
+        if pulls.any():
+            lines.append(draw_force_network(ax, p0, p1, np.where(pulls, f, 0.0),
+                                            max_width=width, f_ref=f.max(),
+                                            color=PULL_COLOUR))
         if is_periodic(state):  # round caps stop at the seam
-            clip_to_box(ax, lines, period_x(state))
+            for collection in lines:
+                clip_to_box(ax, collection, period_x(state))
     # Counted apart: summary.json's n_contacts is the disk-disk count, the lines include
     # the wall contacts.
     n_pairs = np.size(state_array(state, "contact_i"))
     n_walls = np.size(state_array(state, "wall_contact_i"))
     f_max = f.max() if f.size else float("nan")
-    ax.set_title(f"Force chains: {n_pairs} disk-disk contacts + {n_walls} wall contacts\n"
-                 f"width proportional to |F| (max {f_max:.3g} N)")
+    n_pull = int(np.count_nonzero(contact_pulls(state)))
+    pulling = f"; {n_pull} pull (red)" if n_pull else ""
+    ax.set_title(f"Force chains: {n_pairs} disk-disk contacts + {n_walls} wall contacts"
+                 f"{pulling}\nwidth proportional to |F| (max {f_max:.3g} N)")
     return _save(fig, path)
 
 
