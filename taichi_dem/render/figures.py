@@ -196,12 +196,13 @@ def save_force_chains(state, path) -> Path:
 
 
 def _pdf_curves(state):
-    """[(label, f_norm, TailFit or None)] for the global and the depth normalisations."""
+    """[(label, f_norm, TailFit or None)] for the depth and the global normalisations."""
     f, y = force_magnitudes(state, include_walls=False)
     curves = []
+    # per depth first: under gravity the global mean mixes the depths' scales (docs/ANALYSIS.md)
     for label, f_norm in (
-        ("global <f>", normalise_global(f)),
-        ("depth <f>(y)", normalise_by_depth(f, y)),
+        ("depth <f>(y), 8 layers", normalise_by_depth(f, y)),
+        ("global <f> (secondary)", normalise_global(f)),
     ):
         try:
             fit = fit_exponential_tail(f_norm)
@@ -213,8 +214,9 @@ def _pdf_curves(state):
 
 def save_force_pdf(state, path) -> Path:
     """PDF of f = |F| / <|F|> for disk-disk contacts, linear (Fig. 9a) and semi-log (Fig. 9b),
-    normalised by the global mean and by the mean at each depth, with fitted exponential
-    tails A exp(-beta f) drawn over their fit range and beta in the legend."""
+    normalised by the mean at each depth (8 layers; the primary view) and by the global mean
+    (the secondary one, labelled so), with fitted exponential tails A exp(-beta f) drawn over
+    their fit range and beta in the legend."""
     fig = _new_figure(12.0, 4.5)
     axes = fig.subplots(1, 2)
     curves = _pdf_curves(state)
