@@ -53,42 +53,45 @@ def test_the_closed_forms_are_the_extremes_of_the_force_law():
     assert pull.max() == pytest.approx(wall_pull_off(), rel=1e-9)
 
 
-@pytest.fixture(scope="module")
-def pulled():
+def _pull(material: dict, f_pair: float, f_wall: float, coarse: float = 0.0) -> tuple:
     """Two disks side by side (ids 0, 1) and one on the floor (id 2), no gravity: pressed
     into contact, released to rest, then pulled apart by a force that grows by 0.2 % of
-    the analytic pull-off force every 100 steps (some 15 contact periods: quasi-static).
-    Returns the rest overlaps and the forces at which each contact opened."""
-    from taichi_dem.engine.backend import runtime
+    ``f_pair`` and ``f_wall`` (the expected pull-off forces: the ramp's scale) every 100
+    steps, from ``coarse`` times them (reached in steps of 1 %). Returns the rest overlaps
+    and the forces at which each contact opened, and the simulation."""
+    pos = [[0.1 - R_PAIR, 0.1], [0.1 + R_PAIR, 0.1], [0.05, R_WALL]]
+    scene = api.scene(pos, [R_PAIR, R_PAIR, R_WALL], (0.2, 0.2), gravity=0.0,
+                      material=material, numerics={"mode": "serial"})
+    sim = api.simulation(scene, api.init("cpu"))
+    sim.set_external_force([0, 1, 2], [[1e-3, 0], [-1e-3, 0], [0, -1e-3]])
+    sim.advance(2000)
+    sim.clear_external_forces()
+    sim.advance(4000)
+    v = sim.state_view()
+    out = {"pair_rest": 2 * R_PAIR - (v.pos[1, 0] - v.pos[0, 0]),
+           "wall_rest": R_WALL - v.pos[2, 1], "pair_open": None, "wall_open": None}
+    ramp = [*np.arange(0.01, coarse, 0.01), *np.arange(max(coarse, 0.002), 1.2, 0.002)]
+    for s in ramp:
+        sim.set_external_force([0, 1, 2], [[-s * f_pair, 0], [s * f_pair, 0],
+                                           [0, s * f_wall]])
+        sim.advance(100)
+        v = sim.state_view()
+        if out["pair_open"] is None and v.pos[1, 0] - v.pos[0, 0] > 2 * R_PAIR:
+            out["pair_open"] = s * f_pair
+        if out["wall_open"] is None and v.pos[2, 1] > R_WALL:
+            out["wall_open"] = s * f_wall
+        if out["pair_open"] and out["wall_open"]:
+            break
+    return out, sim
 
-    rt = runtime.init("cpu", "f64", threads=2)
+
+@pytest.fixture(scope="module")
+def pulled():
+    """:func:`_pull` under the linear law, with its mid-run changes tried after."""
     import taichi as ti
 
     try:
-        pos = [[0.1 - R_PAIR, 0.1], [0.1 + R_PAIR, 0.1], [0.05, R_WALL]]
-        scene = api.scene(pos, [R_PAIR, R_PAIR, R_WALL], (0.2, 0.2), gravity=0.0,
-                          material=sjkr(), numerics={"mode": "serial"})
-        sim = api.simulation(scene, rt)
-        sim.set_external_force([0, 1, 2], [[1e-3, 0], [-1e-3, 0], [0, -1e-3]])
-        sim.advance(2000)
-        sim.clear_external_forces()
-        sim.advance(4000)
-        v = sim.state_view()
-        out = {"pair_rest": 2 * R_PAIR - (v.pos[1, 0] - v.pos[0, 0]),
-               "wall_rest": R_WALL - v.pos[2, 1], "pair_open": None, "wall_open": None}
-        f_pair, f_wall = pair_pull_off(), wall_pull_off()
-        for block in range(1, 601):
-            s = 1.2 * block / 600
-            sim.set_external_force([0, 1, 2], [[-s * f_pair, 0], [s * f_pair, 0],
-                                               [0, s * f_wall]])
-            sim.advance(100)
-            v = sim.state_view()
-            if out["pair_open"] is None and v.pos[1, 0] - v.pos[0, 0] > 2 * R_PAIR:
-                out["pair_open"] = s * f_pair
-            if out["wall_open"] is None and v.pos[2, 1] > R_WALL:
-                out["wall_open"] = s * f_wall
-            if out["pair_open"] and out["wall_open"]:
-                break
+        out, sim = _pull(sjkr(), pair_pull_off(), wall_pull_off())
         with pytest.raises(ConfigError, match="material.cohesion.model cannot change during "
                                               "a run \\('sjkr' is compiled in\\)"):
             sim.set_material(cohesion="none")
@@ -166,3 +169,53 @@ def test_the_lammps_export_refuses_sjkr_with_its_reason():
     with pytest.raises(ValueError, match="material.cohesion.model = 'sjkr': LAMMPS's pair "
                                          "granular has no simplified JKR"):
         lammps_deck.model(cfg, initial_disks(cfg), exact_damping=True)
+
+
+# Hertz's law, for which LIGGGHTS derived sjkr: E = 1e10 Pa, nu = 0.3 (walls of the disks'
+# material, docs/MODEL.md 3.7), so that a resting pair overlaps by 1e-3 of its radius.
+HERTZ = {"law": "hertz_mindlin", "youngs_modulus": 1.0e10, "poisson_ratio": 0.3,
+         "restitution": 0.5}
+
+
+def _hertz_law(r_star: float):
+    """The elastic normal force (4/3) E* sqrt(R*) delta^(3/2) of :data:`HERTZ`."""
+    e_star = HERTZ["youngs_modulus"] / (2.0 * (1.0 - HERTZ["poisson_ratio"] ** 2))
+    return lambda d: 4.0 / 3.0 * e_star * math.sqrt(r_star) * d**1.5
+
+
+def _hertz_reference():
+    """Resting overlaps and pull-off forces of the pair and the wall under :data:`HERTZ`, by
+    NumPy: the root of pull = push (bisection), and the largest net pull (a fine scan)."""
+    out = {}
+    for key, chord2, push in (
+            ("pair", lambda d: R_PAIR * d - d**2 / 4, _hertz_law(R_PAIR / 2)),
+            ("wall", lambda d: 2 * R_WALL * d - d**2, _hertz_law(R_WALL))):
+        def net(d, chord2=chord2, push=push):  # > 0: it pulls
+            return 2 * K_C * np.sqrt(chord2(d)) - push(d)
+
+        lo, hi = 1e-12, 1e-3
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
+        d = np.linspace(1e-12, lo, 1_000_001)
+        out[key + "_rest"], out[key + "_pull_off"] = lo, float(net(d).max())
+    return out
+
+
+def test_under_hertz_the_pair_and_the_wall_rest_and_let_go_where_numpy_says():
+    """sjkr with Hertz-Mindlin against NumPy's root and maximum of the same two force laws
+    (no closed form: (4/3) E* sqrt(R*) delta^(3/2) against k_c L): the resting overlaps to
+    1e-6, the pull-off forces within 1 %."""
+    import taichi as ti
+
+    ref = _hertz_reference()
+    try:
+        got, _ = _pull({**HERTZ, **sjkr()}, ref["pair_pull_off"], ref["wall_pull_off"],
+                       coarse=0.8)
+    finally:
+        ti.reset()
+    assert got["pair_rest"] == pytest.approx(ref["pair_rest"], rel=1e-6)
+    assert got["wall_rest"] == pytest.approx(ref["wall_rest"], rel=1e-6)
+    assert got["pair_open"] == pytest.approx(ref["pair_pull_off"], rel=0.01)
+    assert got["wall_open"] == pytest.approx(ref["wall_pull_off"], rel=0.01)
+
