@@ -105,3 +105,66 @@ def test_the_lid_is_a_wall_like_the_floor(rt):
     e_lid = -float(up.state.vel.to_numpy()[0, 1]) / v
     assert e_lid == pytest.approx(e_floor, rel=1e-9)
     assert 0.3 < e_floor < 1.0 and peak > 1.0  # it bounced, and the lid felt it (N)
+
+
+def _chase(rt, integral_time: float) -> float:
+    """The block of test_servo_wall_holds_its_target_force pushed by the left wall moving
+    right at u: the servo right wall must back off at u for ever. Returns its force error
+    (N) once steady."""
+    target, gain, u = 20.0, 2e-5, 2e-5
+    pitch = 2.0 * R * (1 + 1e-6)
+    col, row = np.meshgrid(np.arange(6), np.arange(4))
+    pos = np.stack([(col.ravel() + 0.5) * pitch, (row.ravel() + 0.5) * pitch], axis=1)
+    walls = [{"wall": "left", "motion": "velocity", "velocity": [u, 0.0]},
+             {"wall": "right", "motion": "servo", "target_force": target, "gain": gain,
+              "max_speed": 0.01, "integral_time": integral_time}]
+    cfg = scene(material={"gamma_t": 5.0, "gamma_r": 5.0}).replace(walls=walls)
+    sim = Simulation(cfg, rt, disks(pos, radius=R, box=(6 * pitch + 1e-5, 0.3)))
+    sim.run(steps=120_000)
+    return float(sim.servo.forces(sim.table)[WALL_RIGHT]) - target, sim
+
+
+def test_a_proportional_servo_lags_by_v_over_gain_and_an_integral_term_removes_it(
+        rt, tmp_path):
+    """docs/MODEL.md 3.9: a wall that must keep moving at v = 2e-5 m/s holds, under a
+    proportional servo, a force v / gain = 1 N above its 20 N target (the speed needs that
+    error); with an integral term (T_i = 0.1 s, four loop time constants 1 / (K gain):
+    critically damped) the steady error is gone, the integral holding the speed's demand
+    I = v T_i / gain, which a checkpoint carries."""
+    from taichi_dem.engine.checkpoint import save_checkpoint
+    from taichi_dem.files import io
+
+    lag, plain = _chase(rt, 0.0)
+    assert lag == pytest.approx(2e-5 / 2e-5, rel=0.02)
+    assert not plain.walls.integral  # nothing compiled in without an integral term
+    held, sim = _chase(rt, 0.1)
+    assert abs(held) < 1e-3 * 20.0, held
+    integral = float(sim.walls.servo_integral[WALL_RIGHT])
+    # the wall backs off at v: gain (e + I / T_i) = v, so I = (v / gain - e) T_i, ~0.1 N s
+    assert integral == pytest.approx((2e-5 / 2e-5 - held) * 0.1, rel=1e-3)
+    ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
+    assert ck["field.walls.servo_integral"][WALL_RIGHT] == integral
+
+
+@pytest.mark.parametrize("entry, words", [
+    ({"motion": "servo", "target_force": 1.0, "integral_time": -1.0},
+     "walls.integral_time = -1.0: must be >= 0 s (0: a proportional servo)"),
+    ({"motion": "velocity", "integral_time": 0.1},
+     "walls.integral_time = 0.1: is read only with motion = \"servo\""),
+])
+def test_a_bad_integral_time_is_refused_in_one_line(entry, words):
+    from taichi_dem.core.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        scene().replace(walls=[{"wall": "right", **entry}])
+    assert str(err.value) == words
+
+
+def test_an_integral_term_asked_mid_run_needs_it_compiled_in(rt):
+    from taichi_dem.core.errors import ConfigError
+
+    cfg = scene().replace(walls=[{"wall": "right", "motion": "servo", "target_force": 1.0}])
+    sim = Simulation(cfg, rt, disks([[0.1, 0.1]], radius=R, box=(0.3, 0.3)))
+    with pytest.raises(ConfigError, match="integral_time = 0.05 s needs the servo integral "
+                                          "compiled in"):
+        sim.wall("right").servo(1.0, integral_time=0.05)

@@ -31,6 +31,8 @@ def configure(p) -> None:
     p.add_argument("--strain", type=float, default=0.15, help="final axial strain")
     p.add_argument("--strain-rate", type=float, default=0.05, help="axial strain rate, 1/s")
     p.add_argument("--confining", type=float, default=1.0e4, help="confining stress, N/m")
+    p.add_argument("--integral-time", type=float, default=0.0,
+                   help="the side walls' servo integral time T_i, s (0: proportional)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--dense-only", action="store_true")
     g.add_argument("--loose-only", action="store_true")
@@ -48,15 +50,16 @@ def main(args) -> int:
     from ..study import biaxial
 
     if not (0.0 < args.strain < 0.5 and args.strain_rate > 0 and args.confining > 0
-            and args.n >= 4 and args.mu >= 0 and args.seed >= 0):
+            and args.n >= 4 and args.mu >= 0 and args.seed >= 0 and args.integral_time >= 0):
         raise ConfigError("biaxial: need 0 < --strain < 0.5, --strain-rate > 0, "
-                          "--confining > 0, --n >= 4, --mu >= 0, --seed >= 0")
+                          "--confining > 0, --n >= 4, --mu >= 0, --seed >= 0, "
+                          "--integral-time >= 0")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log = runlog.log_function()
     base = biaxial.Biaxial(n_columns=args.n, n_rows=args.n, mu=args.mu, strain=args.strain,
                            strain_rate=args.strain_rate, confining=args.confining,
-                           seed=args.seed)
+                           seed=args.seed, integral_time=args.integral_time)
     samples = [s for s in ("dense", "loose")
                if not (args.dense_only and s == "loose") and not (args.loose_only and
                                                                   s == "dense")]

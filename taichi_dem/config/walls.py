@@ -18,7 +18,9 @@ class WallSpec:
     prescribed ``velocity`` (m/s, both components: the normal one moves the plane, the
     tangential one drags the disks' contacts, as a belt), or servo-controlled to push the
     disks with a normal force ``target_force`` (N): its speed along its normal is ``gain``
-    (m/s per N) times the force error, at most ``max_speed`` (m/s)."""
+    (m/s per N) times the force error, at most ``max_speed`` (m/s), plus, with an
+    ``integral_time`` T_i > 0 (s), ``gain`` times the error's time integral over T_i (a PI
+    controller: no steady lag behind a sample that keeps yielding)."""
 
     wall: str = "bottom"
     motion: str = "velocity"
@@ -27,6 +29,7 @@ class WallSpec:
     target_force: float = 0.0  # servo motion: the normal force on the disks, N
     gain: float = 1e-4  # servo motion: m/s per N of force error
     max_speed: float = 0.1  # servo motion: the speed cap, m/s
+    integral_time: float = 0.0  # servo motion: the integral term's time T_i, s (0: none)
 
     def __post_init__(self):
         _choice("walls.wall", self.wall, tuple(WALL_IDS))
@@ -37,8 +40,14 @@ class WallSpec:
         for c in v:
             _check_number("walls.velocity", c)
         object.__setattr__(self, "velocity", tuple(float(c) for c in v))
-        for key in ("target_force", "gain", "max_speed", "position"):
+        for key in ("target_force", "gain", "max_speed", "position", "integral_time"):
             _check_number(f"walls.{key}", getattr(self, key))
+        if self.integral_time < 0:
+            _fail("walls.integral_time", self.integral_time, "must be >= 0 s (0: a "
+                  "proportional servo)")
+        if self.integral_time > 0 and self.motion != "servo":
+            _fail("walls.integral_time", self.integral_time, 'is read only with motion = '
+                  '"servo"')
         if self.wall == "top":
             _positive("walls.position", self.position, "m (the lid's height)")
         elif self.position != 0.0:

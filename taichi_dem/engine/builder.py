@@ -128,7 +128,8 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
             f">= {3 * min_cell:.4g} m")
     walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic, top=lid_height(cfg),
                   moving=any(w.motion != "fixed" for w in cfg.walls),
-                  edges=cfg.opens_orifice if orifice_edges is None else orifice_edges)
+                  edges=cfg.opens_orifice if orifice_edges is None else orifice_edges,
+                  integral=any(w.integral_time > 0 for w in cfg.walls))
     table = ContactTable(n, slots, schedules.TABLE_KIND[mode], rt.real, rt.pos_real,
                          histories=model.histories,
                          period_x=float(d.box[0]) if periodic else 0.0, n_walls=walls.n)

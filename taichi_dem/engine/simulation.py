@@ -271,7 +271,8 @@ class Simulation:
             left -= k
             if self._sort_due():
                 self.reorder()
-            self.servo.update(self)  # before the flags: a wall gone astray says so first
+            self.servo.update(self, done * self.cfg.run.dt)  # before the flags: a wall gone
+            # astray says so first
             guards.raise_flags(self)
 
     @property

@@ -43,6 +43,11 @@ class Biaxial:
     # m/s per N: the loop's time constant 1 / (k_n gain) = 1 ms = 200 steps = 20 calls; a
     # servo wall moving at v lags its target by v / gain (a proportional controller)
     gain: float = 1.0e-4
+    # s: the side walls' integral term (docs/MODEL.md 3.9; 0: proportional). At 20 x 20
+    # disks (dense, seed 0) a proportional servo held sigma_3 1.032 +- 0.008 times its
+    # target over the shear (the lag of dilation), T_i = 4 ms 1.002 +- 0.023, 20 ms 1.003 +-
+    # 0.017: the integral removes the lag and rings with the sample's bursts; kept off
+    integral_time: float = 0.0
     steps_per_call: int = 10
     record_every: int = 4000  # steps between rows of the shear curve
     max_consolidation_steps: int = 600_000
@@ -54,7 +59,8 @@ def scene(b: Biaxial) -> SceneConfig:
     base = preset("small").replace(packing={"placement": "random", "pitch_factor": 1.25})
     pitch = base.packing.pitch_factor * base.packing.d_large
     top = b.n_rows * pitch + 0.2 * pitch
-    servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.2}
+    servo = {"motion": "servo", "target_force": 1.0, "gain": b.gain, "max_speed": 0.2,
+             "integral_time": b.integral_time}
     return base.replace(
         name="biaxial",
         material={"mu": 0.0 if b.dense else b.mu, "mu_wall": 0.0},

@@ -19,10 +19,13 @@ class Walls:
     gap_hi <= gap_lo). ``present``: which walls exist (compiled in; a periodic scene has no
     side walls, and their fields are then never read). ``any_open``: whether any gap is open
     (host side; the kernels get it in their parameter struct, so a closed box costs one
-    register test per disk)."""
+    register test per disk). With ``integral`` (a servo wall with an integral term),
+    ``servo_integral`` (N_WALLS, f64): each servo wall's integrated force error, N s (a
+    field, so that checkpoints carry it: a resumed PI servo goes on as it was)."""
 
     def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False,
-                 periodic_x: bool = False, top: float | None = None, edges: bool = False):
+                 periodic_x: bool = False, top: float | None = None, edges: bool = False,
+                 integral: bool = False):
         self.n = N_WALLS if top is None else MAX_WALLS
         self.top = top  # the lid's initial height, m (None: open-topped)
         # Compiled in: which walls exist (a periodic scene has no side walls).
@@ -41,6 +44,9 @@ class Walls:
         self.gap_hi = ti.field(pos_real, shape=self.n)
         self.any_open = False  # some gap is open: kernels get it as params.any_gap
         self._origins = origins
+        self.integral = bool(integral)
+        if self.integral:
+            self.servo_integral = ti.field(ti.f64, shape=self.n)
 
     def load_box(self) -> None:
         """Write the box's planes into the fields (a kernel launch: call it once every field

@@ -105,12 +105,13 @@ class Wall:
         self.move((0.0, 0.0))
 
     def servo(self, target_force: float, gain: float | None = None,
-              max_speed: float | None = None) -> None:
+              max_speed: float | None = None, integral_time: float | None = None) -> None:
         """Servo the wall to push the disks with ``target_force`` N along its normal: its
-        speed is ``gain`` (m/s per N) times the force error, at most ``max_speed`` (m/s);
-        None keeps the wall's own (or, for a wall that was not servoed, the [[walls]]
-        defaults 1e-4 m/s per N and 0.1 m/s)."""
-        self._sim.servo.servo(self.id, target_force, gain, max_speed)
+        speed is ``gain`` (m/s per N) times the force error, at most ``max_speed`` (m/s),
+        plus with ``integral_time`` T_i > 0 s the error's integral over T_i (docs/MODEL.md
+        3.9); None keeps the wall's own (or, for a wall that was not servoed, the [[walls]]
+        defaults 1e-4 m/s per N, 0.1 m/s and no integral term)."""
+        self._sim.servo.servo(self.id, target_force, gain, max_speed, integral_time)
 
     def place(self, position: float) -> None:
         """Put the plane at ``position`` m (x of a side wall, y of the floor or lid) at

@@ -9,7 +9,11 @@ A ``servo`` wall is a stress controller, as in Yade's and LIGGGHTS's servo walls
 kernel call (at most ``numerics.steps_per_call`` steps) its normal force on the disks, F, is
 summed from the contact table, and its velocity along its outward normal n is set to ``gain (F
 - target_force)``, capped at ``max_speed``: it backs off when it pushes too hard and closes in
-when too softly; while nothing touches it, it closes in at ``max_speed`` (the approach). A
+when too softly; while nothing touches it, it closes in at ``max_speed`` (the approach). With
+an ``integral_time`` T_i the speed is ``gain (e + I / T_i)``, I the time integral of the error
+e (a PI controller): a proportional servo behind a wall that must keep moving at v lags its
+target by v / gain, the integral removes that lag. I is not integrated while the speed is at
+its cap or nothing touches the wall (no wind-up), and lives in a field (checkpoints carry it). A
 servo wall that leaves the box (it cannot reach its target: nothing in front of it, or a pile
 that yields without end) stops the run with a :class:`~taichi_dem.core.errors.SimulationError`.
 """
@@ -74,10 +78,11 @@ class ServoWalls:
         self.targets[wall] = float(force)
 
     def servo(self, wall: int, force: float, gain: float | None = None,
-              max_speed: float | None = None) -> None:
+              max_speed: float | None = None, integral_time: float | None = None) -> None:
         """Servo ``wall`` to the normal force ``force`` (N) from now on, with ``gain`` (m/s
-        per N) and ``max_speed`` (m/s); None keeps the wall's own, or WallSpec's defaults
-        for a wall that was not servoed. Checked as a [[walls]] entry is (ConfigError)."""
+        per N), ``max_speed`` (m/s) and ``integral_time`` (s, 0: proportional); None keeps
+        the wall's own, or WallSpec's defaults for a wall that was not servoed. Checked as a
+        [[walls]] entry is (ConfigError). The integral so far is kept (a new target only)."""
         self._require_moving(WALL_NAMES[wall], "servo")
         lid = self.walls.top if wall == WALL_TOP else 0.0
         old = self.control.get(wall) or WallSpec(wall=WALL_NAMES[wall], motion="servo",
@@ -85,7 +90,14 @@ class ServoWalls:
         spec = WallSpec(wall=old.wall, motion="servo", position=old.position,
                         target_force=force,
                         gain=old.gain if gain is None else gain,
-                        max_speed=old.max_speed if max_speed is None else max_speed)
+                        max_speed=old.max_speed if max_speed is None else max_speed,
+                        integral_time=(old.integral_time if integral_time is None
+                                       else integral_time))
+        if spec.integral_time > 0 and not self.walls.integral:
+            raise ConfigError(
+                f"wall = {spec.wall!r}: integral_time = {spec.integral_time:g} s needs the "
+                "servo integral compiled in; build the scene with a [[walls]] entry whose "
+                "integral_time > 0")
         self.control[wall] = spec
         self.targets[wall] = float(spec.target_force)
 
@@ -104,14 +116,26 @@ class ServoWalls:
         self.targets.pop(wall, None)
         self.walls.velocity[wall] = [float(v) for v in velocity]
 
-    def update(self, sim) -> None:
-        """Set each servo wall's velocity from its force error; refuse a wall that left."""
+    def update(self, sim, elapsed: float = 0.0) -> None:
+        """Set each servo wall's velocity from its force error (and, with an integral term,
+        its error integrated over the ``elapsed`` s since the last update); refuse a wall
+        that left."""
         if not self.control:
             return
         force = self.forces(sim.table)
         for w, s in self.control.items():
             target = self.targets[w]
-            speed = float(np.clip(s.gain * (force[w] - target), -s.max_speed, s.max_speed))
+            error = force[w] - target
+            demand = error
+            if s.integral_time > 0:
+                held = float(self.walls.servo_integral[w])
+                grown = held + error * elapsed
+                demand = error + grown / s.integral_time
+                if force[w] > 0.0 and abs(s.gain * demand) < s.max_speed:  # no wind-up
+                    self.walls.servo_integral[w] = grown
+                else:
+                    demand = error + held / s.integral_time
+            speed = float(np.clip(s.gain * demand, -s.max_speed, s.max_speed))
             if force[w] <= 0.0:  # nothing touches it yet: approach at full speed
                 speed = -s.max_speed
             self.walls.velocity[w] = list(speed * self.normals[w])
