@@ -17,7 +17,7 @@
 import numpy as np
 import pytest
 
-from taichi_dem.core.errors import SimulationError
+from taichi_dem.core.errors import ConfigError, SimulationError
 from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
 from taichi_dem.engine.simulation import Simulation
 
@@ -120,7 +120,7 @@ def _chase(rt, integral_time: float) -> float:
               "max_speed": 0.01, "integral_time": integral_time}]
     cfg = scene(material={"gamma_t": 5.0, "gamma_r": 5.0}).replace(walls=walls)
     sim = Simulation(cfg, rt, disks(pos, radius=R, box=(6 * pitch + 1e-5, 0.3)))
-    sim.run(steps=120_000)
+    sim.run(steps=120_000)  # 0.6 s: 24 loop time constants, 6 of the PI loop's T_i
     return float(sim.servo.forces(sim.table)[WALL_RIGHT]) - target, sim
 
 
@@ -137,6 +137,9 @@ def test_a_proportional_servo_lags_by_v_over_gain_and_an_integral_term_removes_i
     lag, plain = _chase(rt, 0.0)
     assert lag == pytest.approx(2e-5 / 2e-5, rel=0.02)
     assert not plain.walls.integral  # nothing compiled in without an integral term
+    with pytest.raises(ConfigError, match="integral_time = 0.05 s needs the servo integral "
+                                          "compiled in"):
+        plain.wall("right").servo(20.0, integral_time=0.05)
     held, sim = _chase(rt, 0.1)
     assert abs(held) < 1e-3 * 20.0, held
     integral = float(sim.walls.servo_integral[WALL_RIGHT])
@@ -153,18 +156,7 @@ def test_a_proportional_servo_lags_by_v_over_gain_and_an_integral_term_removes_i
      "walls.integral_time = 0.1: is read only with motion = \"servo\""),
 ])
 def test_a_bad_integral_time_is_refused_in_one_line(entry, words):
-    from taichi_dem.core.errors import ConfigError
-
     with pytest.raises(ConfigError) as err:
         scene().replace(walls=[{"wall": "right", **entry}])
     assert str(err.value) == words
 
-
-def test_an_integral_term_asked_mid_run_needs_it_compiled_in(rt):
-    from taichi_dem.core.errors import ConfigError
-
-    cfg = scene().replace(walls=[{"wall": "right", "motion": "servo", "target_force": 1.0}])
-    sim = Simulation(cfg, rt, disks([[0.1, 0.1]], radius=R, box=(0.3, 0.3)))
-    with pytest.raises(ConfigError, match="integral_time = 0.05 s needs the servo integral "
-                                          "compiled in"):
-        sim.wall("right").servo(1.0, integral_time=0.05)
