@@ -1,5 +1,5 @@
-"""The driver: builds the engine's parts for a scene, picks a schedule, advances, guards and
-takes snapshots. No file output and no plots here.
+"""The driver: takes the engine's parts for a scene from :mod:`taichi_dem.engine.builder`,
+loads the disks, advances, guards and takes snapshots. No file output and no plots here.
 
 ``Simulation(cfg, rt)`` then ``run(steps)`` or ``advance(n)``. The step itself is written once
 in :mod:`taichi_dem.engine.phases`; :mod:`taichi_dem.engine.schedules.loops` loops over it in the
@@ -47,10 +47,12 @@ class RunState:
 
 
 class Simulation:
-    """One scene on one Taichi runtime. Parts: ``state``, ``props``, ``gear``, ``table``,
-    ``grid``, ``walls``, ``flags``, ``phases``, ``schedule``; ``mode`` (the schedule's name),
-    ``team`` (or None), ``step`` (steps done), ``time`` (s), ``limit`` (critical step),
-    ``stable`` (the integrator's stability limit)."""
+    """One scene on one Taichi runtime. Parts (the builder's, :class:`~taichi_dem.engine.
+    builder.Engine`, by the same names): ``state``, ``props``, ``gear``, ``table``, ``grid``,
+    ``walls``, ``flags``, ``phases``, ``schedule``; ``mode`` (the schedule's name), ``team``
+    (or None), ``limit`` (critical step), ``stable`` (the integrator's stability limit).
+    Its own: ``id_map`` (which disk lies in which slot), ``step`` (steps done), ``time``
+    (s), the live ``material`` and ``gravity``."""
 
     def __init__(self, cfg: SceneConfig, rt: Runtime, disks: "Disks | None" = None,
                  spare: int = 0, parked=None, orifice_edges: bool | None = None,
