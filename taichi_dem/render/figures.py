@@ -171,7 +171,8 @@ def save_force_chains(state, path) -> Path:
     fig, ax = _pile_axes(state)
     _tiled_disks(ax, state, facecolors="0.93", edgecolors="0.75", linewidth=0.3, zorder=1)
     p0, p1, f, owner = chain_pieces(state)
-    pulls = contact_pulls(state)[owner]
+    pulling = contact_pulls(state)  # per contact; a seam contact's pieces share its own
+    pulls = pulling[owner]
     if f.size:
         width = _line_width_pt(fig, ax, state)
         lines = [draw_force_network(ax, p0, p1, np.where(pulls, 0.0, f), max_width=width,
@@ -188,10 +189,10 @@ def save_force_chains(state, path) -> Path:
     n_pairs = np.size(state_array(state, "contact_i"))
     n_walls = np.size(state_array(state, "wall_contact_i"))
     f_max = f.max() if f.size else float("nan")
-    n_pull = int(np.count_nonzero(contact_pulls(state)))
-    pulling = f"; {n_pull} pull (red)" if n_pull else ""
+    n_pull = int(np.count_nonzero(pulling))
+    counted = f"; {n_pull} pull (red)" if n_pull else ""
     ax.set_title(f"Force chains: {n_pairs} disk-disk contacts + {n_walls} wall contacts"
-                 f"{pulling}\nwidth proportional to |F| (max {f_max:.3g} N)")
+                 f"{counted}\nwidth proportional to |F| (max {f_max:.3g} N)")
     return _save(fig, path)
 
 

@@ -225,8 +225,8 @@ class ContactTable:
                     old[at, k] = f[i, k]
                 else:
                     value = f[i, k]
-                    for c in ti.static(range(h.width)):
-                        old[at + c, k] = value[c]
+                    for comp in ti.static(range(h.width)):
+                        old[at + comp, k] = value[comp]
         x_i = state.pos[i]
         reach = props.radius[i] + skin
         count = 0
@@ -257,8 +257,8 @@ class ContactTable:
                                     carried = ti.Vector.zero(real, width)
                                     for q in ti.static(range(slots)):
                                         if q < old_count and old_partner[q] == j:
-                                            for c in ti.static(range(width)):
-                                                carried[c] = old[c, q]
+                                            for comp in ti.static(range(width)):
+                                                carried[comp] = old[comp, q]
                                     for h, f, at in ti.static(zip(self.histories, fields,
                                                                   self.history_at, strict=True)):
                                         f[i, count] = history_value(h, carried, at)

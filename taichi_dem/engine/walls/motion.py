@@ -116,7 +116,7 @@ class ServoWalls:
         self.targets.pop(wall, None)
         self.walls.velocity[wall] = [float(v) for v in velocity]
 
-    def update(self, sim, elapsed: float = 0.0) -> None:
+    def update(self, sim, elapsed: float) -> None:
         """Set each servo wall's velocity from its force error (and, with an integral term,
         its error integrated over the ``elapsed`` s since the last update); refuse a wall
         that left."""
