@@ -53,6 +53,12 @@ class Packing:
     # No side walls: x wraps at the box width, pairs across the seam are found and carry their
     # history (docs/MODEL.md, section 1.8). Needs a box at least three grid cells wide.
     periodic_x: bool = False
+    # 3D: spheres on an n_columns (x) x n_depth (y) x n_rows (z) lattice, z up, the box
+    # width x depth, side walls at y = 0 and y = box_depth too (docs/MODEL.md, section 5).
+    dim: int = 2  # 2: disks in the x-y plane; 3: spheres
+    n_depth: int = 0  # 3D: lattice columns along y (0: n_columns)
+    box_depth: float = 0.0  # 3D: m; 0 means n_depth * pitch
+    periodic_y: bool = False  # 3D: y wraps at the box depth (no front and back walls)
 
     def __post_init__(self):
         for key in ("n_columns", "n_rows"):
@@ -73,8 +79,44 @@ class Packing:
             if getattr(self, key) < 0:
                 _fail(f"packing.{key}", getattr(self, key), "must be >= 0 m (0 = automatic)")
         _check_text("packing.particle_file", self.particle_file, "a path string")
-        if not isinstance(self.periodic_x, bool):
-            _fail("packing.periodic_x", self.periodic_x, "must be true or false")
+        for key in ("periodic_x", "periodic_y"):
+            if not isinstance(getattr(self, key), bool):
+                _fail(f"packing.{key}", getattr(self, key), "must be true or false")
+        self._check_dimension()
+
+    def _check_dimension(self) -> None:
+        """``dim`` and the 3D keys: each 3D key at its default in 2D."""
+        if isinstance(self.dim, bool) or self.dim not in (2, 3):
+            _fail("packing.dim", self.dim, "must be 2 (disks) or 3 (spheres)")
+        _check_number("packing.n_depth", self.n_depth, integer=True)
+        _check_number("packing.box_depth", self.box_depth)
+        if self.dim == 2:
+            for key in ("n_depth", "box_depth", "periodic_y"):
+                if getattr(self, key) != _PACKING_DEFAULTS[key]:
+                    _fail(f"packing.{key}", getattr(self, key),
+                          "is a key of 3D scenes (packing.dim = 3)",
+                          f"set packing.dim = 3, or leave {key} out")
+            return
+        if self.n_depth < 0 or self.n_depth > I32_MAX:
+            _fail("packing.n_depth", self.n_depth, "must be >= 0 (0: n_columns)")
+        if self.box_depth < 0:
+            _fail("packing.box_depth", self.box_depth, "must be >= 0 m (0 = automatic)")
+        if self.placement != "lattice":
+            _fail("packing.placement", self.placement, "3D scenes are placed on the lattice "
+                  "only (random placement is 2D for now)", 'set placement = "lattice"')
+        if self.particle_file:
+            _fail("packing.particle_file", self.particle_file, "3D scenes are seeded only "
+                  "(particle files hold disks for now)", "leave particle_file out")
+
+    @property
+    def columns_y(self) -> int:
+        """Lattice columns along y of a 3D scene (1 in 2D)."""
+        return (self.n_depth or self.n_columns) if self.dim == 3 else 1
+
+    @property
+    def n_seeded(self) -> int:
+        """How many disks (spheres) the lattice seeds."""
+        return self.n_columns * self.columns_y * self.n_rows
 
     def _check_size_keys(self) -> None:
         """Each distribution's own keys, then: the other distributions' keys at defaults."""

@@ -11,6 +11,7 @@ from typing import Any
 
 from ..core.errors import ConfigError
 from ..core.sizes import scene_bound
+from ..parts import FAMILIES, MODEL_KEY, NONE
 from .checks import I32_MAX, _as_float, _check_name, _fail, _show
 from .material import Material
 from .packing import Packing
@@ -104,16 +105,43 @@ def _check_cross(cfg: SceneConfig) -> None:
                   f"{cfg.packing.box_height} m (the lid stands in the gridded domain)")
         if cfg.packing.periodic_x and w.wall in ("left", "right"):
             _fail("walls.wall", w.wall, "does not exist in a periodic box (packing.periodic_x)")
+    if cfg.packing.dim == 3:
+        _check_3d(cfg)
     p, slots = cfg.packing, cfg.numerics.contact_slots
     if not p.particle_file:
-        n = p.n_columns * p.n_rows
+        n = p.n_seeded
         # The pair table (2, n, slots) is indexed with Taichi's i32.
         if 2 * n * slots > I32_MAX:
-            _fail("packing.n_columns * packing.n_rows", n,
+            _fail("packing.n_columns * packing.n_rows" + (" * packing.n_depth"
+                                                          if p.dim == 3 else ""), n,
                   f"with numerics.contact_slots = {slots} the contact table needs "
                   f"2 * n * slots = {2 * n * slots} entries, more than {I32_MAX} (Taichi's i32 "
                   f"index)", "fewer disks or fewer contact_slots")
         _check_slots(p, cfg.numerics)
+
+
+def _check_3d(cfg: SceneConfig) -> None:
+    """What a 3D scene (packing.dim = 3) cannot have yet, or must have."""
+    m = cfg.material
+    if m.mass_model != "sphere":
+        _fail("material.mass_model", m.mass_model, "a 3D scene's bodies are spheres",
+              'set mass_model = "sphere"')
+    if m.rolling != "none":
+        _fail("material.rolling", m.rolling, "rolling resistance is 2D only for now (its "
+              "spring is a scalar torque)", 'set rolling = "none" in a 3D scene')
+    for family in FAMILIES:
+        if getattr(m, family)[MODEL_KEY] != NONE:
+            _fail(f"material.{family}.model", getattr(m, family)[MODEL_KEY],
+                  "contact parts are 2D only for now (their forces use a contact length)",
+                  f'leave [material.{family}] out of a 3D scene')
+    for w in cfg.walls:
+        if w.motion != "fixed":
+            _fail("walls.motion", w.motion, "moving and servo walls are 2D only for now (a "
+                  "3D scene takes a fixed lid)", "leave the entry out of a 3D scene, or give "
+                  'wall = "top" with motion = "fixed"')
+    if cfg.opens_orifice:
+        _fail("stages.orifice", "open", "an orifice is 2D only for now",
+              "leave the stages' orifice out of a 3D scene")
 
 
 def _check_slots(p: Packing, numerics: Numerics) -> None:

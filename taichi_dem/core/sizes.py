@@ -93,9 +93,34 @@ def neighbour_bound(r_min: float, r_max: float, skin: float, overlap_ratio: floa
 MAX_RATIO = 1e12  # r_max / r_min and skin / r_min beyond this give the same (huge) bound
 
 
+def neighbour_bound_3d(r_min: float, r_max: float, skin: float, overlap_ratio: float) -> int:
+    """:func:`neighbour_bound` for spheres: neighbours of radius r_min between a and D from the
+    centre (as there), at least s apart. Two of them on the sphere of radius D are an angle
+    theta = 2 asin(s / 2D) apart (the ring term), so their caps of half-angle theta / 2 do not
+    overlap: at most 4 pi / (2 pi (1 - cos(theta / 2))) of them. Also bounded by volume: the
+    balls of radius s / 2 around them fill the shell widened by s / 2 at most once. The
+    smaller of the two is taken; equal spheres with the default skin get 22 (at most 12
+    touch)."""
+    q, k = min(r_max / r_min, MAX_RATIO), min(skin / r_min, MAX_RATIO)
+    d = q + 1.0 + k
+    a, s = q + 1.0 - overlap_ratio, 2.0 - overlap_ratio
+    half = math.asin(min(1.0, (1.0 - overlap_ratio) / d))
+    caps = 2.0 / (1.0 - math.cos(half))
+    volume = ((d + 0.5 * s) ** 3 - max(0.0, a - 0.5 * s) ** 3) / (0.5 * s) ** 3
+    return max(1, math.floor(min(caps, volume) + 1e-9))
+
+
+def neighbour_bound_of(dim: int, r_min: float, r_max: float, skin: float,
+                       overlap_ratio: float) -> int:
+    """:func:`neighbour_bound` (2D) or :func:`neighbour_bound_3d`."""
+    bound = neighbour_bound_3d if dim == 3 else neighbour_bound
+    return bound(r_min, r_max, skin, overlap_ratio)
+
+
 def scene_bound(packing, numerics) -> int:
-    """:func:`neighbour_bound` for a seeded packing's diameter range, with the scene's skin
-    (``numerics.skin`` largest diameters) and ``numerics.max_overlap_ratio``."""
+    """:func:`neighbour_bound` (or, for spheres, :func:`neighbour_bound_3d`) for a seeded
+    packing's diameter range, with the scene's skin (``numerics.skin`` largest diameters) and
+    ``numerics.max_overlap_ratio``."""
     d_lo, d_hi = packing.diameter_range
-    return neighbour_bound(0.5 * d_lo, 0.5 * d_hi, numerics.skin * d_hi,
-                           numerics.max_overlap_ratio)
+    return neighbour_bound_of(packing.dim, 0.5 * d_lo, 0.5 * d_hi, numerics.skin * d_hi,
+                              numerics.max_overlap_ratio)

@@ -25,9 +25,12 @@ not the force loops). """
 import numpy as np
 
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
+WALL_FRONT, WALL_BACK = 4, 5  # 3D only: y = 0 and y = D
 N_WALLS = 3  # the open-topped box's walls
 MAX_WALLS = 4  # with a lid (a [[walls]] entry wall = "top": a piston, a lid)
+N_WALLS_3D = 6  # a 3D box: the lid's row is there, present only with a lid
 WALL_NAMES = {WALL_LEFT: "left", WALL_RIGHT: "right", WALL_BOTTOM: "bottom", WALL_TOP: "top"}
+WALL_NAMES_3D = {**WALL_NAMES, WALL_FRONT: "front", WALL_BACK: "back"}
 
 
 def box_planes(width: float, top: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -39,6 +42,28 @@ def box_planes(width: float, top: float | None = None) -> tuple[np.ndarray, np.n
         origins.append([0.0, float(top)])
         normals.append([0.0, 1.0])
     return np.array(origins), np.array(normals)
+
+
+def box_planes_3d(width: float, depth: float, top: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(origins, outward normals), each (N_WALLS_3D, 3), of a 3D box of ``width`` (x) and
+    ``depth`` (y) m, its floor at z = 0: left, right, bottom, top (the lid at z = ``top``;
+    its row is there without a lid, which the engine then leaves out), front (y = 0), back
+    (y = depth). The vertical is z; the ids are those of the 2D box, front and back after."""
+    z_top = 0.0 if top is None else float(top)
+    origins = [[0.0, 0.0, 0.0], [width, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, z_top],
+               [0.0, 0.0, 0.0], [0.0, depth, 0.0]]
+    normals = [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0],
+               [0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]
+    return np.array(origins), np.array(normals)
+
+
+def planes_of_box(box, top: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The planes of a box (width, height) in 2D (:func:`box_planes`) or (width, depth,
+    height) in 3D (:func:`box_planes_3d`)."""
+    if len(box) == 3:
+        return box_planes_3d(float(box[0]), float(box[1]), top)
+    return box_planes(float(box[0]), top)
 
 
 def planes_of(state) -> tuple[np.ndarray, np.ndarray]:

@@ -105,9 +105,13 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
     skin = cfg.numerics.skin * d_max  # m
     # activate() accepts no smaller disk: the contact table is sized for these radii
     slot_radius_min = float(np.min(d.radius[:n_scene]))
+    dim = len(d.box)  # 2: disks in (width, height); 3: spheres in (width, depth, height)
+    if dim != cfg.packing.dim:
+        raise ConfigError(f"{d.n} bodies in a {dim}D box, in a scene of packing.dim = "
+                          f"{cfg.packing.dim}: give the scene packing.dim = {dim}")
     mode = schedules.choose(cfg.numerics.mode, rt, n)  # team and serial: a half table
     st, props, gear = state.allocate(n, rt, cfg.run.integrator == "gear5",
-                                     layout=layout.disk_layout(rt))
+                                     layout=layout.disk_layout(rt), dim=dim)
     order = state.DiskOrder(n)
     min_cell = cfg.numerics.cell_capacity_factor * d_max + skin
     grid = CellGrid(n, d.box, min_cell, rt.pos_real, deterministic=rt.is_cpu)
@@ -119,20 +123,23 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
                          cfg.numerics.contact_slots)
     check_memory(n, slots, rt.precision)  # before the contact table, the largest part
     model = model_switches(cfg)
-    periodic = cfg.packing.periodic_x
-    if periodic and grid.nx < 3:
-        raise ConfigError(
-            f"packing.periodic_x: the box is {d.box[0]:.4g} m wide, {grid.nx} grid "
-            f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
-            f"that a disk meets one image of each neighbour): widen it to "
-            f">= {3 * min_cell:.4g} m")
+    periodic, periodic_y = cfg.packing.periodic_x, cfg.packing.periodic_y
+    for key, on, cells, side, what in (("periodic_x", periodic, grid.nx, d.box[0], "wide"),
+                                       ("periodic_y", periodic_y, grid.ny, d.box[1], "deep")):
+        if on and cells < 3:
+            raise ConfigError(
+                f"packing.{key}: the box is {side:.4g} m {what}, {cells} grid "
+                f"cell(s) of at least {min_cell:.3g} m; a periodic box needs at least 3 (so "
+                f"that a disk meets one image of each neighbour): widen it to "
+                f">= {3 * min_cell:.4g} m")
     walls = Walls(d.box, rt.real, rt.pos_real, periodic_x=periodic, top=lid_height(cfg),
                   moving=any(w.motion != "fixed" for w in cfg.walls),
                   edges=cfg.opens_orifice if orifice_edges is None else orifice_edges,
-                  integral=any(w.integral_time > 0 for w in cfg.walls))
+                  integral=any(w.integral_time > 0 for w in cfg.walls), periodic_y=periodic_y)
     table = ContactTable(n, slots, schedules.TABLE_KIND[mode], rt.real, rt.pos_real,
                          histories=model.histories,
-                         period_x=float(d.box[0]) if periodic else 0.0, n_walls=walls.n)
+                         period_x=float(d.box[0]) if periodic else 0.0, n_walls=walls.n,
+                         dim=dim, period_y=float(d.box[1]) if periodic_y else 0.0)
     servo = ServoWalls(cfg.walls, walls, d.box)
     flags = Flags()
     # The first kernel launch (the team's handshake, or load_box below) to the priming
@@ -140,13 +147,13 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
     if log is not None:
         log(COMPILING)
     compile_started = time.perf_counter()
-    mode, team = schedules.team_or_serial(mode, rt, n)
+    mode, team = schedules.team_or_serial(mode, rt, n, dim)
     mode_probe = None  # auto's verdict between team and serial, if it had to choose
     if cfg.numerics.mode == "auto" and team is not None:
         mode_probe = calibrate.probe(team)
         if mode_probe.mode == "serial":
             mode, team = "serial", None
-    Params = params_type(rt.real, cfg.material)
+    Params = params_type(rt.real, cfg.material, dim)
     phases = Phases(st, props, gear, table, grid, walls, flags, model, cfg.run.integrator,
                     skin, cfg.numerics.rebuild == "every_step")
     schedule = schedules.build(mode, phases, Params, team, rt)

@@ -28,7 +28,7 @@ def raise_flags(sim) -> None:
                    f"(dt/dt_crit = {sim.dt_ratio:.2f})")
     else:
         fix = (f"a disk escaped: dt/dt_crit = {sim.dt_ratio:.2f} may be too large for the "
-               f"stiffness, a wall too soft, or packing.box_height ({sim.disks.box[1]:.3g} m) "
+               f"stiffness, a wall too soft, or packing.box_height ({sim.disks.box[-1]:.3g} m) "
                f"too low")
     raise SimulationError(f"step {sim.step}: {what}; {fix}")
 

@@ -8,6 +8,7 @@ import numpy as np
 import taichi as ti
 
 from ..core.permutation import inverse
+from .physics.geometry import spin_squared
 
 
 @dataclass(frozen=True)
@@ -36,7 +37,8 @@ def build_guard(state, props, table, wide=ti.f64):
             v = ti.cast(state.vel[i], wide)
             w = ti.cast(state.omega[i], wide)
             x = ti.cast(state.pos[i], wide)
-            ke = ti.cast(0.5 * props.mass[i] * v.dot(v) + 0.5 * props.inertia[i] * w * w, wide)
+            ke = ti.cast(0.5 * props.mass[i] * v.dot(v) + 0.5 * props.inertia[i]
+                         * spin_squared(w), wide)
             finite = ke == ke and ke < 1e300 and x.dot(x) == x.dot(x) and x.dot(x) < 1e300
             if finite:
                 ti.atomic_add(out[0], ke)
@@ -159,6 +161,7 @@ def trimmed_ke_per_disk(state, props, trim: float) -> float:
     w = state.omega.to_numpy().astype(np.float64)[on]
     mass = props.mass.to_numpy().astype(np.float64)[on]
     inertia = props.inertia.to_numpy().astype(np.float64)[on]
-    ke = 0.5 * mass * np.sum(vel**2, axis=1) + 0.5 * inertia * w**2
+    w2 = w**2 if w.ndim == 1 else np.sum(w**2, axis=1)  # a sphere's spin is a vector
+    ke = 0.5 * mass * np.sum(vel**2, axis=1) + 0.5 * inertia * w2
     keep = max(1, int(math.floor(len(ke) * (1.0 - trim))))
     return float(np.mean(np.partition(ke, keep - 1)[:keep]))

@@ -55,7 +55,7 @@ class Phases:
         if self.state.active[i]:
             before_forces(i, self.state, self.props, self.gear, p, self.integrator,
                           self.model.rotation)
-            if ti.static(self.table.period_x > 0.0):
+            if ti.static(self.table.period_x > 0.0 or self.table.period_y > 0.0):
                 self._wrap(i)
             d = self.table.separation(self.table.ref_pos[i], self.state.pos[i])
             if ti.static(self.every_step) or not d.dot(d) <= self.half_skin2:
@@ -67,13 +67,14 @@ class Phases:
     @ti.func
     def _wrap(self, i):
         """Bring disk i back into [0, W) across the periodic seam (a disk moves far less
-        than W in a step)."""
-        w = ti.static(self.table.period_x)
+        than W in a step); a sphere into [0, D) in y as well, where y is periodic."""
         x = self.state.pos[i]
-        if x[0] < 0.0:
-            x[0] += w
-        if x[0] >= w:  # also a -1e-20 that the addition rounded up to w
-            x[0] -= w
+        for axis, w in ti.static(((0, self.table.period_x), (1, self.table.period_y))):
+            if ti.static(w > 0.0):
+                if x[axis] < 0.0:
+                    x[axis] += w
+                if x[axis] >= w:  # also a -1e-20 that the addition rounded up to w
+                    x[axis] -= w
         self.state.pos[i] = x
 
     @ti.func

@@ -19,10 +19,10 @@ from .state import GearState, set_rows
 def with_spare_slots(d: Disks, spare: int) -> Disks:
     """The disks plus ``spare`` parked ones (placeholders: largest radius, at rest, mid-box)."""
     r = float(np.max(d.radius))
-    mid = np.array([[d.box[0] / 2, d.box[1] / 2]])
+    mid = np.asarray(d.box, dtype=np.float64)[None, :] / 2
     return Disks(np.vstack([d.pos, np.repeat(mid, spare, 0)]),
-                 np.vstack([d.vel, np.zeros((spare, 2))]),
-                 np.concatenate([d.omega, np.zeros(spare)]),
+                 np.vstack([d.vel, np.zeros((spare, len(d.box)))]),
+                 np.concatenate([d.omega, np.zeros((spare, *d.omega.shape[1:]))]),
                  np.concatenate([d.radius, np.full(spare, r)]), d.box)
 
 
@@ -39,7 +39,7 @@ def free_slots(sim) -> np.ndarray:
 
 
 def activate(sim, indices, pos, vel=None, radius=None) -> None:
-    """Put parked slots back in play at ``pos`` (k, 2) with ``vel`` and ``radius`` (k,)
+    """Put parked slots back in play at ``pos`` (k, dim) with ``vel`` and ``radius`` (k,)
     (default: the largest radius of the scene), mass and inertia from the live material."""
     idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
     k = len(idx)
@@ -51,10 +51,14 @@ def activate(sim, indices, pos, vel=None, radius=None) -> None:
                           "(the grid and the contact table are sized for them)")
     mass, inertia = mass_and_inertia(radius, sim.material)
     st = sim.state
-    vel = np.zeros((k, 2)) if vel is None else np.asarray(vel, dtype=np.float64).reshape(k, 2)
-    for field, values in ((st.pos, np.asarray(pos, dtype=np.float64).reshape(k, 2)),
-                          (st.vel, vel), (st.omega, np.zeros(k)), (st.force, np.zeros((k, 2))),
-                          (st.torque, np.zeros(k)), (st.active, np.ones(k, dtype=np.int32))):
+    dim = st.dim
+    spin = (k,) if dim == 2 else (k, 3)
+    vel = (np.zeros((k, dim)) if vel is None
+           else np.asarray(vel, dtype=np.float64).reshape(k, dim))
+    for field, values in ((st.pos, np.asarray(pos, dtype=np.float64).reshape(k, dim)),
+                          (st.vel, vel), (st.omega, np.zeros(spin)),
+                          (st.force, np.zeros((k, dim))), (st.torque, np.zeros(spin)),
+                          (st.active, np.ones(k, dtype=np.int32))):
         set_rows(field, values, idx)
     sim.props.set(radius, mass, inertia, idx)
     if isinstance(sim.gear, GearState):  # the first predictor restarts from the forces

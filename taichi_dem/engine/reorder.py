@@ -20,13 +20,17 @@ from ..core.permutation import inverse
 
 
 def cell_order(pos: np.ndarray, active: np.ndarray, nx: int, ny: int, cell_w: float,
-               cell_h: float) -> np.ndarray:
+               cell_h: float, nz: int = 1, cell_d: float = 1.0) -> np.ndarray:
     """The new order of the slots, ``perm`` (new slot -> old slot): by cell (row by row of
-    cells, the grid's own numbering), disks of one cell in their present order, parked disks
-    last."""
+    cells, the grid's own numbering; in 3D, layer by layer in z, ``nz`` cells ``cell_d`` m
+    high), disks of one cell in their present order, parked disks last."""
     cx = np.clip(np.floor(pos[:, 0] / cell_w), 0, nx - 1).astype(np.int64)
     cy = np.clip(np.floor(pos[:, 1] / cell_h), 0, ny - 1).astype(np.int64)
-    key = np.where(np.asarray(active) != 0, cy * nx + cx, nx * ny)
+    cell = cy * nx + cx
+    if pos.shape[1] == 3:
+        cz = np.clip(np.floor(pos[:, 2] / cell_d), 0, nz - 1).astype(np.int64)
+        cell = cz * nx * ny + cell
+    key = np.where(np.asarray(active) != 0, cell, nx * ny * nz)
     return np.argsort(key, kind="stable")
 
 

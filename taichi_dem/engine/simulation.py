@@ -46,6 +46,12 @@ class RunState:
     material: Material  # the live material (set_material changes it)
 
 
+def upright(gravity: tuple[float, float], dim: int) -> tuple[float, ...]:
+    """The scene's gravity (x, vertical) as the engine's vector: (gx, gy) in 2D, (gx, 0, gz)
+    in 3D, where z is the vertical."""
+    return tuple(gravity) if dim == 2 else (gravity[0], 0.0, gravity[1])
+
+
 class Simulation:
     """One scene on one Taichi runtime. Parts (the builder's, :class:`~taichi_dem.engine.
     builder.Engine`, by the same names): ``state``, ``props``, ``gear``, ``table``, ``grid``,
@@ -75,7 +81,8 @@ class Simulation:
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
         self._state_copy = None  # bulk copies of the fields state_view() reads
-        self.material, self.gravity = cfg.material, cfg.run.gravity_vector
+        self.material, self.gravity = cfg.material, upright(cfg.run.gravity_vector,
+                                                            self.state.dim)
         self.stop_requested = False
         self.servo.start()
         state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius,
@@ -122,8 +129,13 @@ class Simulation:
                                   f"({was[MODEL_KEY]!r} is compiled in)")
         self.material = material
 
-    def set_gravity(self, gx: float, gy: float) -> None:
-        self.gravity = (float(gx), float(gy))
+    def set_gravity(self, gx: float, gy: float, gz: float | None = None) -> None:
+        """Gravity from now on, m/s^2: (gx, gy) in 2D, (gx, gy, gz) in 3D (z up)."""
+        g = (gx, gy) if gz is None else (gx, gy, gz)
+        if len(g) != self.state.dim:
+            raise ValueError(f"set_gravity: a {self.state.dim}D scene takes "
+                             f"{self.state.dim} components, got {len(g)}")
+        self.gravity = tuple(float(c) for c in g)
 
     def set_orifice(self, x0: float, x1: float) -> None:
         """Open a gap [x0, x1] (m) in the floor (x1 <= x0 closes it), with no recompile. Over
@@ -164,13 +176,13 @@ class Simulation:
         if ids.size and (ids.min() < 0 or ids.max() >= self.n):
             raise ValueError(f"set_external_force: disk ids must lie in [0, {self.n}), got "
                              f"{ids.min()}..{ids.max()}")
-        f = np.broadcast_to(np.asarray(force, dtype=np.float64), (len(ids), 2))
+        f = np.broadcast_to(np.asarray(force, dtype=np.float64), (len(ids), self.state.dim))
         if not np.all(np.isfinite(f)):
             raise ValueError(f"set_external_force: the force must be finite, got {f.tolist()}")
         slots = self.slots_of(ids)
         if len(slots) <= 8:  # a dragged disk, every frame: no copy of the whole field
-            for slot, (fx, fy) in zip(slots, f, strict=True):
-                self.state.ext_force[int(slot)] = (float(fx), float(fy))
+            for slot, fi in zip(slots, f, strict=True):
+                self.state.ext_force[int(slot)] = tuple(float(c) for c in fi)
         else:
             state.set_rows(self.state.ext_force, f, slots)
 
@@ -229,8 +241,8 @@ class Simulation:
         summation order)."""
         pos = self.state.pos.to_numpy()
         active = self.state.active.to_numpy()
-        perm = reorder.cell_order(pos, active, self.grid.nx, self.grid.ny, self.grid.cell_w,
-                                  self.grid.cell_h)
+        g = self.grid
+        perm = reorder.cell_order(pos, active, g.nx, g.ny, g.cell_w, g.cell_h, g.nz, g.cell_d)
         self.id_map.sorted_at = int(self.table.n_builds[None])
         self.order.sorted_at[None] = self.id_map.sorted_at
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves

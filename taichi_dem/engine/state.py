@@ -19,7 +19,8 @@ from .backend.transfer import Transfer
 
 @ti.data_oriented
 class ParticleState:
-    """What changes as the disks move, all of shape (n,): pos (2, pos_real) m; vel (2,
+    """What changes as the disks move, all of shape (n,), for ``dim`` = 2 (disks; spheres:
+    every 2 below a 3, and omega and torque 3-vectors): pos (2, pos_real) m; vel (2,
     pos_real) m/s; omega (pos_real) rad/s, counter-clockwise (what a step adds a small
     increment to, so in the wider precision: an f32 velocity rounds a steady increment the
     same way step after step, docs/RELIABILITY.md 5); force (2, real) N and torque (real) N m, the
@@ -27,18 +28,19 @@ class ParticleState:
     disk (a mouse spring, a probe); active (i32): 0 parks a disk (not binned, not moved,
     touching nothing), so disks can be removed and poured in without reallocating."""
 
-    def __init__(self, n: int, rt: Runtime, grouped: bool):
+    def __init__(self, n: int, rt: Runtime, grouped: bool, dim: int = 2):
         self.n = n
+        self.dim = dim  # compiled in: 2 (disks) or 3 (spheres)
         real, pos_real = rt.real, rt.pos_real
         shape = None if grouped else n
-        self.pos = ti.Vector.field(2, pos_real, shape=shape)
-        self.vel = ti.Vector.field(2, pos_real, shape=shape)
-        self.omega = ti.field(pos_real, shape=shape)
-        self.force = ti.Vector.field(2, real, shape=shape)
-        self.torque = ti.field(real, shape=shape)
+        self.pos = ti.Vector.field(dim, pos_real, shape=shape)
+        self.vel = ti.Vector.field(dim, pos_real, shape=shape)
+        self.omega = spin_field(dim, pos_real, shape)
+        self.force = ti.Vector.field(dim, real, shape=shape)
+        self.torque = spin_field(dim, real, shape)
 
     def _allocate_rest(self, rt: Runtime) -> None:
-        self.ext_force = ti.Vector.field(2, rt.real, shape=self.n)
+        self.ext_force = ti.Vector.field(self.dim, rt.real, shape=self.n)
         self.active = ti.field(ti.i32, shape=self.n)
 
 
@@ -88,14 +90,14 @@ class GearState:
     ang_jerk, ang_snap (real) rad/s^2, rad/s^3, rad/s^4; ready (i32) 0 until the first
     predictor has taken the acceleration from the primed forces."""
 
-    def __init__(self, n: int, rt: Runtime):
+    def __init__(self, n: int, rt: Runtime, dim: int = 2):
         real = rt.real
-        self.acc = ti.Vector.field(2, real, shape=n)
-        self.jerk = ti.Vector.field(2, real, shape=n)
-        self.snap = ti.Vector.field(2, real, shape=n)
-        self.ang_acc = ti.field(real, shape=n)
-        self.ang_jerk = ti.field(real, shape=n)
-        self.ang_snap = ti.field(real, shape=n)
+        self.acc = ti.Vector.field(dim, real, shape=n)
+        self.jerk = ti.Vector.field(dim, real, shape=n)
+        self.snap = ti.Vector.field(dim, real, shape=n)
+        self.ang_acc = spin_field(dim, real, n)
+        self.ang_jerk = spin_field(dim, real, n)
+        self.ang_snap = spin_field(dim, real, n)
         self.ready = ti.field(ti.i32, shape=n)
 
 
@@ -116,10 +118,16 @@ class NoGear:
     """The integrators' ``gear`` argument when gear5 does not run (it is never read)."""
 
 
-def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped"):
-    """(state, props, gear) for n disks; gear is a :class:`GearState` or :class:`NoGear`."""
+def spin_field(dim: int, real, shape):
+    """A spin or torque field: a scalar per disk in 2D, a 3-vector per sphere in 3D."""
+    return ti.field(real, shape=shape) if dim == 2 else ti.Vector.field(3, real, shape=shape)
+
+
+def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped", dim: int = 2):
+    """(state, props, gear) for n disks (``dim`` 2) or spheres (3); gear is a
+    :class:`GearState` or :class:`NoGear`."""
     grouped = layout == "grouped"
-    state = ParticleState(n, rt, grouped)
+    state = ParticleState(n, rt, grouped, dim)
     props = DiskProperties(n, rt, grouped)
     # The hot groups first, then the rest: the engine's measured layout (its order in the
     # SNode tree changes the speed by a few per cent).
@@ -128,7 +136,7 @@ def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped"):
         ti.root.dense(ti.i, n).place(state.force, state.torque)
     props._allocate_rest(rt)
     state._allocate_rest(rt)
-    return state, props, (GearState(n, rt) if gear else NoGear())
+    return state, props, (GearState(n, rt, dim) if gear else NoGear())
 
 
 def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:

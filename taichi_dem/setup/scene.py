@@ -8,6 +8,7 @@ at x = 0 and x = box width.
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +66,8 @@ def seeded(cfg: SceneConfig, progress=None) -> Disks:
     can draw; random placement fills the same n_columns x n_rows pitches.
     """
     p = cfg.packing
+    if p.dim == 3:
+        return _seeded_spheres(cfg)
     rng = np.random.default_rng(cfg.run.seed)
     n = p.n_columns * p.n_rows
     diameters = draw_diameters(p, n, rng)
@@ -83,6 +86,29 @@ def seeded(cfg: SceneConfig, progress=None) -> Disks:
     rise = p.max_initial_speed / (2.0 * g) * p.max_initial_speed if g > 0 else top  # no ** overflow
     height = p.box_height or 1.5 * top + 2.0 * rise
     return Disks(pos, vel, np.zeros(n), diameters / 2.0, (float(width), float(height)))
+
+
+def _seeded_spheres(cfg: SceneConfig) -> Disks:
+    """Seeded spheres on the n_columns x n_depth x n_rows lattice (z up), layer by layer from
+    the floor, with :func:`seeded`'s sizes and speeds in uniformly random directions."""
+    p = cfg.packing
+    rng = np.random.default_rng(cfg.run.seed)
+    nx, ny, nz = p.n_columns, p.columns_y, p.n_rows
+    n = p.n_seeded
+    diameters = draw_diameters(p, n, rng)
+    width = p.box_width or nx * p.pitch
+    depth = p.box_depth or ny * p.pitch
+    top = nz * p.pitch
+    iz, iy, ix = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+    pos = (np.stack([ix.ravel(), iy.ravel(), iz.ravel()], axis=1) + 0.5) * p.pitch
+    speed = rng.uniform(0.0, p.max_initial_speed, n)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    g = cfg.run.gravity
+    rise = p.max_initial_speed / (2.0 * g) * p.max_initial_speed if g > 0 else top
+    height = p.box_height or 1.5 * top + 2.0 * rise
+    return Disks(pos, speed[:, None] * direction, np.zeros((n, 3)), diameters / 2.0,
+                 (float(width), float(depth), float(height)))
 
 
 _NPZ_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")  # a zip archive (npz), possibly empty
@@ -301,22 +327,30 @@ def disks_from_arrays(pos, radius, box, vel=None, omega=None) -> Disks:
         return a
 
     p = np.asarray(pos, dtype=object)
-    if p.ndim != 2 or p.shape[1] != 2:
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
         raise ConfigError(f"{ARRAYS_SOURCE}: pos has shape {p.shape}, needs (N, 2) (x, y of "
-                          f"each disk, m)")
-    n = p.shape[0]
-    pos = array("pos", pos, (n, 2))
+                          f"each disk, m) or, for spheres, (N, 3) (x, y, z)")
+    n, dim = p.shape
+    spin = (n,) if dim == 2 else (n, 3)
+    pos = array("pos", pos, (n, dim))
     radius = array("radius", radius, (n,))
-    vel = np.zeros((n, 2)) if vel is None else array("vel", vel, (n, 2))
-    omega = np.zeros(n) if omega is None else array("omega", omega, (n,))
+    vel = np.zeros((n, dim)) if vel is None else array("vel", vel, (n, dim))
+    omega = np.zeros(spin) if omega is None else array("omega", omega, spin)
+    w = omega if dim == 2 else np.linalg.norm(omega, axis=1)
     cols = {"x": pos[:, 0], "y": pos[:, 1], "vx": vel[:, 0], "vy": vel[:, 1],
-            "omega": omega, "radius": radius}
+            "omega": w, "radius": radius}
+    for key, a in (("pos", pos), ("vel", vel), ("omega", omega)):  # every component
+        bad = np.flatnonzero(~np.isfinite(a.reshape(n, -1)).all(axis=1))
+        if bad.size:
+            raise ConfigError(f"{ARRAYS_SOURCE} row {bad[0]}: {key} = {a[bad[0]].tolist()} "
+                              f"is not finite")
     _check_values(cols, "", None, source=ARRAYS_SOURCE)
     b = np.asarray(box, dtype=object).ravel()
-    if len(b) != 2 or not all(isinstance(v, (int, float, np.number)) and not isinstance(
+    sides = "(width, height)" if dim == 2 else "(width, depth, height)"
+    if len(b) != dim or not all(isinstance(v, (int, float, np.number)) and not isinstance(
             v, bool) for v in b):
-        raise ConfigError(f"box = {box!r}: must be (width, height) in m")
-    return Disks(pos, vel, omega, radius, (float(b[0]), float(b[1])))
+        raise ConfigError(f"box = {box!r}: must be {sides} in m, for pos of shape {p.shape}")
+    return Disks(pos, vel, omega, radius, tuple(float(v) for v in b))
 
 
 def from_file(cfg: SceneConfig) -> Disks:
@@ -346,7 +380,7 @@ def initial_disks(cfg: SceneConfig, progress=None) -> Disks:
     except MemoryError:
         p = cfg.packing
         raise ConfigError(f"packing: the initial disks do not fit in memory (n_columns * n_rows "
-                          f"= {p.n_columns * p.n_rows})") from None
+                          f"= {p.n_seeded})") from None
     check_disks(disks, cfg)
     return disks
 
@@ -359,6 +393,9 @@ MAX_CELLS = 100_000_000
 def check_disks(d: Disks, cfg: SceneConfig | None = None) -> None:
     """Refuse disks outside the box or overlapping beyond OVERLAP_TOLERANCE (O(N) via cells);
     with ``cfg``, also masses out of floating-point range and capacities beyond the fields'."""
+    if len(d.box) == 3:
+        _check_spheres(d, cfg)
+        return
     w, h = d.box
     if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
         raise ConfigError(f"the box is {w:.6g} x {h:.6g} m: both sides must be finite and > 0 "
@@ -389,6 +426,41 @@ def check_disks(d: Disks, cfg: SceneConfig | None = None) -> None:
                           f"{OVERLAP_TOLERANCE:.1%}): move them apart")
 
 
+def _check_spheres(d: Disks, cfg: SceneConfig | None) -> None:
+    """:func:`check_disks` for spheres in a (width, depth, height) box."""
+    box = np.asarray(d.box, dtype=np.float64)
+    if not (np.all(np.isfinite(box)) and np.all(box > 0)):
+        raise ConfigError(f"the box is {' x '.join(f'{b:.6g}' for b in box)} m: every side "
+                          f"must be finite and > 0 (check packing.box_width, box_depth, "
+                          f"box_height, max_initial_speed, gravity)")
+    if cfg is not None:
+        _check_capacity(d, cfg)
+        _check_mass(d, cfg.material)
+    x, r = d.pos, d.radius[:, None]
+    tol = OVERLAP_TOLERANCE * r
+    out = (x - r < -tol) | (x + r > box + tol)
+    if cfg is not None:  # a periodic axis: the centres in [0, side)
+        for axis, on in ((0, cfg.packing.periodic_x), (1, cfg.packing.periodic_y)):
+            if on:
+                out[:, axis] = (x[:, axis] < 0) | (x[:, axis] >= box[axis])
+    outside = np.flatnonzero(out.any(axis=1))
+    if outside.size:
+        i = outside[0]
+        raise ConfigError(f"initial sphere {i} at ({', '.join(f'{c:.6g}' for c in x[i])}) m "
+                          f"with radius {d.radius[i]:.6g} m lies outside the box "
+                          f"{' x '.join(f'[0, {b:.6g}]' for b in box)} m")
+    lid = lid_height(cfg) if cfg is not None else None
+    if lid is not None and np.any(x[:, 2] + d.radius > lid + OVERLAP_TOLERANCE * d.radius):
+        i = int(np.argmax(x[:, 2] + d.radius))
+        raise ConfigError(f"walls: the lid (wall = \"top\", position = {lid:.6g} m) cuts the "
+                          f"initial spheres: sphere {i} reaches {x[i, 2] + d.radius[i]:.6g} m; "
+                          f"place the lid above it")
+    i, j, overlap = _worst_overlap(d.pos, d.radius)
+    if i >= 0 and overlap > OVERLAP_TOLERANCE * min(d.radius[i], d.radius[j]):
+        raise ConfigError(f"initial spheres {i} and {j} overlap by {overlap:.3g} m: move "
+                          f"them apart")
+
+
 def _check_capacity(d: Disks, cfg: SceneConfig) -> None:
     n, slots = d.n, cfg.numerics.contact_slots
     if 2 * n * slots > I32_MAX:
@@ -396,7 +468,7 @@ def _check_capacity(d: Disks, cfg: SceneConfig) -> None:
                           f"of 2 * n * slots = {2 * n * slots} entries, more than {I32_MAX} "
                           f"(Taichi's i32 index): use fewer disks or fewer slots")
     d_max = 2.0 * float(np.max(d.radius))
-    cells = (d.box[0] / d_max) * (d.box[1] / d_max)  # a float: no OverflowError on huge boxes
+    cells = float(np.prod([side / d_max for side in d.box]))  # no OverflowError on huge boxes
     if cells > MAX_CELLS:
         raise ConfigError(f"the box {d.box[0]:.6g} x {d.box[1]:.6g} m holds {cells:.3g} cells of "
                           f"one largest diameter ({d_max:.3g} m), more than {MAX_CELLS:.0e}: "
@@ -430,29 +502,30 @@ def touching_pairs(pos: np.ndarray, radius: np.ndarray, skin: float = 0.0):
     n = len(r)
     cell = 2.0 * float(r.max()) + skin
     key = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64)
-    ny = int(key[:, 1].max()) + 3
-    code = (key[:, 0] + 1) * ny + key[:, 1] + 1
+    # cells numbered x first, then y (and z), one empty cell around: offsets never wrap
+    spans = [int(key[:, a].max()) + 3 for a in range(pos.shape[1])]
+    strides = [int(np.prod(spans[a + 1:])) for a in range(pos.shape[1])]
+    code = sum((key[:, a] + 1) * strides[a] for a in range(pos.shape[1]))
     order = np.argsort(code, kind="stable")
     sorted_code = code[order]
     out_i, out_j, out_o = [], [], []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            target = code + dx * ny + dy
-            lo = np.searchsorted(sorted_code, target, side="left")
-            hi = np.searchsorted(sorted_code, target, side="right")
-            counts = hi - lo
-            if counts.sum() == 0:
-                continue
-            ii = np.repeat(np.arange(n), counts)
-            first = np.repeat(lo - (np.cumsum(counts) - counts), counts)
-            jj = order[first + np.arange(counts.sum())]
-            keep = ii < jj
-            ii, jj = ii[keep], jj[keep]
-            ov = r[ii] + r[jj] - np.linalg.norm(pos[jj] - pos[ii], axis=1)
-            hit = ov > -skin
-            out_i.append(ii[hit])
-            out_j.append(jj[hit])
-            out_o.append(ov[hit])
+    for offset in itertools.product((-1, 0, 1), repeat=pos.shape[1]):
+        target = code + sum(o * st for o, st in zip(offset, strides, strict=True))
+        lo = np.searchsorted(sorted_code, target, side="left")
+        hi = np.searchsorted(sorted_code, target, side="right")
+        counts = hi - lo
+        if counts.sum() == 0:
+            continue
+        ii = np.repeat(np.arange(n), counts)
+        first = np.repeat(lo - (np.cumsum(counts) - counts), counts)
+        jj = order[first + np.arange(counts.sum())]
+        keep = ii < jj
+        ii, jj = ii[keep], jj[keep]
+        ov = r[ii] + r[jj] - np.linalg.norm(pos[jj] - pos[ii], axis=1)
+        hit = ov > -skin
+        out_i.append(ii[hit])
+        out_j.append(jj[hit])
+        out_o.append(ov[hit])
     if not out_i:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
     return np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_o)

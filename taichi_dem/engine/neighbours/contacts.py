@@ -27,12 +27,12 @@ other disks' old rows, so it reads them from a :class:`RowsBefore` copy.
 import numpy as np
 import taichi as ti
 
-from ...core.sizes import neighbour_bound  # noqa: F401 - the table's bound, re-exported
+from ...core.sizes import neighbour_bound, neighbour_bound_of  # noqa: F401 - re-exported
 from ...core.walls import N_WALLS
 from ...parts import History
 from ...setup.scene import touching_pairs
 from ..flags import CONTACT_SLOTS
-from ..physics.contact_law import TANGENTIAL
+from ..physics.contact_law import tangential_history
 from ..physics.geometry import periodic_separation
 
 HALF, FULL = "half", "full"  # table kinds
@@ -62,7 +62,8 @@ def slots_needed(pos, radius, r_min: float, skin: float, overlap_ratio: float,
     gets the table shape of its checkpoint), unless the disks ``pos``, ``radius`` already break
     it (user disks that start overlapping): then the most neighbours a disk has now, plus one.
     """
-    bound = neighbour_bound(r_min, float(np.max(radius)), skin, overlap_ratio)
+    bound = neighbour_bound_of(np.shape(pos)[1], r_min, float(np.max(radius)), skin,
+                               overlap_ratio)
     i, j, _ = touching_pairs(pos, radius, skin)
     now = int(np.max(np.bincount(np.concatenate([i, j]), minlength=1)))
     return min(contact_slots, bound if now <= bound else now + 1)
@@ -90,33 +91,37 @@ class ContactTable:
     :attr:`histories` too."""
 
     def __init__(self, n: int, slots: int, kind: str, real, pos_real, histories=(),
-                 period_x: float = 0.0, n_walls: int = N_WALLS):
+                 period_x: float = 0.0, n_walls: int = N_WALLS, dim: int = 2,
+                 period_y: float = 0.0):
         if kind not in (HALF, FULL):
             raise ValueError(f"table kind {kind!r}: {HALF!r} or {FULL!r}")
         self.n = n
         self.slots = slots
         self.kind = kind
+        self.dim = dim  # compiled in: 2 (disks) or 3 (spheres)
         # One array per attribute: measured faster than one record per slot at 36,000 disks
         # (streams from L3), slower at 3,600 with 16 slots; the table's size matters more.
-        self.histories = (TANGENTIAL, *histories)
+        tangential = tangential_history(dim)
+        self.histories = (tangential, *histories)
         names = [h.name for h in self.histories]
         if len(set(names)) < len(names):
             raise ValueError(f"two contact histories of one name: {names}")
         self.partner = ti.field(ti.i32, shape=(n, slots))
-        self.xi = history_field(TANGENTIAL, real, (n, slots))
-        self.f_pair = ti.Vector.field(2, real, shape=(n, slots))
+        self.xi = history_field(tangential, real, (n, slots))
+        self.f_pair = ti.Vector.field(dim, real, shape=(n, slots))
         self.touching = ti.field(ti.i32, shape=(n, slots))
         self.sqrt_m_eff = ti.field(real, shape=(n, slots))
         self.count = ti.field(ti.i32, shape=n)
-        self.ref_pos = ti.Vector.field(2, pos_real, shape=n)
+        self.ref_pos = ti.Vector.field(dim, pos_real, shape=n)
         self.n_builds = ti.field(ti.i32, shape=())
         self.need = ti.field(ti.i32, shape=())
         self.n_walls = n_walls  # 3, or 4 with a lid
-        self.wall_xi = history_field(TANGENTIAL, real, (n, n_walls))
-        self.wall_f = ti.Vector.field(2, real, shape=(n, n_walls))
+        self.wall_xi = history_field(tangential, real, (n, n_walls))
+        self.wall_f = ti.Vector.field(dim, real, shape=(n, n_walls))
         self.wall_on = ti.field(ti.i32, shape=(n, n_walls))
         self.max_overlap = ti.field(real, shape=n)
         self.period_x = float(period_x)  # compiled in: 0, or the periodic box width, m
+        self.period_y = float(period_y)  # compiled in: 0, or the periodic 3D box depth, m
         for h in self.histories[1:]:
             setattr(self, h.name, history_field(h, real, (n, slots)))
             setattr(self, "wall_" + h.name, history_field(h, real, (n, n_walls)))
@@ -149,13 +154,13 @@ class ContactTable:
         """Disk i's contact with wall w just opened: its history and force zeroed."""
         for h, f in ti.static(zip(self.histories, self.wall_history, strict=True)):
             f[i, w] = history_value(h, ti.Vector.zero(self.xi.dtype, h.width), 0)
-        self.wall_f[i, w] = ti.Vector.zero(self.xi.dtype, 2)
+        self.wall_f[i, w] = ti.Vector.zero(self.xi.dtype, self.dim)
         self.wall_on[i, w] = 0
 
     @ti.func
     def separation(self, x_i, x_j):
         """The vector from centre i to centre j, the minimum image in a periodic box."""
-        return periodic_separation(x_i, x_j, self.period_x)
+        return periodic_separation(x_i, x_j, self.period_x, self.period_y)
 
     @ti.func
     def touching_in_row(self, i):
@@ -184,7 +189,7 @@ class ContactTable:
         if k < 0:
             owner, k, sign = j, self._slot_of(rows, j, i), -1.0
         real = self.xi.dtype
-        f = ti.Vector.zero(real, 2)
+        f = ti.Vector.zero(real, self.dim)
         touching = 0
         if k >= 0:
             f = sign * rows.f_pair[owner, k]
@@ -233,44 +238,74 @@ class ContactTable:
         lo = 0  # the half table lists only j > i
         if ti.static(self.kind == HALF):
             lo = i + 1
-        cx, cy = grid.cell_coords(x_i)
-        # dx unrolled, dy a loop: the same cells in the same order, a third of the unrolled
-        # copies of this body (most of a kernel's frontend and compile time; a build is as fast)
-        for dx in ti.static(range(-1, 2)):
-            for dy in range(-1, 2):
-                nx, ny = cx + dx, cy + dy
-                if ti.static(self.period_x > 0.0):  # the columns wrap (at least 3: no repeats)
-                    nx = (nx + grid.nx) % grid.nx
-                if 0 <= nx < grid.nx and 0 <= ny < grid.ny:
-                    c = ny * grid.nx + nx
-                    for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
-                        j = grid.sorted_ids[k]
-                        d = self.separation(x_i, state.pos[j])
-                        r = reach + props.radius[j]
-                        if j >= lo and j != i and d.dot(d) < r * r:
-                            if count < self.slots:
-                                m_i, m_j = props.mass[i], props.mass[j]
-                                self.partner[i, count] = j
-                                if ti.static(isinstance(rows, RowsBefore)):  # a change of kind
-                                    self._carry_either(rows, i, count, j)
-                                else:
-                                    carried = ti.Vector.zero(real, width)
-                                    for q in ti.static(range(slots)):
-                                        if q < old_count and old_partner[q] == j:
-                                            for comp in ti.static(range(width)):
-                                                carried[comp] = old[comp, q]
-                                    for h, f, at in ti.static(zip(self.histories, fields,
-                                                                  self.history_at, strict=True)):
-                                        f[i, count] = history_value(h, carried, at)
-                                    # 1 = "stores due": the next force pass writes this slot
-                                    # (zeros, if the carried spring's pair is apart by then).
-                                    self.touching[i, count] = 1
-                                self.sqrt_m_eff[i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
-                            else:
-                                flags.set(CONTACT_SLOTS, i)
-                            count += 1
+        if ti.static(self.dim == 2):
+            cx, cy = grid.cell_coords(x_i)
+            # dx unrolled, dy a loop: the same cells in the same order, a third of the
+            # unrolled copies of this body (most of a kernel's frontend and compile time; a
+            # build is as fast)
+            for dx in ti.static(range(-1, 2)):
+                for dy in range(-1, 2):
+                    nx, ny = cx + dx, cy + dy
+                    if ti.static(self.period_x > 0.0):  # the columns wrap (at least 3)
+                        nx = (nx + grid.nx) % grid.nx
+                    if 0 <= nx < grid.nx and 0 <= ny < grid.ny:
+                        count = self._list_cell(i, ny * grid.nx + nx, x_i, reach, lo, count,
+                                                old_count, old_partner, old, state, props,
+                                                grid, flags, rows)
+        else:
+            cx, cy, cz = grid.cell_coords_3d(x_i)
+            # one copy of the cell's body, the 27 cells in loops (3D compiles are long)
+            for dx in range(-1, 2):
+                for dy in range(-1, 2):
+                    for dz in range(-1, 2):
+                        nx, ny, nz = cx + dx, cy + dy, cz + dz
+                        if ti.static(self.period_x > 0.0):
+                            nx = (nx + grid.nx) % grid.nx
+                        if ti.static(self.period_y > 0.0):
+                            ny = (ny + grid.ny) % grid.ny
+                        if 0 <= nx < grid.nx and 0 <= ny < grid.ny and 0 <= nz < grid.nz:
+                            c = (nz * grid.ny + ny) * grid.nx + nx
+                            count = self._list_cell(i, c, x_i, reach, lo, count, old_count,
+                                                    old_partner, old, state, props, grid,
+                                                    flags, rows)
         self.count[i] = ti.min(count, self.slots)
         self.ref_pos[i] = x_i
+
+    @ti.func
+    def _list_cell(self, i, c, x_i, reach, lo, count, old_count, old_partner, old, state,
+                   props, grid, flags, rows: ti.template()):
+        """List the neighbours of i in cell c (the build's inner loop); returns the count."""
+        real = self.xi.dtype
+        slots = ti.static(self.slots)
+        width = ti.static(self.history_width)
+        fields = ti.static(self.slot_history)
+        for k in range(grid.cell_start[c], grid.cell_start[c + 1]):
+            j = grid.sorted_ids[k]
+            d = self.separation(x_i, state.pos[j])
+            r = reach + props.radius[j]
+            if j >= lo and j != i and d.dot(d) < r * r:
+                if count < self.slots:
+                    m_i, m_j = props.mass[i], props.mass[j]
+                    self.partner[i, count] = j
+                    if ti.static(isinstance(rows, RowsBefore)):  # a change of kind
+                        self._carry_either(rows, i, count, j)
+                    else:
+                        carried = ti.Vector.zero(real, width)
+                        for q in ti.static(range(slots)):
+                            if q < old_count and old_partner[q] == j:
+                                for comp in ti.static(range(width)):
+                                    carried[comp] = old[comp, q]
+                        for h, f, at in ti.static(zip(self.histories, fields,
+                                                      self.history_at, strict=True)):
+                            f[i, count] = history_value(h, carried, at)
+                        # 1 = "stores due": the next force pass writes this slot
+                        # (zeros, if the carried spring's pair is apart by then).
+                        self.touching[i, count] = 1
+                    self.sqrt_m_eff[i, count] = ti.sqrt(m_i * m_j / (m_i + m_j))
+                else:
+                    flags.set(CONTACT_SLOTS, i)
+                count += 1
+        return count
 
     @ti.func
     def finish_build(self):
@@ -291,7 +326,7 @@ class RowsBefore:
         shape = (table.n, table.slots)
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
-        self.f_pair = ti.Vector.field(2, real)
+        self.f_pair = ti.Vector.field(table.dim, real)
         self.touching = ti.field(ti.i32)
         self.slot_history = [history_field(h, real) for h in table.histories]
         fb.dense(ti.ij, shape).place(self.partner, self.f_pair, self.touching,

@@ -1,10 +1,10 @@
 """Uniform cell grid built by counting sort (count, prefix sum, scatter): O(N), every backend.
 
 Cells are at least one largest diameter (plus the skin) wide, so every contact of a disk lies
-in its own cell or one of the eight around it; a box narrower than that is one column of
-cells (a column one disk wide is a real scene). A disk outside the gridded domain sets a flag
-that the driver turns into an error; the cell index is clamped only to keep memory accesses
-safe.
+in its own cell or one of the eight around it (a sphere's: the 26 around it); a box narrower
+than that is one column of cells (a column one disk wide is a real scene). A disk outside the
+gridded domain sets a flag that the driver turns into an error; the cell index is clamped only
+to keep memory accesses safe.
 """
 
 from __future__ import annotations
@@ -21,20 +21,23 @@ class CellGrid:
     """Fields: ``cell_count``, ``cell_start`` (prefix sums, size n_cells + 1), ``cell_cursor``,
     ``sorted_ids`` (disk ids ordered by cell), ``particle_cell`` (each disk's cell)."""
 
-    def __init__(self, n: int, box: tuple[float, float], min_cell: float, pos_real,
+    def __init__(self, n: int, box: tuple[float, ...], min_cell: float, pos_real,
                  deterministic: bool = True):
-        width, height = box
-        self.nx = max(1, math.floor(width / min_cell))
-        self.ny = max(1, math.floor(height / min_cell))
-        self.cell_w = width / self.nx
-        self.cell_h = height / self.ny
+        self.dim = len(box)  # compiled in: 2 (width, height) or 3 (width, depth, height)
+        # cells per axis, x first (in 3D z is the vertical, y the depth)
+        counts = [max(1, math.floor(side / min_cell)) for side in box]
+        sizes = [side / c for side, c in zip(box, counts, strict=True)]
         # A box narrower (or lower) than one cell has a single column (row) of cells: every
         # pair is then in the same column, so a cell narrower than min_cell misses nothing.
-        if not ((self.nx == 1 or self.cell_w >= min_cell)
-                and (self.ny == 1 or self.cell_h >= min_cell)):
-            raise ValueError(f"cells {self.cell_w:g} x {self.cell_h:g} m are smaller than "
+        if not all(c == 1 or w >= min_cell for c, w in zip(counts, sizes, strict=True)):
+            raise ValueError(f"cells {sizes} m are smaller than "
                              f"{min_cell:g} m")  # cannot happen: nx = floor(width / min_cell)
-        self.n_cells = self.nx * self.ny
+        self.nx, self.ny = counts[0], counts[1]
+        self.cell_w, self.cell_h = sizes[0], sizes[1]
+        self.nz, self.cell_d = 1, 1.0  # 2D: one layer (in 3D ny, cell_h are the depth's)
+        if self.dim == 3:
+            self.nz, self.cell_d = counts[2], sizes[2]
+        self.n_cells = self.nx * self.ny * self.nz
         self.box = box
         self.deterministic = deterministic
         self.pos_real = pos_real
@@ -50,15 +53,33 @@ class CellGrid:
         return (ti.floor(x[0] / self.cell_w, ti.i32), ti.floor(x[1] / self.cell_h, ti.i32))
 
     @ti.func
+    def cell_coords_3d(self, x):
+        """Integer cell coordinates of a point of a 3D box (unclamped)."""
+        return (ti.floor(x[0] / self.cell_w, ti.i32), ti.floor(x[1] / self.cell_h, ti.i32),
+                ti.floor(x[2] / self.cell_d, ti.i32))
+
+    @ti.func
     def count_particle(self, i, x, flags):
-        cx, cy = self.cell_coords(x)
-        if cx < 0 or cx >= self.nx or cy < 0 or cy >= self.ny or not (x[0] == x[0]):
-            flags.set(OUT_OF_DOMAIN, i)
-            cx = ti.min(ti.max(cx, 0), self.nx - 1)
-            cy = ti.min(ti.max(cy, 0), self.ny - 1)
-        c = cy * self.nx + cx
-        self.particle_cell[i] = c
-        ti.atomic_add(self.cell_count[c], 1)
+        if ti.static(self.dim == 2):
+            cx, cy = self.cell_coords(x)
+            if cx < 0 or cx >= self.nx or cy < 0 or cy >= self.ny or not (x[0] == x[0]):
+                flags.set(OUT_OF_DOMAIN, i)
+                cx = ti.min(ti.max(cx, 0), self.nx - 1)
+                cy = ti.min(ti.max(cy, 0), self.ny - 1)
+            c = cy * self.nx + cx
+            self.particle_cell[i] = c
+            ti.atomic_add(self.cell_count[c], 1)
+        else:
+            cx, cy, cz = self.cell_coords_3d(x)
+            if (cx < 0 or cx >= self.nx or cy < 0 or cy >= self.ny or cz < 0
+                    or cz >= self.nz or not (x[0] == x[0])):
+                flags.set(OUT_OF_DOMAIN, i)
+                cx = ti.min(ti.max(cx, 0), self.nx - 1)
+                cy = ti.min(ti.max(cy, 0), self.ny - 1)
+                cz = ti.min(ti.max(cz, 0), self.nz - 1)
+            c = (cz * self.ny + cy) * self.nx + cx
+            self.particle_cell[i] = c
+            ti.atomic_add(self.cell_count[c], 1)
 
     @ti.func
     def prefix_sum(self, enabled):

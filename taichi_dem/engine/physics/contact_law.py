@@ -12,10 +12,16 @@ import taichi as ti
 from ...parts import History
 
 # The law's own per-contact histories, until its tangential and rolling models are parts
-# (taichi_dem.parts): the tangential spring (m), in every contact table, and the rolling
-# spring's torque (N m), with rolling resistance.
+# (taichi_dem.parts): the tangential spring (m), in every contact table, a vector in the
+# contact's tangent line (2D) or plane (3D), and the rolling spring's torque (N m), with
+# rolling resistance (2D only).
 TANGENTIAL = History("xi", width=2, signed=True)
 ROLLING = History("roll", width=1, signed=True)
+
+
+def tangential_history(dim: int) -> History:
+    """The tangential spring of a ``dim``-dimensional scene: a vector of ``dim`` components."""
+    return TANGENTIAL if dim == 2 else History("xi", width=dim, signed=True)
 
 
 @ti.func

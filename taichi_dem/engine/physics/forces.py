@@ -18,7 +18,7 @@ import taichi as ti
 
 from ...parts import PARTS
 from .contact_law import ROLLING, LawSwitches, contact_force, hertz_mindlin, rolling_torque
-from .geometry import cross2, pair_contact, relative_velocity
+from .geometry import lever_cross, pair_contact, relative_velocity, spin_zero
 
 
 @ti.data_oriented
@@ -59,6 +59,15 @@ def model_switches(cfg) -> ModelSwitches:
                          part_histories=[h for part, _ in chosen for h in part.history])
 
 
+@ti.func
+def gravity(p, dim: ti.template()):
+    """The acceleration of gravity, m/s^2: (gx, gy) in 2D, (gx, gy, gz) in 3D."""
+    if ti.static(dim == 2):
+        return ti.Vector([p.gx, p.gy])
+    else:
+        return ti.Vector([p.gx, p.gy, p.gz])
+
+
 @ti.data_oriented
 class DirectSums:
     """The half loop's accumulator on one thread: j's share goes straight to j's totals."""
@@ -85,7 +94,7 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
     delta = ti.cast(delta_p, real)
     # A wall is body j of infinite mass and no radius: m_eff = m_i.
     v_rel = relative_velocity(v_i, walls.wall_velocity(w, real), w_i, 0.0, r_i, 0.0, n)
-    xi_old = ti.Vector.zero(real, 2)
+    xi_old = ti.Vector.zero(real, ti.static(walls.dim))
     if ti.static(model.wall_law.friction):
         if table.wall_on[i, w]:
             xi_old = table.wall_xi[i, w]
@@ -96,7 +105,7 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
     f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
                                p.dt, model.wall_law)
     if ti.static(model.rotation):
-        torque += r_i * cross2(n, f_t)
+        torque += r_i * lever_cross(n, f_t)
     if ti.static(model.wall_law.rolling):
         m_old = ti.cast(0.0, real)
         if table.wall_on[i, w]:
@@ -126,8 +135,8 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
     x_i, v_i, w_i = state.pos[i], ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
     r_i = ti.cast(props.radius[i], real)
     m_i = props.mass[i]
-    force = m_i * ti.Vector([p.gx, p.gy]) + state.ext_force[i]
-    torque = ti.cast(0.0, real)
+    force = m_i * gravity(p, state.dim) + state.ext_force[i]
+    torque = spin_zero(real, state.dim)
     if ti.static(model.global_damping):
         force -= p.gamma_t * m_i * v_i
         if ti.static(model.rotation):
@@ -165,11 +174,12 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
     d = table.separation(x_i, state.pos[j])
     r_j = props.radius[j]
     r_sum = r_i + r_j
-    f = ti.Vector.zero(real, 2)
-    f_t = ti.Vector.zero(real, 2)
-    n = ti.Vector.zero(real, 2)
+    dim = ti.static(state.dim)
+    f = ti.Vector.zero(real, dim)
+    f_t = ti.Vector.zero(real, dim)
+    n = ti.Vector.zero(real, dim)
     delta = ti.cast(0.0, real)
-    xi = ti.Vector.zero(real, 2)
+    xi = ti.Vector.zero(real, dim)
     tau_roll = ti.cast(0.0, real)
     m_roll = ti.cast(0.0, real)
     touching = 0
@@ -183,7 +193,7 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
                                       ti.cast(state.omega[j], real), ti.cast(r_i, real),
                                       ti.cast(r_j, real), n)
         s_m = table.sqrt_m_eff[i, k]  # sqrt(m_i m_j / (m_i + m_j)), set at the build
-        xi_old = ti.Vector.zero(real, 2)
+        xi_old = ti.Vector.zero(real, dim)
         if ti.static(model.pair_law.friction):
             xi_old = table.xi[i, k]
         k_n, b_n, k_t, b_t = p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m
@@ -231,7 +241,7 @@ def gather_forces(i, state, props, table, walls, p, model: ti.template()):
                                                          props, table, p, model)
             force += f
             if ti.static(model.rotation):
-                torque += r_i * cross2(n, f_t)
+                torque += r_i * lever_cross(n, f_t)
             if ti.static(model.pair_law.rolling):
                 torque += tau_roll
         own_totals(i, state, table, force, torque, worst)
@@ -260,16 +270,16 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
         v_i, w_i = ti.cast(state.vel[i], real), ti.cast(state.omega[i], real)
         r_i = ti.cast(r_p, real)
         # i's totals accumulate in registers; j's go straight to memory (j != i, j > i).
-        force = ti.Vector.zero(real, 2)
-        torque = ti.cast(0.0, real)
+        force = ti.Vector.zero(real, state.dim)
+        torque = spin_zero(real, state.dim)
         for k in range(table.count[i]):  # a half table: every slot has j > i
             j, f, n, f_t, delta, tau_roll = pair_force(i, k, x_i, v_i, w_i, r_p, state,
                                                        props, table, p, model)
             if delta > 0:
                 force += f
-                tau_j = ti.cast(0.0, real)
+                tau_j = spin_zero(real, state.dim)
                 if ti.static(model.rotation):
-                    tau = cross2(n, f_t)
+                    tau = lever_cross(n, f_t)
                     torque += r_i * tau
                     tau_j = ti.cast(props.radius[j], real) * tau
                 if ti.static(model.pair_law.rolling):
@@ -291,8 +301,8 @@ def own_totals(i, state, table, force, torque, worst):
 @ti.func
 def park_forces(i, state, table):
     """A parked disk: no force, no overlap, no wall contact."""
-    state.force[i] = ti.Vector.zero(state.force.dtype, 2)
-    state.torque[i] = 0.0
+    state.force[i] = ti.Vector.zero(state.force.dtype, state.dim)
+    state.torque[i] = spin_zero(state.force.dtype, state.dim)
     table.max_overlap[i] = 0.0
     for w in ti.static(range(table.n_walls)):
         table.wall_on[i, w] = 0

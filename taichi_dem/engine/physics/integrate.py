@@ -30,21 +30,25 @@ positions of euler are those of verlet, pverlet is verlet shifted by half a step
 
 Rotation: the spin has no angle to go with it (nothing reads the disks' orientation), so each
 method applies its velocity update to omega with torque / I as the acceleration (Gear with an
-unused angle). The tangential spring xi is integrated by the contact law itself,
-xi += v_t dt with the velocity the forces see: second order with ``verlet``, ``pverlet`` and
-``euler`` (it is their drift), first order with ``gear5`` (not its fourth-order predictor).
+unused angle). The same lines serve a disk's scalar spin and a sphere's 3-vector: a sphere's
+inertia is isotropic (2/5 m R^2), so its spin needs no gyroscopic term. The tangential spring
+xi is integrated by the contact law itself, xi += v_t dt with the velocity the forces see:
+second order with ``verlet``, ``pverlet`` and ``euler`` (it is their drift), first order with
+``gear5`` (not its fourth-order predictor).
 
 Gear's derivatives live in a :class:`~taichi_dem.engine.state.GearState` (``acc, jerk, snap``,
 ``ang_acc, ang_jerk, ang_snap``), allocated only when gear5 runs, unscaled (m/s^2, m/s^3,
-m/s^4), so a change of dt between calls needs no rescaling. ``gear.ready`` is 0 after
-``load``: the first predictor then takes the acceleration from the primed forces (jerk and
-snap start at zero) instead of starting from rest.
+m/s^4), so a change of dt between calls needs no rescaling. ``gear.ready`` is 0 after ``load``:
+the first predictor then takes the acceleration from the primed forces (jerk and snap start at
+zero) instead of starting from rest.
 
 Every function takes the disk's ``state`` (what moves), ``props`` (mass and inertia) and
 ``gear`` (Gear's derivatives, or :class:`~taichi_dem.engine.state.NoGear`).
 """
 
 import taichi as ti
+
+from .geometry import spin_zero
 
 # Updates are written x[i] = x[i] + ..., never x[i] += ...: in a parallel loop Taichi makes a
 # += on a field atomic, and the team mode's loops (team.py) sit inside one (an atomic f64 add
@@ -78,12 +82,12 @@ def _gear_predict(i, state, props, gear, dt, rotation: ti.template()):
     """Taylor predictor: x, v, a, a', a'' at t + dt from their values at t."""
     if gear.ready[i] == 0:  # first step after load: a = F/m of the primed forces
         gear.acc[i] = state.force[i] * props.inv_mass[i]
-        gear.jerk[i] = ti.Vector.zero(gear.jerk.dtype, 2)
-        gear.snap[i] = ti.Vector.zero(gear.snap.dtype, 2)
+        gear.jerk[i] = ti.Vector.zero(gear.jerk.dtype, state.dim)
+        gear.snap[i] = ti.Vector.zero(gear.snap.dtype, state.dim)
         if ti.static(rotation):
             gear.ang_acc[i] = state.torque[i] * props.inv_inertia[i]
-            gear.ang_jerk[i] = 0.0
-            gear.ang_snap[i] = 0.0
+            gear.ang_jerk[i] = spin_zero(gear.jerk.dtype, state.dim)
+            gear.ang_snap[i] = spin_zero(gear.snap.dtype, state.dim)
         gear.ready[i] = 1
     a, b, c = gear.acc[i], gear.jerk[i], gear.snap[i]
     step = dt * (state.vel[i] + dt * (a / 2.0 + dt * (b / 6.0 + dt * c / 24.0)))

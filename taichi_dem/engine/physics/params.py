@@ -9,21 +9,25 @@ from ...config.material import hertz_moduli, tsuji_factor
 from ...parts import PARTS
 
 
-def params_type(real, material=None):
+def params_type(real, material=None, dim: int = 2):
     """The struct type, built after ``ti.init`` (its members take the run's precision), with
     a member ``<family>_<param>`` for each parameter of the contact parts ``material`` chose
-    (none without it: the struct of a scene with no part is the same as before parts)."""
+    (none without it: the struct of a scene with no part is the same as before parts), and
+    gravity's ``gz`` in 3D."""
     members = dict(dt=real, k_n=real, k_t=real, k_wall=real, mu=real, mu_wall=real,
                    c_n=real, c_t=real, c_wall=real, gamma_t=real, gamma_r=real,
                    gx=real, gy=real, any_gap=ti.i32, hz_kn=real, hz_kt=real,
                    hz_c=real, roll_k=real, mu_roll=real, zeta_roll=real)
+    if dim == 3:
+        members["gz"] = real
     for part, _values in PARTS.chosen(material) if material is not None else ():
         members.update({part.member(p.name): real for p in part.params})
     return ti.types.struct(**members)
 
 
 def physical_params(P, material, gravity, dt: float, any_gap: bool):
-    """A ``P`` of the live material, gravity (gx, gy), spring increment ``dt`` and whether a
+    """A ``P`` of the live material, gravity (gx, gy) or (gx, gy, gz), spring increment ``dt``
+    and whether a
     wall has an open gap. The dashpots b = 2 zeta sqrt(k m_eff) = c sqrt(m_eff): the c are
     computed once here. Hertz-Mindlin's members (hz_kn = 4/3 E*, hz_kt = 8 G*, hz_c, the Tsuji
     factor) are zero under the linear law, the rolling ones (roll_k = 2.25 mu_roll^2) with
@@ -41,5 +45,6 @@ def physical_params(P, material, gravity, dt: float, any_gap: bool):
              gamma_r=m.gamma_r, gx=gravity[0], gy=gravity[1], any_gap=int(any_gap),
              hz_kn=hz_kn, hz_kt=hz_kt, hz_c=hz_c, roll_k=2.25 * m.mu_roll**2,
              mu_roll=m.mu_roll, zeta_roll=m.zeta_roll,
+             **({"gz": gravity[2]} if len(gravity) == 3 else {}),
              **{part.member(p.name): values[p.name] for part, values in PARTS.chosen(m)
                 for p in part.params})

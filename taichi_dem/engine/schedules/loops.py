@@ -45,13 +45,13 @@ def choose(mode: str, rt, n: int) -> str:
     return mode
 
 
-def team_or_serial(name: str, rt, n: int):
+def team_or_serial(name: str, rt, n: int, dim: int = 2):
     """(name, Team or None): the team's threads for ``team`` if they meet (else serial, with
     a warning, or on one thread). Its handshake launches a kernel, which fixes the SNode tree:
     call it after every field of the engine exists."""
     if name != "team":
         return name, None
-    team = make_team(rt, n)
+    team = make_team(rt, n, dim)
     return ("team", team) if team is not None else ("serial", None)
 
 

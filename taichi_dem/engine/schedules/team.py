@@ -31,6 +31,8 @@ import warnings
 import taichi as ti
 
 from ...core.errors import ConfigError
+from ..physics.geometry import spin_zero
+from ..state import spin_field
 
 STRIDE = 1024  # >= Taichi's largest adaptive CPU block (1024): one team member per task
 SPIN_LIMIT = 2_000_000_000  # spins (tens of seconds, not forever) before a barrier gives up
@@ -42,9 +44,10 @@ BAR, FAIL, SPINS = 16, 17, 18  # entries of Team.sync: arrivals, timed out, spin
 class Team:
     """Sync fields of a T-thread team over n disks."""
 
-    def __init__(self, threads: int, n: int, real):
+    def __init__(self, threads: int, n: int, real, dim: int = 2):
         self.threads = int(threads)
         self.n = n
+        self.dim = dim
         # The spinning threads hammer the barrier's cache line: it must hold nothing that
         # working threads read (a shared 0-d field there made a step 1.7x slower). Entries
         # 16-18 of a 48-entry array sit 64 bytes from either end, on lines of their own.
@@ -54,8 +57,8 @@ class Team:
         self.lo = ti.field(ti.i32, shape=self.threads + 1)
         # scratch, not state (registry: a leading underscore): found again at every launch
         self._recv_end = ti.field(ti.i32, shape=self.threads)
-        self.cross_force = ti.Vector.field(2, real, shape=(self.threads, n))
-        self.cross_torque = ti.field(real, shape=(self.threads, n))
+        self.cross_force = ti.Vector.field(dim, real, shape=(self.threads, n))
+        self.cross_torque = spin_field(dim, real, (self.threads, n))
         # each disk's touching slots before the last build overwrote its row (the split)
         self.touching_before = ti.field(ti.i32, shape=n)
         self.split_evenly()
@@ -102,7 +105,7 @@ class Team:
             f += self.cross_force[t, i]
             tau += self.cross_torque[t, i]
             self.cross_force[t, i] = f * 0.0
-            self.cross_torque[t, i] = 0.0
+            self.cross_torque[t, i] = spin_zero(self.cross_force.dtype, self.dim)
         state.force[i] = f
         state.torque[i] = tau
 
@@ -177,7 +180,7 @@ def handshake(team: Team) -> bool:
     return bool(ok)
 
 
-def make_team(rt, n: int):
+def make_team(rt, n: int, dim: int = 2):
     """A :class:`Team` of the CPU pool's threads over n disks, or None (with a warning when
     the threads did not meet) where the team mode cannot run: then the serial mode runs."""
     if not rt.is_cpu:
@@ -186,7 +189,7 @@ def make_team(rt, n: int):
     threads = rt.threads or ti.lang.impl.current_cfg().cpu_max_num_threads
     if threads < 2:
         return None
-    team = Team(threads, n, rt.real)
+    team = Team(threads, n, rt.real, dim)
     if not handshake(team):
         warnings.warn(f"numerics.mode = 'team': the {threads} CPU threads did not meet within "
                       "a second (a loaded machine?); running the serial mode", RuntimeWarning,

@@ -5,7 +5,17 @@ import numpy as np
 import taichi as ti
 
 from ...core.errors import ConfigError
-from ...core.walls import MAX_WALLS, N_WALLS, WALL_LEFT, WALL_RIGHT, box_planes
+from ...core.walls import (
+    MAX_WALLS,
+    N_WALLS,
+    N_WALLS_3D,
+    WALL_BACK,
+    WALL_FRONT,
+    WALL_LEFT,
+    WALL_RIGHT,
+    WALL_TOP,
+    planes_of_box,
+)
 from ..physics.geometry import perp, plane_contact
 
 
@@ -23,23 +33,34 @@ class Walls:
     ``servo_integral`` (N_WALLS, f64): each servo wall's integrated force error, N s (a
     field, so that checkpoints carry it: a resumed PI servo goes on as it was)."""
 
-    def __init__(self, box: tuple[float, float], real, pos_real, moving: bool = False,
+    def __init__(self, box: tuple[float, ...], real, pos_real, moving: bool = False,
                  periodic_x: bool = False, top: float | None = None, edges: bool = False,
-                 integral: bool = False):
-        self.n = N_WALLS if top is None else MAX_WALLS
+                 integral: bool = False, periodic_y: bool = False):
+        self.dim = len(box)  # compiled in: 2, or 3 (box = width, depth, height)
+        if self.dim == 3:
+            self.n = N_WALLS_3D
+        else:
+            self.n = N_WALLS if top is None else MAX_WALLS
         self.top = top  # the lid's initial height, m (None: open-topped)
-        # Compiled in: which walls exist (a periodic scene has no side walls).
-        self.present = tuple(not (periodic_x and w in (WALL_LEFT, WALL_RIGHT))
-                             for w in range(self.n))
-        origins, normals = box_planes(float(box[0]), top)
+        # Compiled in: which walls exist (a periodic scene has no side walls; a 3D box has
+        # the lid's row without a lid).
+        gone = set()
+        if periodic_x:
+            gone |= {WALL_LEFT, WALL_RIGHT}
+        if periodic_y:
+            gone |= {WALL_FRONT, WALL_BACK}
+        if self.dim == 3 and top is None:
+            gone.add(WALL_TOP)
+        self.present = tuple(w not in gone for w in range(self.n))
+        origins, normals = planes_of_box(box, top)
         self.normals = tuple(tuple(float(c) for c in v) for v in normals)
         self.moving = bool(moving)
         # Compiled in: whether a gap's edges are corners (edge_contact). Only where a gap can
         # open: the check per wall and disk cost 9 % of the paper scene's serial step.
         self.edges = bool(edges)
         self.pos_real = pos_real
-        self.origin = ti.Vector.field(2, pos_real, shape=self.n)
-        self.velocity = ti.Vector.field(2, real, shape=self.n)
+        self.origin = ti.Vector.field(self.dim, pos_real, shape=self.n)
+        self.velocity = ti.Vector.field(self.dim, real, shape=self.n)
         self.gap_lo = ti.field(pos_real, shape=self.n)
         self.gap_hi = ti.field(pos_real, shape=self.n)
         self.any_open = False  # some gap is open: kernels get it as params.any_gap
@@ -47,6 +68,10 @@ class Walls:
         self.integral = bool(integral)
         if self.integral:
             self.servo_integral = ti.field(ti.f64, shape=self.n)
+
+    def home_planes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(origins, normals), NumPy, of the box's own planes (where the walls start)."""
+        return self._origins.copy(), np.array(self.normals)
 
     def load_box(self) -> None:
         """Write the box's planes into the fields (a kernel launch: call it once every field
@@ -57,6 +82,9 @@ class Walls:
         """Open [lo, hi] (m, along the wall's tangent) in ``wall``; hi <= lo closes it. An open
         gap needs the edges compiled in (``edges``): without them a disk leaving the gap
         sideways would meet the plane's whole overlap at once."""
+        if hi > lo and self.dim == 3:
+            raise ConfigError("an orifice in a 3D box: not available yet (a gap is an "
+                              "interval along a 2D wall's tangent line)")
         if hi > lo and not self.edges:
             raise ConfigError("an orifice opened in walls built without orifice edges: build "
                               "the Simulation with orifice_edges=True (a scene whose [[stages]] "
@@ -80,7 +108,7 @@ class Walls:
 
     @ti.func
     def wall_velocity(self, w: ti.template(), real: ti.template()):
-        v = ti.Vector.zero(real, 2)
+        v = ti.Vector.zero(real, self.dim)
         if ti.static(self.moving):
             v = self.velocity[w]
         return v
@@ -107,9 +135,10 @@ class Walls:
         the overlap r - h, h the centre's distance to the plane; delta < 0 means apart (and
         over the gap, -1: no wall there)."""
         n, delta = plane_contact(x, r, self.origin[w], self.normal(w))
-        if delta > 0:  # the gap is looked at only where the wall would touch
-            if self._in_gap(w, x):
-                delta = -1.0
+        if ti.static(self.dim == 2):  # 3D walls have no gaps
+            if delta > 0:  # the gap is looked at only where the wall would touch
+                if self._in_gap(w, x):
+                    delta = -1.0
         return n, delta
 
     @ti.func
@@ -144,12 +173,13 @@ class Walls:
         ``any_open``: whether any gap is open at all (a kernel argument: measured, a 0-d field
         read here cost 3 % of the serial step)."""
         out = False
-        if any_open:
-            for w in ti.static(range(self.n)):
-                if ti.static(self.present[w]):
-                    if (self.origin[w] - x).dot(self.normal(w)) < 0:
-                        if self._in_gap(w, x):
-                            out = True
+        if ti.static(self.dim == 2):  # (3D walls have no gaps)
+            if any_open:
+                for w in ti.static(range(self.n)):
+                    if ti.static(self.present[w]):
+                        if (self.origin[w] - x).dot(self.normal(w)) < 0:
+                            if self._in_gap(w, x):
+                                out = True
         return out
 
 

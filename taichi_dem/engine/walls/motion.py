@@ -24,7 +24,7 @@ import numpy as np
 
 from ...config import WallSpec
 from ...core.errors import ConfigError, SimulationError
-from ...core.walls import WALL_NAMES, WALL_TOP, box_planes
+from ...core.walls import WALL_NAMES, WALL_TOP
 
 
 class ServoWalls:
@@ -35,7 +35,7 @@ class ServoWalls:
         self.specs = tuple(specs)
         self.walls = walls
         self.box = (float(box[0]), float(box[1]))
-        self.home, self.normals = box_planes(self.box[0], walls.top)
+        self.home, self.normals = walls.home_planes()
         # The live control of each servo wall, {wall id: target force}, N: a study may retarget
         # a wall (a confining stress times the sample's changing length) or hand it over to a
         # prescribed velocity (:meth:`set_target`, :meth:`set_velocity`).
@@ -165,13 +165,13 @@ def _wall_sums(table):
     order would not rerun bit for bit)."""
     import taichi as ti
 
-    n, n_walls = table.n, table.n_walls
-    out = ti.Vector.field(2, ti.f64, shape=n_walls)
+    n, n_walls, dim = table.n, table.n_walls, table.dim
+    out = ti.Vector.field(dim, ti.f64, shape=n_walls)
 
     @ti.kernel
     def reduce():
         for w in range(n_walls):
-            out[w] = ti.Vector.zero(ti.f64, 2)
+            out[w] = ti.Vector.zero(ti.f64, dim)
         ti.loop_config(serialize=True)  # one order of the sums: a rerun steers the same
         for i in range(n):
             for w in ti.static(range(n_walls)):
