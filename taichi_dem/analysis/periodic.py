@@ -33,10 +33,15 @@ def minimum_image(d, period: float) -> np.ndarray:
 
 
 def pair_separation(state, ci, cj) -> np.ndarray:
-    """x_j - x_i of each pair (M, 2), m: the branch vector, the minimum image when periodic."""
-    pos = np.asarray(state["pos"], dtype=float).reshape(-1, 2)
-    return minimum_image(pos[np.asarray(cj, np.int64)] - pos[np.asarray(ci, np.int64)],
-                         period_x(state))
+    """x_j - x_i of each pair (M, 2), m: the branch vector, the minimum image when periodic
+    (a 3D state's, (M, 3), in y as well where its ``periodic_y`` says so)."""
+    box = np.asarray(state["box"], dtype=float).ravel()
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, len(box))
+    d = minimum_image(pos[np.asarray(cj, np.int64)] - pos[np.asarray(ci, np.int64)],
+                      period_x(state))
+    if len(box) == 3 and bool(np.asarray(state.get("periodic_y", False))):
+        d[..., 1] -= box[1] * np.round(d[..., 1] / box[1])
+    return d
 
 
 def split_at_seam(p0, p1, period: float):

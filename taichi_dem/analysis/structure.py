@@ -141,6 +141,38 @@ def packing_fraction(
     return float(area.sum() / (box_width * y_top))
 
 
+def volume_fraction(pos: np.ndarray, radius: np.ndarray, box) -> float:
+    """Volume fraction of spheres in a 3D pile's bulk, below its loose top layer (the 3D
+    :func:`packing_fraction`): the region is the box's floor area times z_top, the lowest
+    column top (columns about 2 mean diameters square in x and y) less 2 mean diameters;
+    each sphere contributes its exact volume between z = 0 and z_top (the cap formula).
+    NaN when z_top <= 0 or there are no spheres. pos (N, 3) m, radius (N,) m, box (width,
+    depth, height) m."""
+    pos = np.asarray(pos, dtype=float).reshape(-1, 3)
+    r = np.asarray(radius, dtype=float).ravel()
+    width, depth = float(box[0]), float(box[1])
+    if r.size == 0:
+        return float("nan")
+    d_mean = 2.0 * r.mean()
+    bins = [max(1, int(round(side / (_COLUMN_DIAMETERS * d_mean)))) for side in (width, depth)]
+    cx = np.clip((pos[:, 0] / width * bins[0]).astype(np.int64), 0, bins[0] - 1)
+    cy = np.clip((pos[:, 1] / depth * bins[1]).astype(np.int64), 0, bins[1] - 1)
+    h = np.zeros(bins[0] * bins[1])
+    np.maximum.at(h, cy * bins[0] + cx, pos[:, 2] + r)
+    z_top = h.min() - _SURFACE_MARGIN_DIAMETERS * d_mean
+    if not z_top > 0:
+        return float("nan")
+    volume = _volume_below(pos[:, 2], r, z_top) - _volume_below(pos[:, 2], r, 0.0)
+    return float(volume.sum() / (width * depth * z_top))
+
+
+def _volume_below(z: np.ndarray, r: np.ndarray, level: float) -> np.ndarray:
+    """The volume of each sphere (centre height z, radius r) below z = level: a cap of
+    height h = clip(level - z + r, 0, 2r), pi h^2 (3 r - h) / 3."""
+    h = np.clip(level - z + r, 0.0, 2.0 * r)
+    return np.pi * h * h * (3.0 * r - h) / 3.0
+
+
 def bottom_profile(state) -> tuple[np.ndarray, np.ndarray]:
     """Bottom-wall forces along the floor, sorted by x.
 

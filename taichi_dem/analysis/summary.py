@@ -14,9 +14,9 @@ from taichi_dem.analysis.forces import (
 )
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
 from taichi_dem.analysis.periodic import period_x, split_at_seam
-from taichi_dem.analysis.structure import coordination, packing_fraction
+from taichi_dem.analysis.structure import coordination, packing_fraction, volume_fraction
 from taichi_dem.analysis.tails import fit_exponential_mle
-from taichi_dem.core.walls import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT
+from taichi_dem.core.walls import WALL_BACK, WALL_BOTTOM, WALL_FRONT, WALL_LEFT, WALL_RIGHT
 
 _NAN = float("nan")
 BAND_DIAMETERS = 4.0  # depth bands of the per-depth normalisation (docs/MODELS.md)
@@ -74,6 +74,8 @@ def summarise(state) -> dict:
     the wall forces' y components on the floor and on the two side walls, N; at rest they add
     up to total_weight), bottom_cv (std / mean of the floor-contact |F|, population std).
     """
+    if np.asarray(state["pos"]).ndim == 2 and np.asarray(state["pos"]).shape[1] == 3:
+        return summarise_spheres(state)
     pos = np.asarray(state["pos"], dtype=float).reshape(-1, 2)
     radius = np.asarray(state["radius"], dtype=float)
     mass = np.asarray(state["mass"], dtype=float)
@@ -117,4 +119,38 @@ def summarise(state) -> dict:
         "bottom_wall_force_y": float(wall_force[on_floor, 1].sum()),
         "side_wall_force_y": float(wall_force[on_sides, 1].sum()),
         "bottom_cv": float(bottom_cv),
+    }
+
+
+def summarise_spheres(state) -> dict:
+    """:func:`summarise` of a 3D state (spheres; z up): n_contacts, mean_coordination,
+    mean_coordination_no_rattlers, n_rattlers (the same test as in 2D: fewer than 2
+    contacts, walls counted), packing_fraction (the bulk's volume fraction,
+    :func:`~taichi_dem.analysis.structure.volume_fraction`), force_tail_beta_mle (the
+    truncated-exponential MLE on [1, 4] of |F| over its global mean: a 3D pile has no depth
+    bands yet), weak_fraction, total_weight (N), bottom_wall_force_z and side_wall_force_z
+    (the z components of the floor's and the four side walls' forces, N: at rest they add up
+    to total_weight). The 2D-only keys (depth-normalised tails, the fractal dimension,
+    bottom_cv) are left out."""
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, 3)
+    radius = np.asarray(state["radius"], dtype=float)
+    mass = np.asarray(state["mass"], dtype=float)
+    ci, cj = state_array(state, "contact_i"), state_array(state, "contact_j")
+    wall_id = state_array(state, "wall_id")
+    wall_force = state_array(state, "wall_force").reshape(-1, 3)
+    coord = coordination(len(pos), ci, cj, state_array(state, "wall_contact_i"))
+    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 3), axis=1)
+    f_glob = normalise_global(f)
+    sides = np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_FRONT, WALL_BACK))
+    return {
+        "n_contacts": int(ci.size),
+        "mean_coordination": float(coord.mean),
+        "mean_coordination_no_rattlers": float(coord.mean_no_rattlers),
+        "n_rattlers": int(coord.n_rattlers),
+        "packing_fraction": volume_fraction(pos, radius, np.asarray(state["box"])),
+        "force_tail_beta_mle": _mle(f_glob),
+        "weak_fraction": float(np.mean(f_glob < WEAK)) if f.size else _NAN,
+        "total_weight": float(mass.sum() * np.linalg.norm(np.asarray(state["gravity"]))),
+        "bottom_wall_force_z": float(wall_force[wall_id == WALL_BOTTOM, 2].sum()),
+        "side_wall_force_z": float(wall_force[sides, 2].sum()),
     }

@@ -98,7 +98,8 @@ def main(args) -> int:
             "mean_coordination", "packing_fraction", "force_tail_beta", "force_tail_beta_local",
             "fractal_dimension")
     log("  ".join(f"{k}={summary.get(k):.4g}" if isinstance(summary.get(k), float)
-                  else f"{k}={summary.get(k)}" for k in keys))
+                  else f"{k}={summary.get(k)}" for k in keys
+                  if k in summary))  # a 3D summary has no depth tails nor fractal dimension
     if summary.get("interrupted"):
         return EXIT_SIGNAL.get(summary.get("interrupted_by"), EXIT_SIGNAL["SIGINT"])
     return EXIT_OK

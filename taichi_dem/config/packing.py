@@ -54,7 +54,7 @@ class Packing:
     # history (docs/MODEL.md, section 1.8). Needs a box at least three grid cells wide.
     periodic_x: bool = False
     # 3D: spheres on an n_columns (x) x n_depth (y) x n_rows (z) lattice, z up, the box
-    # width x depth, side walls at y = 0 and y = box_depth too (docs/MODEL.md, section 5).
+    # width x depth, side walls at y = 0 and y = box_depth too (docs/MODEL.md, section 9).
     dim: int = 2  # 2: disks in the x-y plane; 3: spheres
     n_depth: int = 0  # 3D: lattice columns along y (0: n_columns)
     box_depth: float = 0.0  # 3D: m; 0 means n_depth * pitch

@@ -70,6 +70,10 @@ def planes_of(state) -> tuple[np.ndarray, np.ndarray]:
     """The planes of a state (a snapshot, final.npz): its ``wall_origin`` (the walls where
     they were, moved or not, with a lid if it had one), else the box's."""
     box = np.asarray(state["box"], dtype=float)
+    if len(box) == 3:  # spheres: the six rows of a 3D box (the lid's there with or without it)
+        origins = np.asarray(state.get("wall_origin", planes_of_box(box)[0]),
+                             dtype=float).reshape(-1, 3)
+        return origins, planes_of_box(box, float(origins[WALL_TOP, 2]))[1]
     if "wall_origin" in state:
         origins = np.asarray(state["wall_origin"], dtype=float).reshape(-1, 2)
         top = origins[WALL_TOP, 1] if len(origins) > N_WALLS else None

@@ -23,6 +23,7 @@ from ..setup.stability import (
     StableStep,
     StepLimit,
     check_time_step,
+    column_width,
     expected_overlap,
     hertz_unstable_ratio,
     warn_precision,
@@ -96,9 +97,10 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
     n_scene = d.n
     d = population.with_spare_slots(d, int(spare)) if spare else d
     mass, inertia = mass_and_inertia(d.radius, cfg.material)
-    limit, stable = check_time_step(cfg, mass, d.radius, d.box[0])
-    hertz_ratio = hertz_unstable_ratio(cfg, mass, d.radius, d.box[0])
-    overlap = expected_overlap(cfg.material, mass, d.radius, d.box[0], cfg.run.gravity)
+    width = column_width(d.box, d.radius)  # a 3D box: the 2D width of as many columns
+    limit, stable = check_time_step(cfg, mass, d.radius, width)
+    hertz_ratio = hertz_unstable_ratio(cfg, mass, d.radius, width)
+    overlap = expected_overlap(cfg.material, mass, d.radius, width, cfg.run.gravity)
     warn_precision(rt.precision, d.box, overlap)
     n = d.n
     d_max = 2.0 * float(np.max(d.radius))

@@ -38,7 +38,7 @@ def build_guard(state, props, table, wide=ti.f64):
             w = ti.cast(state.omega[i], wide)
             x = ti.cast(state.pos[i], wide)
             ke = ti.cast(0.5 * props.mass[i] * v.dot(v) + 0.5 * props.inertia[i]
-                         * spin_squared(w), wide)
+                         * spin_squared(w, state.dim), wide)
             finite = ke == ke and ke < 1e300 and x.dot(x) == x.dot(x) and x.dot(x) < 1e300
             if finite:
                 ti.atomic_add(out[0], ke)

@@ -350,6 +350,8 @@ class Simulation:
         return observables.snapshot(self.state, self.props, self.table, {
             "box": np.asarray(self.disks.box, dtype=np.float64),
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
+            **({"periodic_y": np.bool_(self.cfg.packing.periodic_y)} if self.state.dim == 3
+               else {}),
             "wall_origin": arrays["wall_origin"].astype(np.float64),
             "gravity": np.asarray(self.gravity, dtype=np.float64),
             "step": np.int64(self.step), "time": np.float64(self.time)}, ids=self.id_map.ids,

@@ -78,7 +78,7 @@ def _pile_axes(state, height_frac: float = 1.0):
     ax.set_ylim(-margin, height + margin)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_ylabel(f"{state.get('vertical_axis', 'y')} (m)")  # a 3D front view's is z
     ax.spines[["top", "right"]].set_visible(False)  # the box is open at the top
     draw_box(ax, width, height, periodic_x=is_periodic(state))
     return fig, ax

@@ -147,6 +147,7 @@ def render_disks(
     size_px: tuple[int, int] = (800, 600),
     title: str | None = None,
     periodic_x: bool = False,
+    edges: bool = False,
 ) -> np.ndarray:
     """One frame of the disks in the box, shape (H, W, 3) uint8, white background.
 
@@ -155,7 +156,8 @@ def render_disks(
     [vmin, vmax] (defaults: the values' range; fix them for a movie so colours mean the same
     in every frame); without values all disks share one colour. ``size_px`` = (width, height)
     in pixels; odd sizes are rounded up to even. ``periodic_x``: the box wraps in x (no side
-    walls; disks on the seam shown on both sides, the seam dashed). About 0.025 s for 3600
+    walls; disks on the seam shown on both sides, the seam dashed). ``edges``: a thin dark
+    outline on every disk (the front view of spheres, which overlap). About 0.025 s for 3600
     disks at 800 x 600 on one core of the development machine (see
     tests/test_render_figures.py, benchmark mark).
     """
@@ -171,12 +173,13 @@ def render_disks(
     if values is not None:
         values = np.asarray(values, dtype=float).ravel()
     pos, radius, values = tiled(pos, radius, box_w if periodic_x else 0.0, values)
+    outline = {"edgecolors": "#333333", "linewidth": 0.4} if edges else {}
     if values is None:
-        disks = add_disks(ax, pos, radius, facecolors=DEFAULT_FACE)
+        disks = add_disks(ax, pos, radius, facecolors=DEFAULT_FACE, **outline)
     else:
         lo = float(values.min()) if vmin is None and values.size else vmin
         hi = float(values.max()) if vmax is None and values.size else vmax
-        disks = add_disks(ax, pos, radius, cmap=cmap)
+        disks = add_disks(ax, pos, radius, cmap=cmap, **outline)
         disks.set_array(values)
         disks.set_clim(lo, hi if hi is None or lo is None or hi > lo else lo + 1.0)
     if periodic_x:

@@ -99,17 +99,20 @@ def preflight(cfg: SceneConfig, opts: Options, log=None):
     Returns the disks (so a particle file is read once)."""
     from ..setup.memory import check_memory, scene_slots
     from ..setup.scene import initial_disks, mass_and_inertia
-    from ..setup.stability import check_time_step
+    from ..setup.stability import check_time_step, column_width
 
     check_options(opts)
     p = cfg.packing
+    if p.dim == 3 and opts.renderer == "ggui":
+        raise ConfigError("--renderer ggui draws 2D scenes; a 3D scene's movie is drawn with "
+                          "--renderer mpl (the front view)")
     if not p.particle_file:  # before placement, which takes minutes for millions of disks
-        check_memory(p.n_columns * p.n_rows, scene_slots(cfg), opts.precision)
+        check_memory(p.n_seeded, scene_slots(cfg), opts.precision)
     disks = initial_disks(cfg, progress=log)
     if p.particle_file:
         check_memory(disks.n, scene_slots(cfg, disks.radius), opts.precision)
     check_time_step(cfg, mass_and_inertia(disks.radius, cfg.material)[0], disks.radius,
-                    disks.box[0])
+                    column_width(disks.box, disks.radius))
     stages.plan(cfg, disks.radius, disks.box[0])  # every stage's orifice on the floor
     return disks
 
@@ -171,9 +174,21 @@ class _StopOnSignal:
             signal.signal(sig, handler)
 
 
-def _frame_renderer(opts: Options, box, radius, periodic_x: bool = False):
+def _frame_renderer(opts: Options, box, radius, periodic_x: bool = False,
+                    edges: bool = False):
     """The movie's frame function ``render(pos, vel, t)``; ``periodic_x``: the box wraps in
-    x (the matplotlib frames then tile; the GGUI ones still draw the side walls)."""
+    x (the matplotlib frames then tile; the GGUI ones still draw the side walls). Spheres
+    are drawn in their front view (:mod:`taichi_dem.render.projection`)."""
+    if len(box) == 3:
+        from ..render.projection import front_order
+
+        flat = _frame_renderer(opts, (box[0], box[2]), radius, periodic_x, edges=True)
+
+        def render_front(pos, vel, t):
+            order = front_order(pos)
+            return flat(pos[order][:, [0, 2]], vel[order][:, [0, 2]], t, radius[order])
+
+        return render_front
     if opts.renderer == "ggui":
         from ..render.ggui import GGUIFrameRenderer
 
@@ -185,11 +200,11 @@ def _frame_renderer(opts: Options, box, radius, periodic_x: bool = False):
     vmin, vmax = (float(radius.min()), float(radius.max()) + 1e-12) \
         if opts.colour_by == "size" else (0.0, 1.0)
 
-    def render(pos, vel, t):
+    def render(pos, vel, t, radius=radius):
         values = radius if opts.colour_by == "size" else np.linalg.norm(vel, axis=1)
         return render_disks(pos, radius, np.asarray(box), values=values, vmin=vmin, vmax=vmax,
                             size_px=opts.frame_size, title=f"t = {t:.3f} s",
-                            periodic_x=periodic_x)
+                            periodic_x=periodic_x, edges=edges)
 
     return render
 
@@ -250,9 +265,11 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
         log(f"resuming {cfg.name!r} at step {sim.step} of {cfg.max_steps}")
     else:
         from ..render import figures
+        from ..render.projection import side_view
 
-        figures.save_disks(sim.snapshot(), out / "initial.png",
-                           f"{cfg.name}: initial state ({sim.n} disks)")
+        figures.save_disks(side_view(sim.snapshot()), out / "initial.png",
+                           f"{cfg.name}: initial state ({sim.n} {_bodies(sim)})"
+                           + (", front view" if sim.state.dim == 3 else ""))
     return _run(sim, cfg, out, opts, ck, log)
 
 
@@ -292,8 +309,12 @@ def _describe(sim, cfg, rt) -> str:
                  f"{1 / ratio:.1f} x below the critical step, {1 / margin:.1f} x below "
                  f"{cfg.run.integrator}'s stability limit")
     probe = f"; {sim.mode_probe.describe()}" if sim.mode_probe is not None else ""
-    return (f"{cfg.name}: {sim.n} disks, dt = {cfg.run.dt:g} s ({stability}), "
+    return (f"{cfg.name}: {sim.n} {_bodies(sim)}, dt = {cfg.run.dt:g} s ({stability}), "
             f"{cfg.run.integrator}, {rt.precision} on {rt.arch}, {sim.mode} mode{probe}")
+
+
+def _bodies(sim) -> str:
+    return "spheres" if sim.state.dim == 3 else "disks"
 
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
@@ -402,11 +423,15 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
             checkpoint(sim, finished=not interrupted, settled=result.settled)
             snap = sim.snapshot()
             io.save_state(out / "final.npz", snap, cfg)
-            figures.save_disks(snap, out / "settled.png",
-                               f"{cfg.name}: after {sim.step} steps (t = {sim.time:.3f} s)")
-            figures.save_force_chains(snap, out / "force_chains.png")
-            figures.save_force_pdf(snap, out / "force_pdf.png")
-            figures.save_bottom_forces(snap, out / "bottom_forces.png")
+            from ..render.projection import side_view
+
+            figures.save_disks(side_view(snap), out / "settled.png",
+                               f"{cfg.name}: after {sim.step} steps (t = {sim.time:.3f} s)"
+                               + (", front view" if sim.state.dim == 3 else ""))
+            if sim.state.dim == 2:  # a 3D pile's chains and floor profile: not drawn yet
+                figures.save_force_chains(snap, out / "force_chains.png")
+                figures.save_force_pdf(snap, out / "force_pdf.png")
+                figures.save_bottom_forces(snap, out / "bottom_forces.png")
             summary = _summary(sim, snap, result, wall)
             summary.update(interrupted=interrupted,
                            interrupted_by=stop.name if interrupted else None,

@@ -133,6 +133,15 @@ def contact_duration(k: float, m_eff: float, zeta: float) -> float:
     return math.pi / (math.sqrt(k / m_eff) * math.sqrt(1.0 - zeta**2))
 
 
+def column_width(box, radius) -> float:
+    """The width of the 2D box with as many columns of mean bodies as ``box`` holds, m (the
+    estimates here share a pile's weight among its columns): the width itself in 2D; in 3D
+    width x depth over the mean diameter."""
+    if len(box) == 3:
+        return float(box[0]) * float(box[1]) / (2.0 * float(np.mean(radius)))
+    return float(box[0])
+
+
 def expected_overlap(material: Material, mass: np.ndarray, radius: np.ndarray,
                      box_width: float, gravity: float) -> float:
     """Typical overlap in a settled pile: half the weight of one column over k_n, m (under

@@ -38,7 +38,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
-CHEAP = ("small", "lattice", "tails", "restitution")
+CHEAP = ("small", "lattice", "tails", "restitution", "sizes")
 EXPENSIVE = ("paper", "janssen")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
@@ -178,6 +178,9 @@ QUOTES: tuple[Quote, ...] = (
       "the largest fraction is {} +- {} %", "janssen.sliding_pct_mean", fixed(1),
       "janssen.sliding_pct_sd", fixed(1), "janssen.sliding_max_pct_mean", fixed(1),
       "janssen.sliding_max_pct_sd", fixed(1)),
+    # docs/MODEL.md 9: the 3D slot bound of the paper's sizes
+    q("docs/MODEL.md", "(`taichi_dem/core/sizes.py`, `neighbour_bound_3d`): {} for the paper's "
+      "sizes", "sizes.bound_spheres", integer),
     # docs/MODEL.md 7.2: the same run's tail exponents
     q("docs/MODEL.md", "the least-squares beta is {} globally against {} per depth (README's "
       "reference run,", "paper.force_tail_beta", fixed(2), "paper.force_tail_beta_local",
@@ -281,6 +284,17 @@ def restitution() -> dict:
             "clamped_half": clamped_restitution(0.5)}
 
 
+def sizes() -> dict:
+    """The neighbour table's slot bounds of the paper's sizes (diameters 16 and 18 mm, the
+    default skin and overlap limit: docs/MODEL.md 1.7 and 9), disks and spheres."""
+    from taichi_dem import config
+    from taichi_dem.core.sizes import scene_bound
+
+    cfg = config.preset("paper")
+    return {"bound_disks": scene_bound(cfg.packing, cfg.numerics),
+            "bound_spheres": scene_bound(config.Packing(dim=3), cfg.numerics)}
+
+
 def compute(sources, rt=None) -> dict[str, float]:
     """``source.key -> value`` for the named sources (``rt``: a Taichi runtime, needed by the
     depositions; the caller inits and resets Taichi)."""
@@ -292,6 +306,8 @@ def compute(sources, rt=None) -> dict[str, float]:
             got = tails()
         elif src == "restitution":
             got = restitution()
+        elif src == "sizes":
+            got = sizes()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
         elif src == "janssen":

@@ -2,7 +2,9 @@
 steps, like LAMMPS's thermo output) and its settling plot (``energy.png``). NumPy only.
 
 Columns and units: docs/FORMATS.md. Wall forces are those of the walls on the disks (as in
-summary.json: ``floor_fy`` > 0 carries weight), summed over each wall's contacts. The
+summary.json: ``floor_fy`` > 0 carries weight), summed over each wall's contacts; ``_fy`` is
+the vertical component (y in 2D, z in 3D: a sphere pile's front and back walls are not
+listed). The
 trimmed kinetic energy is the settle criterion's (``run.settle_trim``; README, "When is the
 pile settled?"), computed here from the snapshot.
 """
@@ -49,12 +51,14 @@ def max_overlap_ratio(snap: dict) -> float:
 def thermo_row(snap: dict, inertia: np.ndarray, trim: float) -> dict[str, float]:
     """One row of thermo.csv from a snapshot and the disks' moments of inertia (kg m^2)."""
     vel, omega, mass = snap["vel"], snap["omega"], snap["mass"]
+    dim = vel.shape[1] if vel.ndim == 2 else 2
+    up = dim - 1  # the vertical: y in 2D, z in 3D (a column ``*_fy`` is its component)
     ke_t = 0.5 * mass * np.sum(vel**2, axis=1)
-    ke_r = 0.5 * inertia * omega**2
+    ke_r = 0.5 * inertia * (omega**2 if omega.ndim == 1 else np.sum(omega**2, axis=1))
     wf, wid = snap["wall_force"], snap["wall_id"]
 
     def wall(w):
-        return wf[wid == w].sum(axis=0) if len(wf) else np.zeros(2)
+        return wf[wid == w].sum(axis=0) if len(wf) else np.zeros(dim)
 
     floor, left, right = wall(WALL_BOTTOM), wall(WALL_LEFT), wall(WALL_RIGHT)
     top = wall(WALL_TOP)  # zero without a lid
@@ -62,9 +66,9 @@ def thermo_row(snap: dict, inertia: np.ndarray, trim: float) -> dict[str, float]
             "ke_trans": float(ke_t.sum()), "ke_rot": float(ke_r.sum()),
             "ke_trimmed_per_disk": trimmed_mean(ke_t + ke_r, trim),
             "n_contacts": len(snap["contact_i"]), "n_wall_contacts": len(wid),
-            "floor_fx": floor[0], "floor_fy": floor[1], "left_fx": left[0],
-            "left_fy": left[1], "right_fx": right[0], "right_fy": right[1],
-            "top_fx": top[0], "top_fy": top[1],
+            "floor_fx": floor[0], "floor_fy": floor[up], "left_fx": left[0],
+            "left_fy": left[up], "right_fx": right[0], "right_fy": right[up],
+            "top_fx": top[0], "top_fy": top[up],
             "max_overlap_ratio": max_overlap_ratio(snap)}
 
 

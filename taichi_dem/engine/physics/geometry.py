@@ -45,12 +45,12 @@ def spin_zero(real: ti.template(), dim: ti.template()):
 
 
 @ti.func
-def spin_squared(w):
+def spin_squared(w, dim: ti.template()):
     """|w|^2 of a spin (a scalar in 2D, a 3-vector in 3D)."""
-    if ti.static(isinstance(w, ti.Matrix)):
-        return w.dot(w)
-    else:
+    if ti.static(dim == 2):
         return w * w
+    else:
+        return w.dot(w)
 
 
 @ti.func

@@ -1,0 +1,74 @@
+"""A 3D sphere pile settles under gravity in a walled box: the floor and the walls carry its
+weight, and its packing fraction and coordination are reported.
+
+The scene is ``examples/spheres.toml`` shrunk to 6 x 6 x 6 spheres (the bidisperse sizes of
+the paper, the linear law, friction 0.3 on spheres and walls), run until its trimmed kinetic
+energy per sphere is below the scene's settle_ke. At rest the z components of the walls'
+forces on the spheres (the floor's push and the side walls' friction) add up to the weight,
+sum m g, within 1e-3, averaged over 0.05 s after the settle test (at an instant a rattler's
+bounce moves the sum; what the mean leaves is the spheres' mean d p_z / dt: measured at rest,
+1e-12 between bounces). The packing fraction lies below random close packing, 0.64, and
+above 0.45: a poured frictional pile settles near random loose packing (Onoda & Liniger 1990:
+0.555 at the limit of zero gravity), and a box six spheres wide loses some of it to the
+walls' looser layers. The mean number of sphere-sphere contacts of the non-rattlers lies
+between 3 and 6: a frictional sphere is held by at least 4 contacts (isostatic, Silbert et
+al. 2002), some of them the floor's and the walls' (not counted here); a frictionless
+packing needs 6.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from taichi_dem import config
+from taichi_dem.analysis.summary import summarise
+from taichi_dem.engine.simulation import Simulation
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+N_SIDE = 6
+SAMPLES, SAMPLE_EVERY = 50, 200  # the walls' load averaged over 50 x 200 steps (0.05 s)
+
+
+def pile_scene():
+    cfg = config.load_toml(EXAMPLES / "spheres.toml")
+    return cfg.replace(packing={"n_columns": N_SIDE, "n_depth": N_SIDE, "n_rows": N_SIDE})
+
+
+def test_pile_settles_and_walls_carry_its_weight():
+    from taichi_dem.engine.backend import runtime
+
+    cfg = pile_scene()
+    rt = runtime.init("cpu", "f64", threads=2)
+    try:
+        sim = Simulation(cfg, rt)
+        result = sim.run()
+        snap = sim.snapshot()
+        # the walls' vertical push, N, averaged over 0.05 s of rest: a rattler's bounce
+        # moves the sum at an instant (the mean is the weight less the spheres' d p_z / dt)
+        carried = 0.0
+        for _ in range(SAMPLES):
+            sim.advance(SAMPLE_EVERY)
+            carried += float(sim.servo.force_vectors(sim.table)[:, 2].sum()) / SAMPLES
+    finally:
+        ti.reset()
+    stats = summarise(snap)
+    weight = stats["total_weight"]
+    print(f"{sim.n} spheres settled={result.settled} after {sim.step} steps "
+          f"({sim.time:.3f} s): walls carry {carried:.6g} N of {weight:.6g} N "
+          f"({carried / weight - 1:+.2e}); floor {stats['bottom_wall_force_z']:.4g} N, "
+          f"sides {stats['side_wall_force_z']:.4g} N; packing {stats['packing_fraction']:.4f}, "
+          f"coordination {stats['mean_coordination']:.3f} "
+          f"({stats['mean_coordination_no_rattlers']:.3f} without {stats['n_rattlers']} "
+          f"rattlers)")
+    assert result.settled
+    assert carried == pytest.approx(weight, rel=1e-3)
+    assert stats["bottom_wall_force_z"] + stats["side_wall_force_z"] == pytest.approx(
+        weight, rel=0.05)  # the snapshot's, at one instant
+    assert 0.45 < stats["packing_fraction"] < 0.64
+    assert 3.0 < stats["mean_coordination_no_rattlers"] < 6.0
+    assert np.all(snap["pos"][:, 2] > 0)
