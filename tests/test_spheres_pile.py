@@ -54,6 +54,9 @@ def test_pile_settles_and_walls_carry_its_weight():
         for _ in range(SAMPLES):
             sim.advance(SAMPLE_EVERY)
             carried += float(sim.servo.force_vectors(sim.table)[:, 2].sum()) / SAMPLES
+        names = sim.wall_names
+        floor = sim.wall("bottom")
+        floor_force, floor_height = floor.force, floor.position
     finally:
         ti.reset()
     stats = summarise(snap)
@@ -72,3 +75,6 @@ def test_pile_settles_and_walls_carry_its_weight():
     assert 0.45 < stats["packing_fraction"] < 0.64
     assert 3.0 < stats["mean_coordination_no_rattlers"] < 6.0
     assert np.all(snap["pos"][:, 2] > 0)
+    # the walls by name: the floor (z = 0) pushes up with most of the weight
+    assert names == ("left", "right", "bottom", "front", "back")
+    assert floor_height == 0.0 and 0.9 * weight < floor_force < 1.01 * weight

@@ -103,6 +103,11 @@ class Simulation:
         self.servo.lead(cfg.run.dt)
         guards.raise_flags(self)
 
+    @property
+    def dim(self) -> int:
+        """2 for disks, 3 for spheres (the box's dimension, compiled in)."""
+        return self.state.dim
+
     # -- physical values and controls ----------------------------------------------------------
 
     def params(self, dt_history: float | None = None):

@@ -55,6 +55,9 @@ class Controller:
                  disks=None, clock=time.perf_counter, log=None):
         from ..engine.simulation import Simulation
 
+        if cfg.packing.dim == 3:
+            raise ConfigError("packing.dim = 3: the interactive window shows 2D scenes only "
+                              "for now (a 3D scene runs with taichi-dem deposit)")
         disks = initial_disks(cfg) if disks is None else disks
         self.n_scene = disks.n
         spare = max(128, self.n_scene // 4) if spare is None else int(spare)

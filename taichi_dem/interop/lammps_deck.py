@@ -202,6 +202,9 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False,
     if m.law != "linear":
         raise ValueError(f"material.law = {m.law!r}: the LAMMPS export writes the linear law "
                          f"only (hertz_mindlin is not mapped to pair granular yet)")
+    if cfg.packing.dim == 3:
+        raise ValueError("packing.dim = 3: the LAMMPS export writes 2D disks only for now "
+                         "(dimension 2; a sphere deck is not written yet)")
     if cfg.packing.periodic_x:
         raise ValueError("packing.periodic_x: the LAMMPS export writes a walled box only "
                          "(periodic sides are not mapped to boundary p yet)")

@@ -269,7 +269,7 @@ def deposit(cfg: SceneConfig | None, out: str | Path, opts: Options | None = Non
 
         figures.save_disks(side_view(sim.snapshot()), out / "initial.png",
                            f"{cfg.name}: initial state ({sim.n} {_bodies(sim)})"
-                           + (", front view" if sim.state.dim == 3 else ""))
+                           + (", front view" if sim.dim == 3 else ""))
     return _run(sim, cfg, out, opts, ck, log)
 
 
@@ -314,7 +314,7 @@ def _describe(sim, cfg, rt) -> str:
 
 
 def _bodies(sim) -> str:
-    return "spheres" if sim.state.dim == 3 else "disks"
+    return "spheres" if sim.dim == 3 else "disks"
 
 
 def _run(sim, cfg, out, opts, ck, log) -> dict:
@@ -427,8 +427,8 @@ def _run(sim, cfg, out, opts, ck, log) -> dict:
 
             figures.save_disks(side_view(snap), out / "settled.png",
                                f"{cfg.name}: after {sim.step} steps (t = {sim.time:.3f} s)"
-                               + (", front view" if sim.state.dim == 3 else ""))
-            if sim.state.dim == 2:  # a 3D pile's chains and floor profile: not drawn yet
+                               + (", front view" if sim.dim == 3 else ""))
+            if sim.dim == 2:  # a 3D pile's chains and floor profile: not drawn yet
                 figures.save_force_chains(snap, out / "force_chains.png")
                 figures.save_force_pdf(snap, out / "force_pdf.png")
                 figures.save_bottom_forces(snap, out / "bottom_forces.png")

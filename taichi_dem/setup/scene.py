@@ -349,7 +349,8 @@ def disks_from_arrays(pos, radius, box, vel=None, omega=None) -> Disks:
     sides = "(width, height)" if dim == 2 else "(width, depth, height)"
     if len(b) != dim or not all(isinstance(v, (int, float, np.number)) and not isinstance(
             v, bool) for v in b):
-        raise ConfigError(f"box = {box!r}: must be {sides} in m, for pos of shape {p.shape}")
+        raise ConfigError(f"box = {box!r}: must be {sides} in m, as pos has shape {p.shape} "
+                          f"({'disks' if dim == 2 else 'spheres'})")
     return Disks(pos, vel, omega, radius, tuple(float(v) for v in b))
 
 

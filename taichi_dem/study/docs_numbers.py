@@ -39,7 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
 CHEAP = ("small", "lattice", "tails", "restitution", "sizes")
-EXPENSIVE = ("paper", "janssen")
+EXPENSIVE = ("paper", "janssen", "spheres")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
 
@@ -178,6 +178,11 @@ QUOTES: tuple[Quote, ...] = (
       "the largest fraction is {} +- {} %", "janssen.sliding_pct_mean", fixed(1),
       "janssen.sliding_pct_sd", fixed(1), "janssen.sliding_max_pct_mean", fixed(1),
       "janssen.sliding_max_pct_sd", fixed(1)),
+    # README, 3D: the example's sphere pile (expensive)
+    q(R, "The {} spheres settle in {} steps to a packing fraction of {} and a mean "
+      "coordination of {} ({} rattlers);", "spheres.n_spheres", grouped, "spheres.steps",
+      grouped, "spheres.packing_fraction", fixed(3), "spheres.mean_coordination", fixed(2),
+      "spheres.n_rattlers", integer),
     # docs/MODEL.md 9: the 3D slot bound of the paper's sizes
     q("docs/MODEL.md", "(`taichi_dem/core/sizes.py`, `neighbour_bound_3d`): {} for the paper's "
       "sizes", "sizes.bound_spheres", integer),
@@ -215,6 +220,25 @@ def deposition(preset: str, rt, steps: int | None = None) -> dict:
     out["balance_abs"] = abs(out["balance"])
     pos, radius = np.asarray(snap["pos"]).reshape(-1, 2), np.asarray(snap["radius"])
     out["height"] = float((pos[:, 1] + radius).max())
+    return out
+
+
+def spheres(rt) -> dict:
+    """The 3D example's pile (``examples/spheres.toml``, seed 0, serial), run as the deposition
+    runs it, to its settle test: summarise_spheres' keys, plus steps (taken to settle),
+    n_spheres and balance ((floor + side walls) / weight - 1 at the end)."""
+    from taichi_dem import config
+    from taichi_dem.analysis import summarise
+    from taichi_dem.engine.simulation import Simulation
+
+    cfg = config.load_toml(ROOT / "examples" / "spheres.toml").replace(
+        numerics={"mode": "serial"})
+    sim = Simulation(cfg, rt)
+    sim.run()
+    out = dict(summarise(sim.snapshot()))
+    out["steps"], out["n_spheres"] = sim.step, sim.n
+    out["balance"] = ((out["bottom_wall_force_z"] + out["side_wall_force_z"])
+                      / out["total_weight"] - 1.0)
     return out
 
 
@@ -310,6 +334,8 @@ def compute(sources, rt=None) -> dict[str, float]:
             got = sizes()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
+        elif src == "spheres":
+            got = spheres(rt)
         elif src == "janssen":
             from taichi_dem.study import janssen_column
 

@@ -15,19 +15,19 @@ import difflib
 import numpy as np
 
 from ...core.errors import ConfigError
-from ...core.walls import WALL_NAMES, WALL_TOP
+from ...core.walls import WALL_NAMES, WALL_NAMES_3D, WALL_TOP
 
 
 def present_names(walls) -> tuple[str, ...]:
-    """The names of the walls a scene has, in id order."""
-    return tuple(WALL_NAMES[w] for w in range(walls.n) if walls.present[w])
+    """The names of the walls a scene has, in id order (a 3D box's front and back too)."""
+    return tuple(WALL_NAMES_3D[w] for w in range(walls.n) if walls.present[w])
 
 
 def wall_id(walls, name) -> int:
     """The id of the wall called ``name``; ConfigError naming it and the scene's walls."""
     names = present_names(walls)
     if isinstance(name, str) and name in names:
-        return next(w for w, n in WALL_NAMES.items() if n == name)
+        return next(w for w, n in WALL_NAMES_3D.items() if n == name)
     why = ""
     if name == WALL_NAMES[WALL_TOP]:
         why = ('this scene has no lid: give it a walls entry {"wall": "top", "position": '
@@ -53,7 +53,7 @@ class Wall:
         self._sim = sim
         self.name = name
         self.id = wall_id(sim.walls, name)
-        self._axis = 1 if abs(sim.servo.normals[self.id][1]) > 0 else 0
+        self._axis = int(np.argmax(np.abs(sim.servo.normals[self.id])))  # the normal's axis
 
     def __repr__(self) -> str:
         return (f"Wall({self.name!r}, position={self.position:.6g} m, "
@@ -75,7 +75,7 @@ class Wall:
     def velocity(self) -> np.ndarray:
         """(2,) m/s, the velocity the kernels move the plane at (zero for a fixed wall)."""
         if not self._sim.walls.moving:
-            return np.zeros(2)
+            return np.zeros(self._sim.dim)
         return self._sim.walls.velocity[self.id].to_numpy().astype(np.float64)
 
     @property

@@ -1,0 +1,83 @@
+"""The 3D keys and what a 3D scene cannot have yet: each bad value is one ConfigError line with
+the key, the value, the reason and the fix, and the command exits 2 with it (docs/MODEL.md 9).
+No Taichi here."""
+
+from __future__ import annotations
+
+import pytest
+
+from taichi_dem import config
+from taichi_dem.cli import main
+from taichi_dem.core.errors import ConfigError
+from taichi_dem.core.sizes import neighbour_bound_3d
+
+SPHERES = {"preset": "small", "packing": {"dim": 3, "n_columns": 4, "n_rows": 4},
+           "numerics": {"contact_slots": 26}}
+
+
+def scene(**groups):
+    doc = {k: dict(v) if isinstance(v, dict) else v for k, v in SPHERES.items()}
+    for group, values in groups.items():
+        if isinstance(values, dict):
+            doc.setdefault(group, {}).update(values)
+        else:
+            doc[group] = values
+    return config.from_dict(doc)
+
+
+@pytest.mark.parametrize("groups, needle", [
+    ({"packing": {"dim": 4}}, "packing.dim = 4: must be 2 (disks) or 3 (spheres)"),
+    ({"packing": {"dim": 2, "n_depth": 3}}, "packing.n_depth = 3: is a key of 3D scenes"),
+    ({"packing": {"dim": 2, "periodic_y": True}}, "set packing.dim = 3, or leave periodic_y out"),
+    ({"packing": {"n_depth": -1}}, "packing.n_depth = -1: must be >= 0"),
+    ({"packing": {"box_depth": -0.1}}, "packing.box_depth = -0.1: must be >= 0 m"),
+    ({"packing": {"placement": "random"}}, 'set placement = "lattice"'),
+    ({"packing": {"particle_file": "x.csv"}}, "3D scenes are seeded only"),
+    ({"material": {"mass_model": "disc"}}, 'set mass_model = "sphere"'),
+    ({"material": {"rolling": "epsd", "mu_roll": 0.1}}, "rolling resistance is 2D only"),
+    ({"material": {"cohesion": {"model": "sjkr", "energy_density": 1e4}}},
+     "leave [material.cohesion] out of a 3D scene"),
+    ({"walls": [{"wall": "right", "motion": "servo", "target_force": 1.0}]},
+     'walls.motion = \'servo\': moving and servo walls are 2D only'),
+    ({"output": {"dump_every": 100}}, "set dump_every = 0 in a 3D scene"),
+    ({"numerics": {"contact_slots": 16}}, "raise numerics.contact_slots to 26"),
+])
+def test_a_bad_3d_value_is_one_line_with_its_fix(groups, needle):
+    with pytest.raises(ConfigError) as err:
+        scene(**groups)
+    msg = str(err.value)
+    assert needle in msg and "\n" not in msg, msg
+
+
+def test_a_good_3d_scene_and_its_lattice():
+    cfg = scene(packing={"n_depth": 3, "periodic_y": True},
+                walls=[{"wall": "top", "motion": "fixed", "position": 1.0}])
+    p = cfg.packing
+    assert p.columns_y == 3 and p.n_seeded == 4 * 3 * 4
+    assert config.loads_toml(config.to_toml(cfg)) == cfg  # the 3D keys round-trip
+    from taichi_dem.setup.scene import seeded
+
+    d = seeded(cfg)
+    assert d.pos.shape == (48, 3) and d.omega.shape == (48, 3) and len(d.box) == 3
+    assert d.box[1] == pytest.approx(3 * p.pitch)
+    speeds = __import__("numpy").linalg.norm(d.vel, axis=1)
+    assert speeds.max() <= p.max_initial_speed
+
+
+def test_the_3d_slot_bound():
+    # equal spheres: 12 can touch; within the default skin (0.2 R) the caps bound gives 22
+    assert 12 <= neighbour_bound_3d(1.0, 1.0, 0.0, 0.0) <= 14
+    assert neighbour_bound_3d(1.0, 1.0, 0.2, 0.1) == 22
+
+
+def test_the_command_refuses_a_bad_3d_scene_with_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('preset = "small"\n[packing]\ndim = 3\n[material]\nmass_model = "disc"\n')
+    try:
+        code = main.main(["deposit", "--scene", str(bad), "--out", str(tmp_path / "o"), "-q"])
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert 'material.mass_model = \'disc\': a 3D scene\'s bodies are spheres' in err
+    assert err.count("\n") == 1, err
