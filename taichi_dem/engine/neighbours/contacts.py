@@ -72,7 +72,8 @@ def slots_needed(pos, radius, r_min: float, skin: float, overlap_ratio: float,
 @ti.data_oriented
 class ContactTable:
     """Neighbour slots (n, slots), one buffer rebuilt in place: ``partner``, ``xi`` (spring,
-    m), ``f_pair`` (force on i from the partner, N; zero when not touching), ``touching``
+    m, a vector of ``dim`` components: 2 for disks, 3 for spheres), ``f_pair`` (force on i
+    from the partner, N; zero when not touching), ``touching``
     (1 also marks a slot just built: the next force pass writes it), ``sqrt_m_eff`` (kg^0.5,
     for the dashpots); ``count`` (n). ``ref_pos`` (n): positions at the last build;
     ``n_builds``; ``need`` (0-d): a rebuild is due at the next step. Walls (n, n_walls):
@@ -81,7 +82,7 @@ class ContactTable:
     positions, at check time only: tracking them per contact cost ~5 %). ``kind``:
     :data:`HALF` or :data:`FULL` (compiled in). ``period_x`` (compiled in): the
     width of a box periodic in x, 0 if it is not; :meth:`separation` then takes the minimum
-    image, and the build wraps the grid's columns.
+    image, and the build wraps the grid's columns (``period_y``: the same in y, 3D only).
 
     ``histories``: the per-contact histories beside the tangential spring
     (``contact_law.TANGENTIAL``, always there), declared as :class:`~taichi_dem.parts.History`

@@ -21,17 +21,19 @@ from ..physics.geometry import perp, plane_contact
 
 @ti.data_oriented
 class Walls:
-    """The box's walls. Compiled in: their count and their outward unit ``normals`` (a
-    tuple; constants, so the contact arithmetic with them folds exactly as written out by
-    hand), and ``moving`` (whether the walls' velocities are read). Fields of shape
-    (N_WALLS,): ``origin`` (2, pos_real) m, a point of each plane; ``velocity`` (2, real)
-    m/s; ``gap_lo``, ``gap_hi`` (pos_real) m, the gap along the tangent (closed when
-    gap_hi <= gap_lo). ``present``: which walls exist (compiled in; a periodic scene has no
-    side walls, and their fields are then never read). ``any_open``: whether any gap is open
-    (host side; the kernels get it in their parameter struct, so a closed box costs one
-    register test per disk). With ``integral`` (a servo wall with an integral term),
-    ``servo_integral`` (N_WALLS, f64): each servo wall's integrated force error, N s (a
-    field, so that checkpoints carry it: a resumed PI servo goes on as it was)."""
+    """The box's walls. Compiled in: ``dim`` (2, or 3: a box (width, depth, height) of six planes,
+    the lid's present only with a lid, front and back after it), their count and their
+    outward unit ``normals`` (a tuple; constants, so the contact arithmetic with them folds
+    exactly as written out by hand), and ``moving`` (whether the walls' velocities are
+    read). Fields of shape (n,): ``origin`` (dim, pos_real) m, a point of each plane;
+    ``velocity`` (dim, real) m/s; ``gap_lo``, ``gap_hi`` (pos_real) m, the gap along the
+    tangent (closed when gap_hi <= gap_lo; 2D only). ``present``: which walls exist
+    (compiled in; a periodic scene has no side walls, and their fields are then never
+    read). ``any_open``: whether any gap is open (host side; the kernels get it in their
+    parameter struct, so a closed box costs one register test per disk). With ``integral``
+    (a servo wall with an integral term), ``servo_integral`` (N_WALLS, f64): each servo
+    wall's integrated force error, N s (a field, so that checkpoints carry it: a resumed PI
+    servo goes on as it was)."""
 
     def __init__(self, box: tuple[float, ...], real, pos_real, moving: bool = False,
                  periodic_x: bool = False, top: float | None = None, edges: bool = False,
