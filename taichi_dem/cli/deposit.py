@@ -21,13 +21,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import INTEGRATORS, load_scene
+from ..config.run import MODES
 from ..core.errors import ConfigError
 from . import EXIT_OK, EXIT_SIGNAL, runlog
 
 HELP = "run a deposition: a pile settling under gravity, movie, figures, checkpoints"
 # Options that define the run: a resumed run takes them from its checkpoint.
 RUN_OPTIONS = ("scene", "steps", "dt", "integrator", "frames", "seed", "settle_ke",
-               "dump_every", "thermo_every")
+               "dump_every", "thermo_every", "mode")
 
 
 def configure(p) -> None:
@@ -37,6 +38,9 @@ def configure(p) -> None:
     p.add_argument("--integrator", choices=INTEGRATORS, help="override run.integrator")
     p.add_argument("--frames", type=int, help="movie frames over the run (0: no movie)")
     p.add_argument("--seed", type=int, help="override run.seed")
+    p.add_argument("--mode", choices=MODES, help="override numerics.mode (serial: the same "
+                   "schedule on any load, for a run that must rerun bit for bit; auto picks "
+                   "team or serial by a probe of the machine's load)")
     p.add_argument("--settle-ke", type=float,
                    help="stop once the trimmed kinetic energy per disk is below this, J")
     p.add_argument("--dump-every", type=int, help="steps between trajectory dumps: LAMMPS "
@@ -85,6 +89,8 @@ def _run(args, log) -> dict:
                                 ("thermo_every", args.thermo_every)) if v is not None}
     if output:
         cfg = cfg.replace(output=output)
+    if args.mode is not None:
+        cfg = cfg.replace(numerics={"mode": args.mode})
     out = Path(args.out) if args.out else Path("out") / cfg.name
     runlog.use_folder(out)
     return deposit(cfg, out, opts, log=log)

@@ -58,6 +58,10 @@ def gravity_vector(g: float, angle_deg: float) -> tuple[float, float]:
     return (g * math.sin(a), -g * math.cos(a))
 
 
+# numerics.mode: auto, or the schedule to run (docs/ARCHITECTURE.md, "The step")
+MODES = ("auto", "serial", "team", "parallel")
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Capacities and driving; none of these change the physics."""
@@ -86,7 +90,7 @@ class Numerics:
                   "must be >= 1 (cells smaller than a diameter miss contacts)")
         _positive("numerics.steps_per_call", self.steps_per_call, integer=True,
                   max_int=I32_MAX)
-        _choice("numerics.mode", self.mode, ("auto", "serial", "team", "parallel"))
+        _choice("numerics.mode", self.mode, MODES)
         _positive("numerics.check_every", self.check_every, integer=True, max_int=I32_MAX)
         _in_range("numerics.max_overlap_ratio", self.max_overlap_ratio, 0.0, 1.0, lo_open=True)
         _check_number("numerics.sort_every", self.sort_every, integer=True)

@@ -240,7 +240,7 @@ def config_of(arrays: dict[str, np.ndarray]) -> SceneConfig:
 # with no change here. Writing one from a Simulation and loading it back into one is
 # taichi_dem.engine.checkpoint; this module reads and checks the file.
 
-_CHECKPOINT_KEYS = {"pos": 2, "vel": 2, "omega": 1, "radius": 1, "box": 1, "step": 0,
+_CHECKPOINT_KEYS = {"pos": 2, "vel": 2, "radius": 1, "box": 1, "step": 0,
                     "time": 0, "gravity": 1, "material_toml": 0, "precision": 0, "mode": 0,
                     "table_kind": 0}
 
@@ -259,8 +259,12 @@ def load_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
     for key in ("material_toml", "precision", "mode", "table_kind"):
         arrays[key] = str(_scalar(arrays, key, "U", path))
     n = arrays["radius"].shape[0]
-    for key, shape in (("pos", (n, 2)), ("vel", (n, 2)), ("omega", (n,)), ("box", (2,)),
-                       ("gravity", (2,))):
+    dim = 3 if arrays["box"].shape == (3,) else 2  # spheres: every vector of 3
+    for key, shape in (("pos", (n, dim)), ("vel", (n, dim)),
+                       ("omega", (n,) if dim == 2 else (n, 3)), ("box", (dim,)),
+                       ("gravity", (dim,))):
+        if key not in arrays:
+            raise ConfigError(f"{name!r}: checkpoint lacks {key!r}: the file is damaged")
         a = arrays[key]
         if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
             raise ConfigError(f"{name!r}: checkpoint {key!r} must be finite floats of shape "

@@ -396,9 +396,11 @@ def ensemble_tables(name: str, out: Path, log=print) -> str:
         states.append(str(folder / "final.npz"))
         if not (folder / "final.npz").exists():
             log(f"{name}: deposition seed {s} into {folder}")
+            # serial: auto's probe picks team or serial by the machine's load, and the two
+            # differ at round-off, which a chaotic pile grows into other rows
             subprocess.run([py[0], f"{py[1]}/deposit.py", "--scene", scene, "--seed", str(s),
-                            "--frames", "0", "--out", str(folder), "--overwrite", "--quiet"],
-                           check=True)
+                            "--mode", "serial", "--frames", "0", "--out", str(folder),
+                            "--overwrite", "--quiet"], check=True)
     cmp = base / "compare"
     log(f"{name}: comparison into {cmp}")
     subprocess.run([py[0], f"{py[1]}/compare_models.py", "--state", *states, "--out",
