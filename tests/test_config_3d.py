@@ -34,7 +34,6 @@ def scene(**groups):
     ({"packing": {"placement": "random"}}, 'set placement = "lattice"'),
     ({"packing": {"particle_file": "x.csv"}}, "3D scenes are seeded only"),
     ({"material": {"mass_model": "disc"}}, 'set mass_model = "sphere"'),
-    ({"material": {"rolling": "epsd", "mu_roll": 0.1}}, "rolling resistance is 2D only"),
     ({"material": {"cohesion": {"model": "sjkr", "energy_density": 1e4}}},
      "leave [material.cohesion] out of a 3D scene"),
     ({"walls": [{"wall": "right", "motion": "servo", "target_force": 1.0}]},

@@ -126,9 +126,6 @@ def _check_3d(cfg: SceneConfig) -> None:
     if m.mass_model != "sphere":
         _fail("material.mass_model", m.mass_model, "a 3D scene's bodies are spheres",
               'set mass_model = "sphere"')
-    if m.rolling != "none":
-        _fail("material.rolling", m.rolling, "rolling resistance is 2D only for now (its "
-              "spring is a scalar torque)", 'set rolling = "none" in a 3D scene')
     for family in FAMILIES:
         if getattr(m, family)[MODEL_KEY] != NONE:
             _fail(f"material.{family}.model", getattr(m, family)[MODEL_KEY],

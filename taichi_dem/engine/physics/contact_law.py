@@ -24,6 +24,11 @@ def tangential_history(dim: int) -> History:
     return TANGENTIAL if dim == 2 else History("xi", width=dim, signed=True)
 
 
+def rolling_history(dim: int) -> History:
+    """The rolling spring's torque: a scalar (about z) in 2D, a 3-vector in 3D."""
+    return ROLLING if dim == 2 else History("roll", width=3, signed=True)
+
+
 @ti.func
 def normal_force(delta, v_n, k_n, b_n, clamp: ti.template()):
     """Spring-dashpot normal force magnitude (Yi, Mu & Miao 2009, eqs. 5-6; docs/MODEL.md,
@@ -94,6 +99,26 @@ def rolling_torque(m_old, w_rel, f_n, k_n, r_star, inertia_roll, p):
     cap = p.mu_roll * r_star * ti.abs(f_n)
     if ti.abs(total) > cap:
         total = ti.math.sign(total) * cap
+        m = total - damp
+    return -total, m
+
+
+@ti.func
+def rolling_torque_3d(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p):
+    """:func:`rolling_torque` for spheres: the same spring, dashpot and cap, with vectors.
+    The rolling rate is the part of ``w_rel`` = w_i - w_j normal to ``n`` (the part along
+    ``n`` twists the contact, which rolling resistance does not resist); the old spring is
+    first projected onto the current tangent plane (as the tangential spring is), and the cap
+    limits the length of spring plus dashpot. Returns (torque on i, new spring torque)."""
+    w_roll = w_rel - w_rel.dot(n) * n
+    k_r = p.roll_k * r_star * r_star * k_n
+    damp = 2.0 * p.zeta_roll * ti.sqrt(inertia_roll * k_r) * w_roll
+    m = m_old - m_old.dot(n) * n + k_r * w_roll * p.dt
+    total = m + damp
+    cap = p.mu_roll * r_star * ti.abs(f_n)
+    mag2 = total.dot(total)
+    if mag2 > cap * cap:
+        total *= cap / ti.sqrt(mag2)
         m = total - damp
     return -total, m
 

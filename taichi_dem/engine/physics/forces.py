@@ -17,7 +17,14 @@ contact_force` with geometry from :mod:`taichi_dem.engine.physics.geometry` and
 import taichi as ti
 
 from ...parts import PARTS
-from .contact_law import ROLLING, LawSwitches, contact_force, hertz_mindlin, rolling_torque
+from .contact_law import (
+    LawSwitches,
+    contact_force,
+    hertz_mindlin,
+    rolling_history,
+    rolling_torque,
+    rolling_torque_3d,
+)
 from .geometry import lever_cross, pair_contact, relative_velocity, spin_zero
 
 
@@ -33,7 +40,7 @@ class ModelSwitches:
 
     def __init__(self, rotation=True, friction=True, tangential_damping=True,
                  global_damping=True, wall_friction=True, clamp=True, hertz=False,
-                 rolling=False, cohesion=(), part_histories=()):
+                 rolling=False, cohesion=(), part_histories=(), dim: int = 2):
         self.rotation = bool(rotation)
         self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
@@ -41,7 +48,7 @@ class ModelSwitches:
         self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
         self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
                                     hertz, rolling)
-        self.histories = ((ROLLING,) if rolling else ()) + tuple(part_histories)
+        self.histories = ((rolling_history(dim),) if rolling else ()) + tuple(part_histories)
 
 
 def model_switches(cfg) -> ModelSwitches:
@@ -56,7 +63,18 @@ def model_switches(cfg) -> ModelSwitches:
                          rolling=cfg.material.rolling != "none",
                          cohesion=[part.kernels() for part, _ in chosen
                                    if part.family == "cohesion"],
-                         part_histories=[h for part, _ in chosen for h in part.history])
+                         part_histories=[h for part, _ in chosen for h in part.history],
+                         dim=cfg.packing.dim)
+
+
+@ti.func
+def rolling_of(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p):
+    """The rolling torque on i and the new spring: :func:`rolling_torque` for a disk's scalar
+    spin, :func:`rolling_torque_3d` for a sphere's vector."""
+    if ti.static(n.n == 2):
+        return rolling_torque(m_old, w_rel, f_n, k_n, r_star, inertia_roll, p)
+    else:
+        return rolling_torque_3d(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p)
 
 
 @ti.func
@@ -107,13 +125,13 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
     if ti.static(model.rotation):
         torque += r_i * lever_cross(n, f_t)
     if ti.static(model.wall_law.rolling):
-        m_old = ti.cast(0.0, real)
+        m_old = spin_zero(real, walls.dim)
         if table.wall_on[i, w]:
             m_old = table.wall_roll[i, w]
         f_n = -(f - f_t).dot(n)
         # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
         i_r = props.inertia[i] + m_i * r_i * r_i
-        tau, m_new = rolling_torque(m_old, w_i, f_n, k_n, r_i, i_r, p)
+        tau, m_new = rolling_of(m_old, w_i, n, f_n, k_n, r_i, i_r, p)
         torque += tau
         table.wall_roll[i, w] = m_new
     for part in ti.static(model.cohesion):  # after the law: friction and rolling see the push
@@ -180,8 +198,8 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
     n = ti.Vector.zero(real, dim)
     delta = ti.cast(0.0, real)
     xi = ti.Vector.zero(real, dim)
-    tau_roll = ti.cast(0.0, real)
-    m_roll = ti.cast(0.0, real)
+    tau_roll = spin_zero(real, dim)
+    m_roll = spin_zero(real, dim)
     touching = 0
     if d.dot(d) < r_sum * r_sum:
         n_p, delta_p = pair_contact(d, r_sum)
@@ -209,8 +227,8 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             i_r = 1.0 / (1.0 / (props.inertia[i] + props.mass[i] * ri * ri)
                          + 1.0 / (props.inertia[j] + props.mass[j] * rj * rj))
             w_rel = w_i - ti.cast(state.omega[j], real)
-            tau_roll, m_roll = rolling_torque(table.roll[i, k], w_rel, -(f - f_t).dot(n), k_n,
-                                              r_star, i_r, p)
+            tau_roll, m_roll = rolling_of(table.roll[i, k], w_rel, n, -(f - f_t).dot(n), k_n,
+                                          r_star, i_r, p)
         for part in ti.static(model.cohesion):  # after the law, as at a wall
             f += part.pair(delta, ti.cast(r_i, real), ti.cast(r_j, real), p) * n
         touching = 1
