@@ -39,6 +39,11 @@ def scene(**groups):
     ({"walls": [{"wall": "right", "motion": "servo", "target_force": 1.0}]},
      'walls.motion = \'servo\': moving and servo walls are 2D only'),
     ({"output": {"dump_every": 100}}, "set dump_every = 0 in a 3D scene"),
+    ({"packing": {"dim": 2}, "material": {"twisting": "marshall"}},
+     'material.twisting = \'marshall\': twisting turns a contact about its normal'),
+    ({"material": {"twisting": "sds"}}, "material.twisting = 'sds'"),
+    ({"material": {"twisting": "marshall"}, "model": {"rotation": False}},
+     'set twisting = "none" or rotation = true'),
     ({"numerics": {"contact_slots": 16}}, "raise numerics.contact_slots to 26"),
 ])
 def test_a_bad_3d_value_is_one_line_with_its_fix(groups, needle):

@@ -79,3 +79,44 @@ def test_spheres_rolling_on_the_floor_stop_where_the_torque_says(rt):
     w = end.omega[3]
     print(f"twist: spin about z {w[2]:.9g} rad/s of 20")
     assert w[2] == pytest.approx(20.0, rel=1e-9) and abs(w[0]) + abs(w[1]) < 1e-9
+
+
+def test_a_sphere_spinning_on_the_floor_stops_twisting_when_the_model_says(rt):
+    """material.twisting = "marshall": at its cap the twisting torque is 2/3 a mu_wall m g
+    with the contact radius a = sqrt(R delta), delta = m g / k_wall at rest; a sphere spinning
+    about z on the floor slows at that torque over I and stops at t = I w0 / (2/3 a mu m g)
+    (both senses; 1 %, the spring's elastic start and the stop found to 20 steps, 1e-3 of
+    the time). Rolling resistance off: only twisting resists."""
+    mu_wall = 0.5
+    # a soft floor (k_wall 1e4 N/m): a contact radius of 0.2 mm, so the spin stops in 0.05 s
+    cfg = scene(material={"twisting": "marshall", "mu_wall": mu_wall, "mu": 0.5,
+                          "k_wall": 1.0e4},
+                run={"gravity": G, "dt": 2e-6},
+                packing={"dim": 3, "n_columns": 1, "n_rows": 1},
+                numerics={"mode": "serial", "contact_slots": 8})
+    m, inertia = (float(a[0]) for a in mass_and_inertia(np.array([R]), cfg.material))
+    delta = m * G / cfg.material.k_wall
+    a = math.sqrt(R * delta)
+    w0 = 1.0
+    t_want = inertia * w0 / (2.0 / 3.0 * a * mu_wall * m * G)
+    pos = np.array([[0.3, 0.5, R - delta], [0.7, 0.5, R - delta]])
+    omega = np.array([[0.0, 0.0, w0], [0.0, 0.0, -w0]])
+    d = disks_from_arrays(pos, R, (1.0, 1.0, 0.1), omega=omega)
+    sim = Simulation(cfg, rt, d)
+    ts, ws = [], []
+    while sim.time < 1.3 * t_want:
+        sim.advance(20)
+        ts.append(sim.time)
+        ws.append(sim.state_view().omega[:, 2].copy())
+    ws = np.array(ws)
+    for k, sense in enumerate((1.0, -1.0)):
+        first_stop = int(np.argmax(sense * ws[:, k] <= 0.0))
+        print(f"spin {sense * w0:+g} rad/s: stops at {ts[first_stop]:.6g} s, theory "
+              f"{t_want:.6g} s ({ts[first_stop] / t_want - 1:+.2e})")
+        assert sense * ws[first_stop, k] <= 0.0
+        assert ts[first_stop] == pytest.approx(t_want, rel=0.01)
+        # then the spring holds it: it unwinds from the cap torque as an oscillator, whose
+        # spin can reach cap / sqrt(k_tw I) at most (k_tw = k_t a^2 / 2), and no more
+        k_tw = 0.5 * cfg.material.k_t * a * a
+        bound = 2.0 / 3.0 * a * mu_wall * m * G / math.sqrt(k_tw * inertia)
+        assert np.max(np.abs(ws[first_stop:, k])) < 1.05 * bound

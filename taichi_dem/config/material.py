@@ -10,6 +10,7 @@ from .checks import _check_number, _choice, _fail, _in_range, _positive
 
 LAWS = ("linear", "hertz_mindlin")
 ROLLING_MODELS = ("none", "epsd")
+TWISTING_MODELS = ("none", "marshall")
 MASS_MODELS = ("sphere", "disc")
 # Friction coefficients above this are no material's: a typo (1e300) or a unit slip. Ten
 # times the roughest grains' mu keeps every sticking experiment (mu -> large) possible.
@@ -86,6 +87,11 @@ class Material:
     rolling: str = "none"
     mu_roll: float = 0.0  # rolling friction coefficient (epsd only), >= 0
     zeta_roll: float = 0.3  # damping ratio of the rolling spring (epsd only), in [0, 1)
+    # Twisting resistance (docs/MODEL.md, section 9; spheres only): "marshall", a
+    # spring-dashpot-slider about the contact normal with the tangential law's constants
+    # scaled by the contact radius a = sqrt(R* delta) (Marshall 2009, LAMMPS's twisting
+    # marshall): k = k_t a^2 / 2, b = b_t a^2 / 2, capped at 2/3 a mu |f_n|.
+    twisting: str = "none"
     # Cohesion: a [material.cohesion] table, model = "none" or the name of a cohesion part
     # (taichi_dem.parts; its equations in docs/MODEL.md) with that part's parameters,
     # checked and filled in by the part's declaration.
@@ -109,6 +115,7 @@ class Material:
             _fail("material.clamp_normal", self.clamp_normal, "must be true or false")
         self._check_law()
         self._check_rolling()
+        _choice("material.twisting", self.twisting, TWISTING_MODELS)
         for family in FAMILIES:
             object.__setattr__(self, family, PARTS.choose(family, getattr(self, family)))
 

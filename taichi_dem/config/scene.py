@@ -105,6 +105,13 @@ def _check_cross(cfg: SceneConfig) -> None:
                   f"{cfg.packing.box_height} m (the lid stands in the gridded domain)")
         if cfg.packing.periodic_x and w.wall in ("left", "right"):
             _fail("walls.wall", w.wall, "does not exist in a periodic box (packing.periodic_x)")
+    if cfg.material.twisting != "none" and cfg.packing.dim != 3:
+        _fail("material.twisting", cfg.material.twisting, "twisting turns a contact about its "
+              "normal, which a disk cannot (its spin is along z, normal to every contact)",
+              'set twisting = "none", or packing.dim = 3')
+    if cfg.material.twisting != "none" and not cfg.model.rotation:
+        _fail("material.twisting", cfg.material.twisting, "needs model.rotation = true (the "
+              "twisting torque acts on the spins)", 'set twisting = "none" or rotation = true')
     if cfg.packing.dim == 3:
         _check_3d(cfg)
     p, slots = cfg.packing, cfg.numerics.contact_slots

@@ -123,7 +123,8 @@ class Simulation:
         (mass_model, clamp_normal, law, rolling, a contact part's model: compiled in) cannot
         change here; a part's parameters can (``cohesion={"model": "sjkr",
         "energy_density": 2e4}``)."""
-        for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling"):
+        for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling",
+                    "twisting"):
             if key in changes and changes[key] != getattr(self.material, key):
                 raise ConfigError(f"material.{key} cannot change during a run")
         material = replace(self.material, **changes)

@@ -24,6 +24,11 @@ def tangential_history(dim: int) -> History:
     return TANGENTIAL if dim == 2 else History("xi", width=dim, signed=True)
 
 
+# The twisting spring's torque about the normal (N m), with twisting resistance (3D): the
+# same seen from either sphere (w_i - w_j along n_ij is w_j - w_i along n_ji).
+TWISTING = History("twist", width=1, signed=False)
+
+
 def rolling_history(dim: int) -> History:
     """The rolling spring's torque: a scalar (about z) in 2D, a 3-vector in 3D."""
     return ROLLING if dim == 2 else History("roll", width=3, signed=True)
@@ -123,21 +128,43 @@ def rolling_torque_3d(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p):
     return -total, m
 
 
+@ti.func
+def twisting_torque(m_old, w_rel, n, f_n, delta, r_star, k_t, b_t, mu, dt):
+    """Twisting resistance about the contact normal (Marshall, J. Comput. Phys. 2009; LAMMPS's
+    ``twisting marshall``; docs/MODEL.md 9): a spring-dashpot-slider on the twist rate
+    w_tw = (w_i - w_j) . n with the tangential law's constants scaled by the contact radius
+    a = sqrt(R* delta): k_tw = k_t a^2 / 2, b_tw = b_t a^2 / 2, the sum capped at
+    2/3 a mu |f_n| (the torque of a sliding Hertzian contact patch). Returns (torque on i, a
+    vector along n, and the new spring torque, a scalar)."""
+    a2 = r_star * delta
+    w_tw = w_rel.dot(n)
+    damp = 0.5 * b_t * a2 * w_tw
+    m = m_old + 0.5 * k_t * a2 * w_tw * dt
+    total = m + damp
+    cap = 2.0 / 3.0 * ti.sqrt(a2) * mu * ti.abs(f_n)
+    if ti.abs(total) > cap:
+        total = ti.math.sign(total) * cap
+        m = total - damp
+    return -total * n, m
+
+
 @ti.data_oriented
 class LawSwitches:
     """Which parts of the law are compiled in (``ti.static``: a switched-off part costs
     nothing at run time). ``clamp``: f_n >= 0; ``friction``: the tangential spring and
     Coulomb limit; ``tangential_damping``: the b_t v_t term; ``hertz``: Hertz-Mindlin's
     stiffnesses and dashpots (:func:`hertz_mindlin`) instead of the linear constants;
-    ``rolling``: the rolling resistance (:func:`rolling_torque`)."""
+    ``rolling``: the rolling resistance (:func:`rolling_torque`); ``twisting``: the twisting
+    resistance of spheres (:func:`twisting_torque`)."""
 
     def __init__(self, clamp=True, friction=True, tangential_damping=True, hertz=False,
-                 rolling=False):
+                 rolling=False, twisting=False):
         self.clamp = bool(clamp)
         self.friction = bool(friction)
         self.tangential_damping = bool(tangential_damping)
         self.hertz = bool(hertz)
         self.rolling = bool(rolling)
+        self.twisting = bool(twisting)
 
 
 @ti.func

@@ -18,12 +18,14 @@ import taichi as ti
 
 from ...parts import PARTS
 from .contact_law import (
+    TWISTING,
     LawSwitches,
     contact_force,
     hertz_mindlin,
     rolling_history,
     rolling_torque,
     rolling_torque_3d,
+    twisting_torque,
 )
 from .geometry import lever_cross, pair_contact, relative_velocity, spin_zero
 
@@ -31,24 +33,29 @@ from .geometry import lever_cross, pair_contact, relative_velocity, spin_zero
 @ti.data_oriented
 class ModelSwitches:
     """The physics a scene compiles in (config ``[model]``, ``material.law``,
-    ``material.rolling``): ``pair_law`` and ``wall_law`` (:class:`LawSwitches`), ``rotation``
-    (spins and torques), ``global_damping``. Rolling resistance needs rotation.
+    ``material.rolling``, ``material.twisting``): ``pair_law`` and ``wall_law``
+    (:class:`LawSwitches`), ``rotation`` (spins and torques), ``global_damping``. Rolling and
+    twisting resistance need rotation.
     ``cohesion``: the Taichi side of each cohesion part compiled in (``taichi_dem.parts``),
     added to the normal force of pairs and walls alike, after the law. ``histories``: the
     per-contact histories the contact table holds beside the tangential spring (the rolling
-    spring, then those the parts declare, ``part_histories``)."""
+    spring, the twisting spring, then those the parts declare, ``part_histories``)."""
 
     def __init__(self, rotation=True, friction=True, tangential_damping=True,
                  global_damping=True, wall_friction=True, clamp=True, hertz=False,
-                 rolling=False, cohesion=(), part_histories=(), dim: int = 2):
+                 rolling=False, cohesion=(), part_histories=(), dim: int = 2,
+                 twisting=False):
         self.rotation = bool(rotation)
         self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
         rolling = bool(rolling) and self.rotation
-        self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling)
+        twisting = bool(twisting) and self.rotation and dim == 3
+        self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling,
+                                    twisting)
         self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
-                                    hertz, rolling)
-        self.histories = ((rolling_history(dim),) if rolling else ()) + tuple(part_histories)
+                                    hertz, rolling, twisting)
+        self.histories = (((rolling_history(dim),) if rolling else ())
+                          + ((TWISTING,) if twisting else ()) + tuple(part_histories))
 
 
 def model_switches(cfg) -> ModelSwitches:
@@ -64,7 +71,7 @@ def model_switches(cfg) -> ModelSwitches:
                          cohesion=[part.kernels() for part, _ in chosen
                                    if part.family == "cohesion"],
                          part_histories=[h for part, _ in chosen for h in part.history],
-                         dim=cfg.packing.dim)
+                         dim=cfg.packing.dim, twisting=cfg.material.twisting != "none")
 
 
 @ti.func
@@ -134,6 +141,15 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
         tau, m_new = rolling_of(m_old, w_i, n, f_n, k_n, r_i, i_r, p)
         torque += tau
         table.wall_roll[i, w] = m_new
+    if ti.static(model.wall_law.twisting):  # the wall does not spin: w_rel = w_i
+        t_old = ti.cast(0.0, real)
+        if table.wall_on[i, w]:
+            t_old = table.wall_twist[i, w]
+        b = b_t if ti.static(model.wall_law.tangential_damping) else 0.0
+        tau, t_new = twisting_torque(t_old, w_i, n, -(f - f_t).dot(n), delta, r_i, k_t, b,
+                                     p.mu_wall, p.dt)
+        torque += tau
+        table.wall_twist[i, w] = t_new
     for part in ti.static(model.cohesion):  # after the law: friction and rolling see the push
         f += part.wall(delta, r_i, p) * n
     force += f
@@ -184,9 +200,10 @@ def body_and_wall_forces(i, state, props, table, walls, p, model: ti.template())
 @ti.func
 def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.template()):
     """The contact of slot k of disk i (i's position, velocity, spin and radius passed in):
-    (j, force on i, n, F_t on i, delta, rolling torque on i), updating the slot's spring,
-    force and touching flag. All zero, and the springs reset, if the pair is
-    not touching. The rolling torque (zero unless compiled in) acts on j reversed."""
+    (j, force on i, n, F_t on i, delta, rolling and twisting torque on i), updating the
+    slot's springs, force and touching flag. All zero, and the springs reset, if the pair is
+    not touching. The rolling and twisting torque (zero unless compiled in) acts on j
+    reversed."""
     real = state.force.dtype
     j = table.partner[i, k]
     d = table.separation(x_i, state.pos[j])
@@ -200,6 +217,7 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
     xi = ti.Vector.zero(real, dim)
     tau_roll = spin_zero(real, dim)
     m_roll = spin_zero(real, dim)
+    m_twist = ti.cast(0.0, real)
     touching = 0
     if d.dot(d) < r_sum * r_sum:
         n_p, delta_p = pair_contact(d, r_sum)
@@ -216,7 +234,8 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             xi_old = table.xi[i, k]
         k_n, b_n, k_t, b_t = p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m
         r_star = ti.cast(0.0, real)
-        if ti.static(model.pair_law.hertz or model.pair_law.rolling):
+        if ti.static(model.pair_law.hertz or model.pair_law.rolling
+                     or model.pair_law.twisting):
             r_star = ti.cast(r_i * r_j / r_sum, real)
         if ti.static(model.pair_law.hertz):
             k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_star, s_m, p)
@@ -229,6 +248,12 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             w_rel = w_i - ti.cast(state.omega[j], real)
             tau_roll, m_roll = rolling_of(table.roll[i, k], w_rel, n, -(f - f_t).dot(n), k_n,
                                           r_star, i_r, p)
+        if ti.static(model.pair_law.twisting):
+            b = b_t if ti.static(model.pair_law.tangential_damping) else 0.0
+            tau_twist, m_twist = twisting_torque(
+                table.twist[i, k], w_i - ti.cast(state.omega[j], real), n, -(f - f_t).dot(n),
+                delta, r_star, k_t, b, p.mu, p.dt)
+            tau_roll += tau_twist
         for part in ti.static(model.cohesion):  # after the law, as at a wall
             f += part.pair(delta, ti.cast(r_i, real), ti.cast(r_j, real), p) * n
         touching = 1
@@ -239,6 +264,8 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
             table.xi[i, k] = xi
         if ti.static(model.pair_law.rolling):
             table.roll[i, k] = m_roll
+        if ti.static(model.pair_law.twisting):
+            table.twist[i, k] = m_twist
         table.f_pair[i, k] = f
         table.touching[i, k] = touching
     return j, f, n, f_t, delta, tau_roll
@@ -260,7 +287,7 @@ def gather_forces(i, state, props, table, walls, p, model: ti.template()):
             force += f
             if ti.static(model.rotation):
                 torque += r_i * lever_cross(n, f_t)
-            if ti.static(model.pair_law.rolling):
+            if ti.static(model.pair_law.rolling or model.pair_law.twisting):
                 torque += tau_roll
         own_totals(i, state, table, force, torque, worst)
     else:
@@ -300,7 +327,7 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
                     tau = lever_cross(n, f_t)
                     torque += r_i * tau
                     tau_j = ti.cast(props.radius[j], real) * tau
-                if ti.static(model.pair_law.rolling):
+                if ti.static(model.pair_law.rolling or model.pair_law.twisting):
                     torque += tau_roll
                     tau_j -= tau_roll
                 acc.share(state, t, own_end, j, f, tau_j, model.rotation)
