@@ -159,8 +159,8 @@ def test_a_sjkr_table_without_its_energy_is_refused_in_one_line_exit_2(tmp_path,
     assert code == 2
     assert err == (f"error: scene file {str(scene)!r}: material.cohesion: model = 'sjkr' needs "
                    "energy_density (k_c, the cohesion energy density: the pull per unit "
-                   "contact length in 2D, N/m); add energy_density = <value> to "
-                   "[material.cohesion]")
+                   "contact length (2D) or area (3D), N/m or N/m^2); add energy_density = "
+                   "<value> to [material.cohesion]")
     assert not (tmp_path / "out").exists()
 
 

@@ -34,8 +34,6 @@ def scene(**groups):
     ({"packing": {"placement": "random"}}, 'set placement = "lattice"'),
     ({"packing": {"particle_file": "x.csv"}}, "3D scenes are seeded only"),
     ({"material": {"mass_model": "disc"}}, 'set mass_model = "sphere"'),
-    ({"material": {"cohesion": {"model": "sjkr", "energy_density": 1e4}}},
-     "leave [material.cohesion] out of a 3D scene"),
     ({"walls": [{"wall": "right", "motion": "servo", "target_force": 1.0}]},
      'walls.motion = \'servo\': moving and servo walls are 2D only'),
     ({"output": {"dump_every": 100}}, "set dump_every = 0 in a 3D scene"),
@@ -85,3 +83,20 @@ def test_the_command_refuses_a_bad_3d_scene_with_exit_2(tmp_path, capsys):
     assert code == 2
     assert 'material.mass_model = \'disc\': a 3D scene\'s bodies are spheres' in err
     assert err.count("\n") == 1, err
+
+
+def test_a_part_without_3d_kernels_is_refused_in_3d_and_sjkr_is_not():
+    from taichi_dem.parts import PARTS, Part
+
+    flat = Part(family="cohesion", name="flat", doc="tests/test_config_3d.py", params=(),
+                kernels=lambda dim: None, no_stiffness_because="a test part",
+                lammps_refusal="a test part")  # dims: (2,), the default
+    PARTS.add(flat)
+    try:
+        with pytest.raises(ConfigError) as err:
+            scene(material={"cohesion": {"model": "flat"}})
+        assert "this part has kernels for disks only (its dimensions: 2)" in str(err.value)
+    finally:
+        PARTS.remove(flat)
+    cfg = scene(material={"cohesion": {"model": "sjkr", "energy_density": 1e7}})
+    assert cfg.material.cohesion["model"] == "sjkr"

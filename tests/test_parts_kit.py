@@ -127,7 +127,7 @@ def test_the_lammps_deck_writes_a_part_by_its_words_or_refuses_it_with_its_reaso
 
 # -- a part's declared history in the engine ------------------------------------------------
 
-def _quiet_kernels():
+def _quiet_kernels(dim: int):
     """A cohesion part that pulls with nothing: the engine compiles it in, and its declared
     history rides in the contact table."""
     import taichi as ti

@@ -11,7 +11,7 @@ from typing import Any
 
 from ..core.errors import ConfigError
 from ..core.sizes import scene_bound
-from ..parts import FAMILIES, MODEL_KEY, NONE
+from ..parts import FAMILIES, MODEL_KEY, PARTS
 from .checks import I32_MAX, _as_float, _check_name, _fail, _show
 from .material import Material
 from .packing import Packing
@@ -134,9 +134,11 @@ def _check_3d(cfg: SceneConfig) -> None:
         _fail("material.mass_model", m.mass_model, "a 3D scene's bodies are spheres",
               'set mass_model = "sphere"')
     for family in FAMILIES:
-        if getattr(m, family)[MODEL_KEY] != NONE:
-            _fail(f"material.{family}.model", getattr(m, family)[MODEL_KEY],
-                  "contact parts are 2D only for now (their forces use a contact length)",
+        name = getattr(m, family)[MODEL_KEY]
+        part = PARTS.get(family, name)
+        if part is not None and 3 not in part.dims:
+            _fail(f"material.{family}.model", name, "this part has kernels for disks only "
+                  f"(its dimensions: {', '.join(map(str, part.dims))})",
                   f'leave [material.{family}] out of a 3D scene')
     for w in cfg.walls:
         if w.motion != "fixed":

@@ -81,18 +81,21 @@ class Part:
     ``stiffness``: None (it adds no stiffness: ``no_stiffness_because`` says why) or a
     function ``(values) -> N/m`` of its parameter values, added to k_n and k_wall where the
     stable time step and the guards read them. ``lammps``: None (``lammps_refusal`` says
-    why) or a function ``(values) -> str``, its words in a ``pair granular`` line."""
+    why) or a function ``(values) -> str``, its words in a ``pair granular`` line.
+    ``dims``: the dimensions it has kernels for (2: disks, 3: spheres); ``kernels(dim)``
+    makes them for one."""
 
     family: str
     name: str
     doc: str
     params: tuple[Param, ...]
-    kernels: Callable[[], Any]
+    kernels: Callable[[int], Any]
     history: tuple[History, ...] = ()
     stiffness: Callable[[Mapping[str, float]], float] | None = None
     no_stiffness_because: str = ""
     lammps: Callable[[Mapping[str, float]], str] | None = None
     lammps_refusal: str = ""
+    dims: tuple[int, ...] = (2,)
 
     def __post_init__(self):
         if self.family not in FAMILIES:

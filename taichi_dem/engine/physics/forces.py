@@ -68,7 +68,7 @@ def model_switches(cfg) -> ModelSwitches:
                          global_damping=m.global_damping, wall_friction=m.wall_friction,
                          clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
                          rolling=cfg.material.rolling != "none",
-                         cohesion=[part.kernels() for part, _ in chosen
+                         cohesion=[part.kernels(cfg.packing.dim) for part, _ in chosen
                                    if part.family == "cohesion"],
                          part_histories=[h for part, _ in chosen for h in part.history],
                          dim=cfg.packing.dim, twisting=cfg.material.twisting != "none")
