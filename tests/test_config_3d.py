@@ -100,3 +100,19 @@ def test_a_part_without_3d_kernels_is_refused_in_3d_and_sjkr_is_not():
         PARTS.remove(flat)
     cfg = scene(material={"cohesion": {"model": "sjkr", "energy_density": 1e7}})
     assert cfg.material.cohesion["model"] == "sjkr"
+
+
+def test_what_is_2d_only_refuses_a_3d_scene_where_it_starts():
+    from taichi_dem.interactive.controller import Controller
+    from taichi_dem.interop import lammps_deck
+    from taichi_dem.setup.scene import seeded
+
+    cfg = scene()
+    with pytest.raises(ValueError, match="packing.dim = 3: the LAMMPS export writes 2D disks"):
+        lammps_deck.model(cfg, seeded(cfg), exact_damping=True)
+    with pytest.raises(ConfigError, match="the interactive window shows 2D scenes only"):
+        Controller(cfg, rt=None)
+    from taichi_dem.runs.deposition import Options, preflight
+
+    with pytest.raises(ConfigError, match="--renderer ggui draws 2D scenes"):
+        preflight(cfg, Options(renderer="ggui"))
