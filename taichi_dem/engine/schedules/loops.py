@@ -97,7 +97,11 @@ def serial(ph, P) -> Schedule:
                 else:
                     for i in range(n):
                         ph.body_forces(i, p)
-                ph.rebuild()
+                # Tested once here: the rebuild's loops over every grid cell each test the
+                # request themselves (the parallel mode needs that), which cost a step 1.8 ns
+                # a cell when nothing is due (a 3D box's cells outnumber its spheres)
+                if ph.table.need[None]:
+                    ph.rebuild()
                 for i in range(n):
                     ph.pair_forces(i, p, DIRECT, 0, 0)
                 if moving:
@@ -215,7 +219,8 @@ def parallel(ph, P, serial_rebuild: bool) -> Schedule:
         if ti.static(serial_rebuild):
             ti.loop_config(serialize=True)
             for _ in range(1):
-                ph.rebuild()
+                if ph.table.need[None]:  # one test, not one per grid cell (the serial mode's)
+                    ph.rebuild()
         else:
             ph.rebuild()
         for i in range(n):
