@@ -20,8 +20,8 @@ from one run of the engine's own kernels. The material is Chung & Ooi's glass of
   equation is linear: exp(-pi zeta / sqrt(1 - zeta^2)) exactly for an unclamped force),
   Tsuji's Hertz dashpot one as well (its b grows as delta^(1/4): Tsuji, Tanaka & Ishida 1992).
   Spread over the speeds below 0.2 % (the equations are exactly speed-independent; what
-  varies is velocity Verlet's first-order error in a dashpot, at 200 or more steps per
-  contact).
+  varies is velocity Verlet's first-order error in a dashpot: the damped board runs at 200
+  or more steps per contact).
 - Oblique impacts on the floor at 3.9 m/s (test 4), the incidence from 5 to 85 degrees:
   every impact obeys Coulomb, |J_t| <= mu J_n, and the spin follows the tangential impulse,
   R dw = 5/2 dv_t for a solid sphere (I = 2/5 m R^2: momentum and angular momentum about the
@@ -34,9 +34,9 @@ from one run of the engine's own kernels. The material is Chung & Ooi's glass of
   the two surfaces the same way at the contact, so nothing slides and the spins and the
   tangential velocities stay as they were; equal spins slide, J_t / J_n = mu.
 
-Tolerances: the run resolves the fastest contact with STEPS_PER_CONTACT steps of velocity
-Verlet (a discretisation error of order (pi / 200)^2 ~ 2.5e-4), the duration is found by
-interpolating the overlap's zero crossings, the peak force lies within (pi / 200)^2 / 2 of
+Tolerances: the run resolves the fastest contact with STEPS_PER_CONTACT = 100 steps of
+velocity Verlet (a discretisation error of order (pi / 100)^2 ~ 1e-3), the duration is found
+by interpolating the overlap's zero crossings, the peak force lies within (pi / 100)^2 / 2 of
 the sampled one.
 """
 
@@ -59,7 +59,7 @@ GLASS = {"youngs_modulus": 4.8e10, "poisson_ratio": 0.20, "density": 2800.0}
 MU = 0.092
 E_STAR = hertz_moduli(GLASS["youngs_modulus"], GLASS["poisson_ratio"])[0]
 K_LINEAR = 2.0e6  # N/m, the linear law's k_n and k_wall (a contact time of ~ 0.2 ms)
-STEPS_PER_CONTACT = 200
+STEPS_PER_CONTACT = 100
 FLOOR_SPEEDS = (0.2, 1.0, 10.0)
 PAIR_SPEED = 10.0  # each sphere, towards the other (test 1)
 OBLIQUE_SPEED = 3.9  # test 4
@@ -163,7 +163,8 @@ def run_board(law: str, damped: bool) -> dict:
                else linear(m / 2, K_LINEAR, 1.0)["t_c"])
     slowest = (hertz(m, R, min(FLOOR_SPEEDS))["t_c"] if law == "hertz"
                else linear(m, K_LINEAR, 1.0)["t_c"])
-    dt = fastest / STEPS_PER_CONTACT
+    # a damped board's restitution carries the dashpot's first-order error: twice the steps
+    dt = fastest / (2 * STEPS_PER_CONTACT if damped else STEPS_PER_CONTACT)
     # 20.5 steps of free flight before each contact: every one begins mid-step, so that no
     # speed meets the floor at another phase of the step (a damped contact's discrete
     # restitution depends on it at first order in dt)

@@ -39,10 +39,16 @@ def pile_scene():
     return cfg.replace(packing={"n_columns": N_SIDE, "n_depth": N_SIDE, "n_rows": N_SIDE})
 
 
-def test_pile_settles_and_walls_carry_its_weight():
+def test_pile_settles_and_walls_carry_its_weight(tmp_path):
+    """... and a checkpoint of the settled pile, restored into a fresh simulation, goes on as
+    the pile does, bit for bit (serial CPU), its 3D springs included; the checkpoint is read
+    back through the same checks as a 2D one (io.load_checkpoint: shapes (N, 3), box (3,))."""
     from taichi_dem.engine.backend import runtime
+    from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
+    from taichi_dem.files import io
+    from taichi_dem.setup.scene import disks_of_checkpoint
 
-    cfg = pile_scene()
+    cfg = pile_scene().replace(numerics={"mode": "serial"})
     rt = runtime.init("cpu", "f64", threads=2)
     try:
         sim = Simulation(cfg, rt)
@@ -57,6 +63,13 @@ def test_pile_settles_and_walls_carry_its_weight():
         names = sim.wall_names
         floor = sim.wall("bottom")
         floor_force, floor_height = floor.force, floor.position
+        path = save_checkpoint(tmp_path / "ck.npz", sim)
+        sim.advance(2_000)
+        ck = io.load_checkpoint(path)
+        again = Simulation(cfg, rt, disks_of_checkpoint(ck))
+        restore_checkpoint(again, ck)
+        again.advance(2_000)
+        ahead, resumed = sim.snapshot(), again.snapshot()
     finally:
         ti.reset()
     stats = summarise(snap)
@@ -78,27 +91,8 @@ def test_pile_settles_and_walls_carry_its_weight():
     # the walls by name: the floor (z = 0) pushes up with most of the weight
     assert names == ("left", "right", "bottom", "front", "back")
     assert floor_height == 0.0 and 0.9 * weight < floor_force < 1.01 * weight
-
-
-def test_a_sphere_checkpoint_resumes_bit_identically(rt, tmp_path):
-    """N steps, checkpoint, restore into a fresh simulation, N more == 2N straight (serial
-    CPU), the 3D tangential springs included; the checkpoint is read back through the same
-    checks as a 2D one (io.load_checkpoint: shapes (N, 3), box (3,))."""
-    from taichi_dem.engine.checkpoint import restore_checkpoint, save_checkpoint
-    from taichi_dem.files import io
-    from taichi_dem.setup.scene import disks_of_checkpoint
-
-    cfg = pile_scene().replace(numerics={"mode": "serial"})
-    a = Simulation(cfg, rt)
-    a.advance(40_000)  # landing: many sliding and sticking contacts
-    path = save_checkpoint(tmp_path / "ck.npz", a)
-    a.advance(5_000)
-    ck = io.load_checkpoint(path)
-    assert ck["pos"].shape == (a.n, 3) and ck["omega"].shape == (a.n, 3)
-    b = Simulation(cfg, rt, disks_of_checkpoint(ck))
-    restore_checkpoint(b, ck)
-    b.advance(5_000)
-    sa, sb = a.snapshot(), b.snapshot()
-    assert np.count_nonzero(np.linalg.norm(sa["contact_force"], axis=1)) > 100
+    assert ck["pos"].shape == (len(snap["pos"]), 3) and ck["omega"].shape[1] == 3
+    assert np.count_nonzero(np.linalg.norm(ahead["contact_force"], axis=1)) > 100
     for key in ("pos", "vel", "omega", "contact_force", "wall_force"):
-        np.testing.assert_array_equal(sa[key], sb[key], err_msg=key)
+        np.testing.assert_array_equal(ahead[key], resumed[key], err_msg=key)
+
