@@ -85,3 +85,15 @@ def tool_part_missing(reason: str) -> None:
         pytest.fail(f"{reason} (a required tool is missing: TAICHI_DEM_REQUIRE_TOOLS=1 or "
                     "CI=true)")
     print(f"part skipped: {reason}")
+
+
+def rest_and_pull_off(net, hi: float = 1e-3) -> tuple[float, float]:
+    """(resting overlap, pull-off force) of a cohesive contact whose net pull ``net(delta)``
+    (> 0: it pulls) is positive from 0 to its rest: the root by bisection on (0, ``hi``) m,
+    the largest pull by a fine scan below it (NumPy; the cohesion tests' reference)."""
+    lo = 1e-12
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
+    d = np.linspace(1e-12, lo, 1_000_001)
+    return lo, float(net(d).max())

@@ -15,6 +15,8 @@ from taichi_dem.core.errors import ConfigError
 from taichi_dem.interop import lammps_deck
 from taichi_dem.setup.scene import initial_disks
 
+from .helpers import rest_and_pull_off
+
 K_N = K_WALL = 1.0e7  # the paper's stiffnesses, N/m
 R_PAIR, R_WALL = 0.008, 0.009  # m: the paper's two radii
 K_C = 2.0e4  # N/m: a pull-off force 13 times a small disk's weight
@@ -193,12 +195,7 @@ def _hertz_reference():
         def net(d, chord2=chord2, push=push):  # > 0: it pulls
             return 2 * K_C * np.sqrt(chord2(d)) - push(d)
 
-        lo, hi = 1e-12, 1e-3
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
-        d = np.linspace(1e-12, lo, 1_000_001)
-        out[key + "_rest"], out[key + "_pull_off"] = lo, float(net(d).max())
+        out[key + "_rest"], out[key + "_pull_off"] = rest_and_pull_off(net)
     return out
 
 

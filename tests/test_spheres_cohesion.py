@@ -16,7 +16,7 @@ import pytest
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import disks_from_arrays
 
-from .helpers import scene
+from .helpers import rest_and_pull_off, scene
 
 R_PAIR, R_WALL = 0.008, 0.009
 K_C = 5.0e7  # N/m^2: a pair rests 1e-3 of its radius deep; pull-off ~100 sphere weights
@@ -32,12 +32,7 @@ def reference():
         def net(d, area=area, r_star=r_star):  # > 0: it pulls
             return K_C * area(d) - 4.0 / 3.0 * E_STAR * math.sqrt(r_star) * d**1.5
 
-        lo, hi = 1e-12, 1e-3
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
-        d = np.linspace(1e-12, lo, 1_000_001)
-        out[key + "_rest"], out[key + "_pull_off"] = lo, float(net(d).max())
+        out[key + "_rest"], out[key + "_pull_off"] = rest_and_pull_off(net)
     return out
 
 
