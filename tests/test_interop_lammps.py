@@ -1,14 +1,17 @@
 """LAMMPS export and import (taichi_dem.interop), the CLI modules, and stages chained through
 ``final.npz`` / ``checkpoint.npz`` as ``packing.particle_file``.
 
-The cross-check exports the ``small`` scene, runs it with LAMMPS on 2 MPI ranks, imports it
-back and compares it with taichi_dem's own run of the same scene (one run of each code per
-module, shared by the assertions). It runs wherever ``lmp`` is installed (CI installs it) and
-is skipped, saying why, elsewhere. The other tests read and write small synthetic files.
+The cross-check exports the ``small`` scene in the modern form, runs it with this Python
+environment's LAMMPS (the PyPI wheel of the test extra) on 2 MPI ranks, imports it back and
+holds its statistics to taichi_dem's runs of the same scene over four seeds (one LAMMPS run
+and the four per module, shared by the assertions). The 2021 form runs on the system's LAMMPS
+29 Sep 2021 (Debian's, which CI installs). Each is skipped, saying why, where its LAMMPS is
+missing (and fails instead in CI). The other tests read and write small synthetic files.
 """
 
 import argparse
 import json
+import os
 import re
 import shutil
 import sys
@@ -50,75 +53,98 @@ def cli(module, argv) -> int:
         runlog.stop()
 
 
-# -- the cross-check: one LAMMPS run and one taichi_dem run of the small scene ---------------
+# -- the cross-check: one LAMMPS run against taichi_dem's runs over seeds -------------------
+
+SEEDS = range(4)  # taichi_dem's realisations of the small scene the LAMMPS run is held to
+
 
 @pytest.fixture(scope="module")
 def lammps_run(tmp_path_factory):
+    """The small scene exported in the modern form (one pair_coeff, damping
+    coeff_restitution, fix viscous/sphere) and run by this environment's LAMMPS (the PyPI
+    wheel that the test extra installs) on 2 MPI ranks, then imported."""
     if LMP_MISSING:
         pytest.skip(LMP_MISSING)
+    if bench.probe_form() != "modern":
+        pytest.skip(f"LAMMPS not found with the modern form: {bench.lmp_path()} refuses "
+                    "damping coeff_restitution (a build before 2023); pip install -e "
+                    "'.[test]' brings the PyPI wheel's LAMMPS 22 Jul 2025")
     base = tmp_path_factory.mktemp("lammps")
     folder, out = base / "export", base / "imported"
-    # --lammps-form auto: the modern form where this LAMMPS takes it (a 2023 or later build,
-    # e.g. LMP and MPIRUN pointing at the PyPI wheel's), else the 2021 per-type form.
     assert cli(export_cli, ["small", str(folder), "--steps", str(STEPS), "--dump-every",
                             str(STEPS // 2), "--ranks", "2", "--run",
-                            "--lammps-form", "auto"]) == 0
+                            "--lammps-form", "modern"]) == 0
     assert cli(import_cli, [str(folder), "--out", str(out)]) == 0
     return folder, out, io.load_state(out / "final.npz")
 
 
 @pytest.fixture(scope="module")
 def ours():
-    """taichi_dem's run of the same scene, compiled as production runs are (the suite's
-    faster compile changes round-off, and so the chaotic pile: its packing fraction moved
-    from 0.8121 to 0.8155 against LAMMPS's 0.8070, past the 1 % of the issue)."""
+    """taichi_dem's runs of the same scene at each of SEEDS (serial, compiled as production
+    runs are), as docs_numbers' deposition makes them: summary dicts with floor_share.
+    Each in a runtime of its own: a second Simulation in one runtime compiles its kernels
+    anew (its fields' ids are part of their cache key), a new runtime loads them."""
     import taichi as ti
 
-    from taichi_dem.analysis import summarise
     from taichi_dem.engine.backend import runtime
-    from taichi_dem.engine.simulation import Simulation
+    from taichi_dem.study.docs_numbers import deposition
 
-    with production_compile():
-        rt = runtime.init("cpu", "f64", threads=2)
-    try:
-        sim = Simulation(config.preset("small"), rt)
-        sim.advance(STEPS)
-        snap = sim.snapshot()
-    finally:
-        ti.reset()
-    return snap, summarise(snap)
+    runs = []
+    for seed in SEEDS:
+        with production_compile():
+            rt = runtime.init("cpu", "f64", threads=2)
+        try:
+            runs.append(deposition("small", rt, STEPS, seed=seed))
+        finally:
+            ti.reset()
+    return runs
 
 
 def floor_share(s) -> float:
     return s["bottom_wall_force_y"] / s["total_weight"]
 
 
+def cross_check_rows(theirs: dict, ours: list[dict]) -> tuple[str, str]:
+    """The README's two rows of the cross-check table: taichi_dem's mean (and sample
+    standard deviation) over SEEDS, and the LAMMPS run with its distance from that mean."""
+    keys = ("n_contacts", "packing_fraction", "floor_share")
+    v = {k: np.array([r[k] for r in ours], float) for k in keys}
+    m = {k: v[k].mean() for k in keys}
+    sd = {k: v[k].std(ddof=1) for k in keys}
+    mine = (f"| taichi_dem, seeds 0-{len(ours) - 1}: mean (sd) | {m['n_contacts']:.1f} "
+            f"({sd['n_contacts']:.1f}) | {m['packing_fraction']:.4f} "
+            f"({sd['packing_fraction']:.4f}) | {m['floor_share']:.4f} "
+            f"({sd['floor_share']:.4f}) |")
+    f_l = floor_share(theirs)
+    c_l, p_l = theirs["n_contacts"], theirs["packing_fraction"]
+    lammps = (f"| LAMMPS 22 Jul 2025 (PyPI wheel), modern form, seed 0 | "
+              f"{c_l} ({100 * (c_l / m['n_contacts'] - 1):+.1f} %) | "
+              f"{p_l:.4f} ({100 * (p_l / m['packing_fraction'] - 1):+.2f} %) | "
+              f"{f_l:.4f} ({f_l - m['floor_share']:+.4f}) |")
+    return mine, lammps
+
+
 @needs_lmp
 def test_lammps_run_matches_taichi_dem_statistics(lammps_run, ours):
+    """LAMMPS's run is one more realisation of a chaotic pile: its statistics are held to
+    the mean of taichi_dem's runs over SEEDS, within the bands (contacts 3 %, packing 1 %,
+    floor share 0.02 of the weight). Against one realisation alone the bands cover chaos
+    no better than a coin: on this build the modern form's run is +4.1 % in contacts and
+    -1.2 % in packing from seed 0's, while seeds 0-7 of taichi_dem span 633 - 660 contacts
+    and 0.798 - 0.814 (measured 2026-12-24). The README's table is this test's output."""
     folder, out, state = lammps_run
     theirs = json.loads((out / "summary.json").read_text())
-    mine = ours[1]
     assert theirs["n_particles"] == 400 and theirs["steps"] == STEPS
-    assert theirs["total_weight"] == pytest.approx(mine["total_weight"], rel=1e-12)
-    # Two chaotic piles from the same start and the same law (the export's damping is exact
-    # per type pair and wall): compare statistics (docs/RELIABILITY.md, section 5).
-    assert theirs["n_contacts"] == pytest.approx(mine["n_contacts"], rel=0.03)
-    # Packing fraction: 0.8070 (LAMMPS 2021, 2021 form) against 0.8142 (taichi_dem, this
-    # tree; 0.8121 on an earlier one), 0.9 % apart; the seeds of taichi_dem's own runs spread
-    # it by about 0.8 % (0.8121, 0.8058), so 1 % is tight. On LAMMPS 22 Jul 2025 (the PyPI
-    # wheel) the modern form gave 659 contacts (+4.1 %) and 0.8042 (-1.2 %), the 2021 form
-    # 660 and floor share 1.017: outside these bands, chaos of another build (README).
-    assert theirs["packing_fraction"] == pytest.approx(mine["packing_fraction"], rel=0.01)
-    # The floor's share of the weight, measured (README, "Moving a run to LAMMPS"): LAMMPS
-    # 0.9784 / taichi_dem 0.9845 here (seed 0; 0.9848 on an earlier tree), 0.9802 / 0.9797
-    # (seed 1), 0.9934 / 1.0045 (seed 2, earlier tree): 0.6, 0.05 and 1.1 % apart. With
-    # the benchmark's one gamma (large disks damped at 0.21 instead of 0.175) LAMMPS was
-    # higher in all three, by 3.2, 2.2 and 1.0 %: mostly the law, not chaos. Chaos
-    # remains: taichi_dem's own reruns nudged by 1e-12 m spread the share over 0.984 -
-    # 1.028 (docs/RELIABILITY.md, 5), so another LAMMPS build (other round-off) may land
-    # farther than 2 % away without a bug; this build, 2 ranks, is deterministic and lands
-    # 0.6 % away.
-    assert floor_share(theirs) == pytest.approx(floor_share(mine), abs=0.02)
+    assert theirs["total_weight"] == pytest.approx(ours[0]["total_weight"], rel=1e-12)
+    mean = {k: np.mean([r[k] for r in ours]) for k in ("n_contacts", "packing_fraction",
+                                                       "floor_share")}
+    rows = cross_check_rows(theirs, ours)
+    assert theirs["n_contacts"] == pytest.approx(mean["n_contacts"], rel=0.03), rows
+    assert theirs["packing_fraction"] == pytest.approx(mean["packing_fraction"], rel=0.01), rows
+    assert floor_share(theirs) == pytest.approx(mean["floor_share"], abs=0.02), rows
+    readme = (ROOT / "README.md").read_text()
+    for row in rows:  # the README quotes this run: stale text fails here
+        assert row in readme, f"README.md's cross-check table lacks the row {row!r}"
     # Contacts the import kept are those LAMMPS counted (compute contact/atom, in its log).
     last = [ln.split() for ln in (folder / layout.LOG).read_text().splitlines()
             if ln.split()[:1] == [str(STEPS)]]
@@ -402,16 +428,50 @@ def test_import_reads_frames_before_a_cut_short_last_one(tiny_runs, tmp_path, ca
 
 @needs_lmp
 def test_the_probed_form_is_what_this_lammps_runs(tiny_runs, tmp_path):
-    """--lammps-form auto asked this lmp (a one-disk deck); the other form is refused here
-    with a hint (2021 LAMMPS) or runs too (a modern one accepts both)."""
-    form = tiny_runs[0]
+    """--lammps-form auto asked this environment's lmp (a one-disk deck): the modern form,
+    which runs."""
+    assert tiny_runs[0] == "modern"
     cfg = config.preset("small").replace(packing={"n_columns": 3, "n_rows": 2})
     lammps_export.export(cfg, tmp_path / "m", lammps_export.ExportOptions(steps=10))
-    if form == "modern":
+    lammps_export.run_here(tmp_path / "m", 1)
+
+
+def system_lmp() -> str | None:
+    """``lmp`` on the PATH outside this Python's environment (Debian's, in CI), or None."""
+    path = os.pathsep.join(d for d in os.environ.get("PATH", "").split(os.pathsep)
+                           if d and Path(d) != Path(bench.environment_bin()))
+    return shutil.which("lmp", path=path)
+
+
+def test_the_2021_form_runs_on_the_systems_lammps_2021(tmp_path, monkeypatch):
+    """The 2021 form is for LAMMPS 29 Sep 2021 (Debian's, which CI installs): there it is
+    probed, the modern deck is refused with the hint, and the 2021 deck of 24 disks runs on
+    2 ranks (with its own MPI, Open MPI) to the state the same deck reaches on this
+    environment's 2025 build: the two read it alike (measured: the same positions bit for
+    bit at step 5,000, 5e-15 m apart at 10,000; then the falling disks' collisions grow it,
+    to 1 mm at 20,000)."""
+    exe = system_lmp()
+    if exe is None:
+        pytest.skip("LAMMPS not found on the PATH outside this environment (Debian's "
+                    "`lammps` package, LAMMPS 29 Sep 2021)")
+    cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 4})
+    steps = TINY // 4
+    states = {}
+    for name, lmp in (("environment", bench.lmp_path()), ("system", exe)):
+        monkeypatch.setenv("LMP", lmp)
+        monkeypatch.delenv("MPIRUN", raising=False)  # the mpirun beside it
+        folder = tmp_path / name
+        lammps_export.export(cfg, folder, lammps_export.ExportOptions(
+            steps=steps, dump_every=steps, form="2021"))
+        lammps_export.run_here(folder, 2)
+        states[name] = lammps_import.read_run(folder, step=steps)[0]
+    assert bench.probe_form() == "2021"  # the system's, LMP still naming it
+    lammps_export.export(cfg, tmp_path / "m", lammps_export.ExportOptions(steps=10))
+    with pytest.raises(RuntimeError, match="--lammps-form 2021"):
         lammps_export.run_here(tmp_path / "m", 1)
-    else:
-        with pytest.raises(RuntimeError, match="--lammps-form 2021"):
-            lammps_export.run_here(tmp_path / "m", 1)
+    a, b = states["environment"], states["system"]
+    np.testing.assert_allclose(b["pos"], a["pos"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b["vel"], a["vel"], rtol=0, atol=1e-10)
 
 
 # -- import of synthetic dumps ----------------------------------------------------------------

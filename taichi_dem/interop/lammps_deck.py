@@ -58,6 +58,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,16 +81,26 @@ MAX_TYPES = 16  # distinct radii mapped to their own atom type; more are binned
 
 
 def lmp_path() -> str | None:
-    """The LAMMPS executable (``$LMP`` or ``lmp`` on the PATH), or None."""
-    exe = os.environ.get("LMP", "lmp")
-    return shutil.which(exe)
+    """The LAMMPS executable, or None: ``$LMP``; else the ``lmp`` of this Python's own
+    environment (the PyPI ``lammps`` wheel's, which ``pip install -e '.[test]'`` brings: a
+    2025 build that takes the modern form); else ``lmp`` on the PATH (e.g. Debian's)."""
+    if "LMP" in os.environ:
+        return shutil.which(os.environ["LMP"])
+    return shutil.which("lmp", path=environment_bin()) or shutil.which("lmp")
+
+
+def environment_bin() -> str:
+    """The folder of this Python's scripts (a venv's ``bin``): not resolved, as a venv's
+    ``python`` links to the system's, whose folder holds the system's ``lmp``."""
+    return str(Path(sys.executable).parent)
 
 
 def skip_reason() -> str | None:
     """Why LAMMPS runs are skipped here, or None if they can run."""
     if lmp_path() is None:
-        return ("LAMMPS not found: no `lmp` on the PATH (set $LMP, or install Debian's "
-                "`lammps` package); LAMMPS runs skipped")
+        return ("LAMMPS not found: no `lmp` in this Python's environment or on the PATH (set "
+                "$LMP, `pip install \"lammps[mpi]\"`, or install Debian's `lammps` package); "
+                "LAMMPS runs skipped")
     return None
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass
@@ -40,11 +41,21 @@ def command(deck: Path, ranks: int, log: str = "log.lammps") -> list[str]:
     return mpi_launcher(ranks) + base
 
 
+def mpirun_path() -> str:
+    """The MPI launcher: ``$MPIRUN``; else the ``mpirun`` beside the ``lmp`` that runs (it
+    must be the MPI that lmp was built with: the PyPI wheel's MPICH sits beside its lmp,
+    Debian's Open MPI beside Debian's); else ``mpirun`` on the PATH."""
+    if "MPIRUN" in os.environ:
+        return os.environ["MPIRUN"]
+    lmp = lmp_path()
+    beside = shutil.which("mpirun", path=str(Path(lmp).parent)) if lmp else None
+    return beside or "mpirun"
+
+
 def mpi_launcher(ranks: int) -> list[str]:
-    """``mpirun -np ranks`` (``$MPIRUN``, default ``mpirun``: it must be the MPI the ``lmp``
-    was built with, e.g. the PyPI ``lammps`` wheel's MPICH), with Open MPI's
-    ``--allow-run-as-root`` where we are root (MPICH has no such flag and needs none)."""
-    exe = os.environ.get("MPIRUN", "mpirun")
+    """``mpirun -np ranks`` (:func:`mpirun_path`), with Open MPI's ``--allow-run-as-root``
+    where we are root (MPICH has no such flag and needs none)."""
+    exe = mpirun_path()
     mpi = [exe, "-np", str(ranks)]
     if hasattr(os, "geteuid") and os.geteuid() == 0 and _is_open_mpi(exe):
         mpi.append("--allow-run-as-root")

@@ -96,10 +96,6 @@ QUOTES: tuple[Quote, ...] = (
     # README, deposition outputs: the force_chains.png title of the first command's run
     q(R, '"{} disk-disk contacts + {} wall contacts"', "small.n_contacts", integer,
       "small.n_wall_contacts", integer),
-    # README, the LAMMPS cross-check's taichi_dem row (seed 0, small, 120,000 steps)
-    q(R, "| taichi_dem | {} | {} | {} | {} |", "small.n_contacts", integer,
-      "small.packing_fraction", fixed(4), "small.floor_share", fixed(4),
-      "small.side_share", signed(4)),
     q(R, "(this tree's CPU run: {} contacts, packing fraction {};", "small.n_contacts",
       integer, "small.packing_fraction", fixed(4)),
     # docs/RELIABILITY.md 5: the chaos table's column of this tree's serial run
@@ -196,17 +192,17 @@ QUOTES: tuple[Quote, ...] = (
 
 # -- the sources -----------------------------------------------------------------------------
 
-def deposition(preset: str, rt, steps: int | None = None) -> dict:
-    """One deposition of a preset, seed 0, serial mode, and its scalar results: summarise's
-    keys, plus n_wall_contacts, floor_share and side_share (of the weight), balance ((floor +
-    side walls) / weight - 1) and its size, height (the top of the highest disk, m) and
-    max_overlap_ratio (the largest overlap over the radius, the run-time guard's) and
-    total_mass (kg)."""
+def deposition(preset: str, rt, steps: int | None = None, seed: int = 0) -> dict:
+    """One deposition of a preset at ``seed``, serial mode, and its scalar results:
+    summarise's keys, plus n_wall_contacts, floor_share and side_share (of the weight),
+    balance ((floor + side walls) / weight - 1) and its size, height (the top of the highest
+    disk, m) and max_overlap_ratio (the largest overlap over the radius, the run-time
+    guard's) and total_mass (kg)."""
     from taichi_dem import config
     from taichi_dem.analysis import summarise
     from taichi_dem.engine.simulation import Simulation
 
-    cfg = config.preset(preset).replace(numerics={"mode": "serial"})
+    cfg = config.preset(preset).replace(numerics={"mode": "serial"}, run={"seed": seed})
     sim = Simulation(cfg, rt)
     sim.advance(cfg.run.steps if steps is None else steps)
     snap = sim.snapshot()
