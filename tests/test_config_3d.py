@@ -36,7 +36,6 @@ def scene(**groups):
     ({"material": {"mass_model": "disc"}}, 'set mass_model = "sphere"'),
     ({"walls": [{"wall": "right", "motion": "servo", "target_force": 1.0}]},
      'walls.motion = \'servo\': moving and servo walls are 2D only'),
-    ({"output": {"dump_every": 100}}, "set dump_every = 0 in a 3D scene"),
     ({"packing": {"dim": 2}, "material": {"twisting": "marshall"}},
      'material.twisting = \'marshall\': twisting turns a contact about its normal'),
     ({"material": {"twisting": "sds"}}, "material.twisting = 'sds'"),

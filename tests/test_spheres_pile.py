@@ -27,6 +27,9 @@ import taichi as ti
 from taichi_dem import config
 from taichi_dem.analysis.summary import summarise
 from taichi_dem.engine.simulation import Simulation
+from taichi_dem.trajectory.write import write_dump, write_vtk
+
+from .helpers import tool_part_missing
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -54,6 +57,8 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
         sim = Simulation(cfg, rt)
         result = sim.run()
         snap = sim.snapshot()
+        dumps = write_dump(sim, tmp_path / "frames")
+        vtp = write_vtk(sim, tmp_path / "frames")
         # the walls' vertical push, N, averaged over 0.05 s of rest: a rattler's bounce
         # moves the sum at an instant (the mean is the weight less the spheres' d p_z / dt)
         carried = 0.0
@@ -95,4 +100,50 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
     assert np.count_nonzero(np.linalg.norm(ahead["contact_force"], axis=1)) > 100
     for key in ("pos", "vel", "omega", "contact_force", "wall_force"):
         np.testing.assert_array_equal(ahead[key], resumed[key], err_msg=key)
+    check_frames_against(snap, dumps, vtp)
+
+
+def check_frames_against(snap, dumps, vtp):
+    """The settled pile's LAMMPS dumps, read by OVITO, and its VTK frame, read by vtk, are
+    its snapshot: the spheres' positions, spins and radii and the contacts as bonds with
+    their 3D forces (OVITO's text parser to an ulp, vtk exactly)."""
+    import importlib.util
+
+    n = len(snap["radius"])
+    if importlib.util.find_spec("ovito") is None:
+        tool_part_missing("OVITO part: the ovito package is not installed")
+    else:
+        from ovito.io import import_file
+        from ovito.modifiers import LoadTrajectoryModifier
+
+        pipe = import_file(str(dumps[0]))
+        load = LoadTrajectoryModifier()
+        load.source.load(str(dumps[1]), columns=[
+            "Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft", "fx", "fy", "fz",
+            "bx", "by", "bz"])
+        pipe.modifiers.append(load)
+        data = pipe.compute()
+        p = data.particles
+        ulp = dict(rtol=2 * np.finfo(float).eps, atol=0)
+        np.testing.assert_allclose(p["Position"][...], snap["pos"], **ulp)
+        np.testing.assert_allclose(p["Angular Velocity"][...], snap["omega"], **ulp)
+        np.testing.assert_allclose(p["Radius"][...], snap["radius"], rtol=1e-7)  # float32
+        np.testing.assert_array_equal(p.bonds.topology[...],
+                                      np.column_stack([snap["contact_i"], snap["contact_j"]]))
+        force = np.column_stack([p.bonds[c][...] for c in ("fx", "fy", "fz")])
+        np.testing.assert_allclose(force, snap["contact_force"], **ulp)
+    if importlib.util.find_spec("vtk") is None:
+        tool_part_missing("VTK part: the vtk package is not installed")
+        return
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(vtp))
+    reader.Update()
+    poly = reader.GetOutput()
+    assert poly.GetNumberOfPoints() == n and poly.GetNumberOfLines() == len(snap["contact_i"])
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()), snap["pos"])
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("omega")),
+                                  snap["omega"])
 

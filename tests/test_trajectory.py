@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,6 +180,148 @@ def test_vtk_frame_and_collection_round_trip_through_vtk(tmp_path):
     assert [(float(d.get("timestep")), d.get("file")) for d in sets] == entries
     for d in sets:
         assert _read_vtp(tmp_path / d.get("file"))[0].GetNumberOfPoints() == n
+
+
+# -- 3D: spheres -------------------------------------------------------------------------
+
+def synthetic_3d(n=30, step=2000, seed=1) -> dict:
+    """A 3D snapshot-shaped dict: spheres in a 0.3 x 0.2 x 0.25 m box (x wide, y deep, z
+    up), three pairs, two wall contacts; pair (0, 1) lies along x with a known force."""
+    rng = np.random.default_rng(seed)
+    pos = np.column_stack([rng.uniform(0.02, 0.28, n), rng.uniform(0.02, 0.18, n),
+                           rng.uniform(0.01, 0.2, n)])
+    radius = rng.choice([0.008, 0.009], n)
+    pos[0], pos[1] = (0.10, 0.10, 0.10), (0.11, 0.10, 0.10)
+    force = rng.normal(size=(3, 3))
+    force[0] = (-2.0, 0.3, 0.4)  # on 0 from 1: pushed apart by 2 N, 0.5 N tangential
+    return dict(pos=pos, vel=rng.normal(size=(n, 3)), omega=rng.normal(size=(n, 3)),
+                radius=radius, mass=4 / 3 * np.pi * 1180 * radius**3,
+                contact_i=np.array([0, 2, 5]), contact_j=np.array([1, 7, 9]),
+                contact_force=force, wall_contact_i=np.array([3, 6]), wall_id=np.array([0, 4]),
+                wall_force=rng.normal(size=(2, 3)), box=np.array([0.3, 0.2, 0.25]),
+                periodic_x=np.bool_(False), periodic_y=np.bool_(False),
+                gravity=np.array([0.0, 0.0, -9.81]), step=np.int64(step),
+                time=np.float64(step * 5e-6))
+
+
+def test_a_3d_frame_has_3_vectors_and_the_tangential_magnitude():
+    s = synthetic_3d()
+    fr = frame_of(s)
+    assert fr.dim == 3 and fr.pos.shape == (30, 3) and fr.omega.shape == (30, 3)
+    assert fr.fn[0] == pytest.approx(2.0) and fr.ft[0] == pytest.approx(0.5)
+    np.testing.assert_allclose(fr.branch[0], (0.01, 0.0, 0.0), atol=1e-15)
+    np.testing.assert_allclose(fr.force.sum(axis=0), s["wall_force"].sum(axis=0), atol=1e-12)
+    text = lammps_dump.particles_text(fr)
+    assert "ITEM: BOX BOUNDS ff ff fm" in text
+    assert "ITEM: ATOMS " + " ".join(lammps_dump.PARTICLE_COLUMNS_3D) in text
+    wrapped = frame_of(dict(s, periodic_x=np.bool_(True), periodic_y=np.bool_(True)))
+    assert "ITEM: BOX BOUNDS pp pp fm" in lammps_dump.contacts_text(wrapped)
+
+
+def test_3d_lammps_dumps_round_trip_through_ovito(tmp_path):
+    if _missing("ovito"):
+        pytest.skip(_missing("ovito"))
+    from ovito.io import import_file
+    from ovito.modifiers import LoadTrajectoryModifier
+
+    s = synthetic_3d()
+    fr = frame_of(s)
+    lammps_dump.write_frame(tmp_path, fr)
+    pipe = import_file(str(tmp_path / "dump.particles.*.txt"))
+    load = LoadTrajectoryModifier()
+    load.source.load(str(tmp_path / "dump.contacts.*.txt"),
+                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
+                              "fx", "fy", "fz", "bx", "by", "bz"])
+    pipe.modifiers.append(load)
+    data = pipe.compute()
+    p = data.particles
+    same(p["Position"][...], s["pos"])
+    same(p["Radius"][...], s["radius"])
+    same(p["Velocity"][...], s["vel"])
+    same(p["Angular Velocity"][...], s["omega"])
+    same(p["Force"][...], disk_contact_force(s))
+    np.testing.assert_allclose(np.diag(data.cell[:3, :3]),
+                               (0.3, 0.2, max(0.25, (s["pos"][:, 2] + s["radius"]).max())))
+    assert tuple(data.cell.pbc) == (False, False, False)
+    b = p.bonds
+    np.testing.assert_array_equal(b.topology[...], np.column_stack([s["contact_i"],
+                                                                    s["contact_j"]]))
+    same(np.column_stack([b["fx"][...], b["fy"][...], b["fz"][...]]), s["contact_force"])
+    same(b["ft"][...], fr.ft)
+
+
+def test_3d_particle_dump_is_read_by_lammps_read_dump(tmp_path):
+    from taichi_dem.interop.lammps_deck import lmp_path
+
+    lmp = lmp_path()
+    if lmp is None:
+        pytest.skip("LAMMPS (lmp) is not installed")
+    s = synthetic_3d()
+    lammps_dump.write_frame(tmp_path, frame_of(s))
+    (tmp_path / "in.read").write_text(
+        "units si\ndimension 3\natom_style sphere\nboundary f f f\n"
+        "region box block 0 0.3 0 0.2 0 0.25\ncreate_box 2 box\n"
+        + "create_atoms 1 single 0.15 0.1 0.1\n" * 30
+        + "read_dump dump.particles.0000002000.txt 2000 x y z vx vy vz fx fy fz box yes\n"
+        "write_dump all custom back.txt id x y z vx vy vz fx fy fz modify format float "
+        "%.17g\n")
+    done = subprocess.run([lmp, "-in", "in.read", "-log", "none"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "30 atoms replaced" in done.stdout
+    back = np.loadtxt(tmp_path / "back.txt", skiprows=9)
+    back = back[np.argsort(back[:, 0])]
+    np.testing.assert_array_equal(back[:, 1:4], s["pos"])
+    np.testing.assert_array_equal(back[:, 4:7], s["vel"])
+    np.testing.assert_array_equal(back[:, 7:10], disk_contact_force(s))
+
+
+def test_3d_vtk_frame_round_trips_through_vtk(tmp_path):
+    if _missing("vtk"):
+        pytest.skip(_missing("vtk"))
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    s = synthetic_3d()
+    path = vtk_xml.write_frame(tmp_path, frame_of(s))
+    poly, get = _read_vtp(path)
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()), s["pos"])
+    pd, cd = poly.GetPointData(), poly.GetCellData()
+    np.testing.assert_array_equal(get(pd, "omega"), s["omega"])
+    np.testing.assert_array_equal(get(pd, "velocity"), s["vel"])
+    np.testing.assert_array_equal(get(pd, "force"), disk_contact_force(s))
+    np.testing.assert_array_equal(get(cd, "contact_force")[30:], s["contact_force"])
+    assert get(poly.GetFieldData(), "PERIODIC_Y")[0] == 0
+
+
+def test_a_3d_deposition_dumps_its_spheres(tmp_path):
+    """``output.dump_every`` in a 3D scene (the example's spheres, 4 x 4 x 4): LAMMPS dumps
+    and VTK frames at every dump step, and the last particle dump is final.npz's state."""
+    from taichi_dem.interop.lammps_dump import read_frame
+    from taichi_dem.runs.deposition import Options, deposit
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    cfg = config.load_scene(str(examples / "spheres.toml")).replace(
+        packing={"n_columns": 4, "n_depth": 4, "n_rows": 4},
+        run={"steps": 2000, "frames": 0}, output={"dump_every": 1000, "thermo_every": 1000})
+    out = tmp_path / "run"
+    try:
+        summary = deposit(cfg, out, Options(progress=False, threads=2))
+    finally:
+        ti.reset()
+    folder = out / "trajectory"
+    assert summary["trajectory_frames"] == 3
+    assert sorted(p.name for p in folder.glob("frame.*.vtp")) == [
+        f"frame.{s:010d}.vtp" for s in (0, 1000, 2000)]
+    state = io.load_state(out / "final.npz")
+    frame = read_frame(folder / "dump.particles.0000002000.txt")
+    assert list(frame.columns)[:5] == ["id", "type", "x", "y", "z"]
+    order = np.argsort(frame.columns["id"])
+    got = np.column_stack([frame.columns[c][order] for c in ("x", "y", "z")])
+    np.testing.assert_array_equal(got, state["pos"])
+    spin = np.column_stack([frame.columns[c][order] for c in ("omegax", "omegay", "omegaz")])
+    np.testing.assert_array_equal(spin, state["omega"])
+    assert thermo.read_thermo(out / "thermo.csv")["step"].tolist() == [0, 1000, 2000]
 
 
 # -- thermo ---------------------------------------------------------------------------------

@@ -148,10 +148,6 @@ def _check_3d(cfg: SceneConfig) -> None:
     if cfg.opens_orifice:
         _fail("stages.orifice", "open", "an orifice is 2D only for now",
               "leave the stages' orifice out of a 3D scene")
-    if cfg.output.dump_every:
-        _fail("output.dump_every", cfg.output.dump_every, "trajectory dumps (LAMMPS, VTK) "
-              "hold disks for now", "set dump_every = 0 in a 3D scene (final.npz and the "
-              "checkpoints hold its spheres)")
 
 
 def _check_slots(p: Packing, numerics: Numerics) -> None:

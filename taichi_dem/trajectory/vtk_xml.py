@@ -12,7 +12,8 @@ One ``frame.<step>.vtp`` per dump holds
 
 - the disks as points (x, y, 0), one vertex cell each, with point data ``id``, ``type``,
   ``radius`` (m), ``mass`` (kg), ``velocity`` (3, m/s), ``omega`` (rad/s, counter-clockwise),
-  ``force`` (3, N: the sum of the contact forces on the disk) and ``speed`` (m/s);
+  ``force`` (3, N: the sum of the contact forces on the disk) and ``speed`` (m/s); spheres
+  (a 3D run) as points (x, y, z), with the same arrays and ``omega`` a 3-vector;
 - the disk-disk contacts as 2-point line cells between the two centres (in a periodic box
   a contact across the seam is still one line between its two centres, across the box:
   the branch vector is not stored here; the LAMMPS contact dump has it, ``bx by``).
@@ -21,7 +22,8 @@ Cell data cover both kinds of cell, vertices first (VTK's order for PolyData): `
 (0 disk, 1 contact), ``contact_force`` (3, N, on the lower id from the higher), ``fn``
 (compression positive), ``ft`` (signed) and ``f_mag`` (|F|), all 0 on the disks' cells: a
 Threshold on ``cell_kind`` splits them in ParaView. Field data ``TIME`` (s), ``STEP`` and
-``PERIODIC_X`` (1: the box wraps in x, docs/MODEL.md 1.8; 0: side walls).
+``PERIODIC_X`` (1: the box wraps in x, docs/MODEL.md 1.8; 0: side walls), and in 3D
+``PERIODIC_Y`` (the front and back).
 """
 
 from __future__ import annotations
@@ -52,8 +54,10 @@ def _array(name: str, values: np.ndarray, components: int = 1) -> str:
             f'format="binary">{blob}</DataArray>')
 
 
-def _xyz(xy: np.ndarray) -> np.ndarray:
-    return np.column_stack([xy, np.zeros(len(xy))]).astype(np.float64)
+def _xyz(v: np.ndarray) -> np.ndarray:
+    """Vectors as VTK's 3 components: a 2D one with z = 0."""
+    v = np.asarray(v, dtype=np.float64)
+    return v if v.shape[1] == 3 else np.column_stack([v, np.zeros(len(v))])
 
 
 def polydata_text(frame: Frame) -> str:
@@ -62,7 +66,8 @@ def polydata_text(frame: Frame) -> str:
     point_data = [
         _array("id", frame.ids), _array("type", frame.types),
         _array("radius", frame.radius), _array("mass", frame.mass),
-        _array("velocity", _xyz(frame.vel), 3), _array("omega", frame.omega),
+        _array("velocity", _xyz(frame.vel), 3),
+        _array("omega", frame.omega, 1 if frame.dim == 2 else 3),
         _array("force", _xyz(frame.force), 3),
         _array("speed", np.linalg.norm(frame.vel, axis=1))]
     zeros = np.zeros(n)
@@ -81,7 +86,9 @@ def polydata_text(frame: Frame) -> str:
         "<PolyData>",
         "<FieldData>" + _array("TIME", np.array([frame.time])) + _array(
             "STEP", np.array([frame.step], np.int64)) + _array(
-            "PERIODIC_X", np.array([int(frame.periodic_x)], np.int64)) + "</FieldData>",
+            "PERIODIC_X", np.array([int(frame.periodic_x)], np.int64))
+        + (_array("PERIODIC_Y", np.array([int(frame.periodic_y)], np.int64))
+           if frame.dim == 3 else "") + "</FieldData>",
         f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="{m}" '
         'NumberOfStrips="0" NumberOfPolys="0">',
         "<PointData>" + "".join(point_data) + "</PointData>",
