@@ -311,6 +311,7 @@ def test_a_3d_deposition_dumps_its_spheres(tmp_path):
         ti.reset()
     folder = out / "trajectory"
     assert summary["trajectory_frames"] == 3
+    assert (out / "force_chains.png").stat().st_size > 10_000  # a slab's chains
     assert sorted(p.name for p in folder.glob("frame.*.vtp")) == [
         f"frame.{s:010d}.vtp" for s in (0, 1000, 2000)]
     state = io.load_state(out / "final.npz")

@@ -161,13 +161,15 @@ def chain_pieces(state):
     return q0, q1, f[owner], owner
 
 
-def save_force_chains(state, path) -> Path:
+def save_force_chains(state, path, bodies: str = "disk", where: str = "") -> Path:
     """Force network over faint disks (Fig. 7): one segment per contact, walls included,
     centre to centre (or centre to wall contact point), width proportional to |F|; in a
     periodic state a contact across the seam is two pieces, each from its disk to the edge.
     Contacts that pull (cohesion, an unclamped dashpot: ``contact_pulls``) are drawn in
     :data:`PULL_COLOUR` on the same scale, and the title counts them. The title counts the
-    disk-disk contacts (summary.json's ``n_contacts``) and the wall contacts apart."""
+    disk-disk contacts (summary.json's ``n_contacts``) and the wall contacts apart;
+    ``bodies`` names them ("sphere" for a slice of a 3D pile), ``where`` says which part of
+    the pile is drawn (a slice's slab)."""
     fig, ax = _pile_axes(state)
     _tiled_disks(ax, state, facecolors="0.93", edgecolors="0.75", linewidth=0.3, zorder=1)
     p0, p1, f, owner = chain_pieces(state)
@@ -191,8 +193,8 @@ def save_force_chains(state, path) -> Path:
     f_max = f.max() if f.size else float("nan")
     n_pull = int(np.count_nonzero(pulling))
     counted = f"; {n_pull} pull (red)" if n_pull else ""
-    ax.set_title(f"Force chains: {n_pairs} disk-disk contacts + {n_walls} wall contacts"
-                 f"{counted}\nwidth proportional to |F| (max {f_max:.3g} N)")
+    ax.set_title(f"Force chains{where}: {n_pairs} {bodies}-{bodies} contacts + {n_walls} "
+                 f"wall contacts{counted}\nwidth proportional to |F| (max {f_max:.3g} N)")
     return _save(fig, path)
 
 
