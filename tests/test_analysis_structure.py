@@ -199,3 +199,32 @@ def test_summarise_without_contacts():
         assert math.isnan(s[key]), key
     assert s["packing_fraction"] == pytest.approx(math.pi / 4, abs=1e-9)
     assert all(isinstance(v, (int, float)) for v in s.values())
+
+
+def test_pulling_contacts_are_counted_and_left_out_of_the_force_statistics():
+    """A cohesive pile's pulls are tensions: summarise counts them (n_pulling) and its tail
+    exponents and weak fractions are those of the compressive contacts alone, the same as
+    the state with the pulling contacts removed."""
+    pos, radius, width = square_lattice(20, 20)
+    n_cols = 20
+    right = [(k, k + 1) for k in range(len(pos)) if (k + 1) % n_cols]
+    up = [(k, k + n_cols) for k in range(len(pos) - n_cols)]
+    ci, cj = np.array(right + up).T
+    rng = np.random.default_rng(7)
+    branch = pos[cj] - pos[ci]
+    unit = branch / np.linalg.norm(branch, axis=1)[:, None]
+    magnitude = rng.exponential(1.0, len(ci))
+    pulls = rng.random(len(ci)) < 0.1
+    force = np.where(pulls, 1.0, -1.0)[:, None] * magnitude[:, None] * unit  # on i from j
+    state = {"pos": pos, "vel": np.zeros_like(pos), "radius": radius,
+             "mass": np.ones(len(pos)), "contact_i": ci, "contact_j": cj,
+             "contact_force": force, "wall_contact_i": np.zeros(0, np.int64),
+             "wall_id": np.zeros(0, np.int64), "wall_force": np.zeros((0, 2)),
+             "box": np.array([width, 1.0]), "gravity": np.array([0.0, -9.81])}
+    dry = dict(state, contact_i=ci[~pulls], contact_j=cj[~pulls], contact_force=force[~pulls])
+    got, want = summarise(state), summarise(dry)
+    assert got["n_pulling"] == pulls.sum() > 50 and want["n_pulling"] == 0
+    assert got["n_contacts"] == len(ci)
+    for key in ("force_tail_beta", "force_tail_beta_local", "force_tail_beta_mle_depth",
+                "force_tail_beta_mle", "weak_fraction_depth", "weak_fraction"):
+        assert got[key] == want[key], key

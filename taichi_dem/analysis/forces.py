@@ -64,23 +64,51 @@ def wall_contact_points(state) -> np.ndarray:
     return wall_points(wall_id, centres, state["box"], origins)
 
 
-def force_magnitudes(state, include_walls: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def pair_pulls(state) -> np.ndarray:
+    """Which disk-disk contacts pull, shape (M,) bool: those whose force on i points towards
+    j, F . (x_j - x_i) > 0 (the minimum image across a periodic seam), a tensile normal
+    force. None in a dry pile; a cohesive contact (docs/MODEL.md 3.10) or an unclamped
+    dashpot's (``material.clamp_normal = false``) may pull. Disks or spheres."""
+    ci = state_array(state, "contact_i").astype(np.int64)
+    cj = state_array(state, "contact_j").astype(np.int64)
+    dim = len(np.asarray(state["box"]).ravel())
+    f = state_array(state, "contact_force").reshape(-1, dim)
+    return np.einsum("ij,ij->i", f, pair_separation(state, ci, cj).reshape(-1, dim)) > 0.0
+
+
+def wall_pulls(state) -> np.ndarray:
+    """Which wall contacts (2D) pull, shape (K,) bool: the force on the disk points towards
+    its contact point on the wall (:func:`wall_contact_points`)."""
+    pos = np.asarray(state["pos"], dtype=float)
+    wi = state_array(state, "wall_contact_i").astype(np.int64)
+    towards = wall_contact_points(state) - pos[wi].reshape(-1, 2)
+    f = state_array(state, "wall_force").reshape(-1, 2)
+    return np.einsum("ij,ij->i", f, towards) > 0.0
+
+
+def force_magnitudes(state, include_walls: bool = True,
+                     pushing_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """|F| of each contact and the height of its contact point.
 
     Returns ``(f, y)``, both shape (M,) (M disk-disk contacts, then the K wall contacts when
     ``include_walls``): f in N is the norm of normal plus tangential force (the paper's Fig. 7
     measure); y in m is the midpoint of the two centres for a pair, the wall contact point
-    (:func:`wall_contact_points`) for a wall contact.
+    (:func:`wall_contact_points`) for a wall contact. ``pushing_only``: without the contacts
+    that pull (:func:`pair_pulls`, :func:`wall_pulls`), whose |F| is a tension: a force PDF
+    of a cohesive pile is the compressive contacts' (the same as all of them in a dry pile).
     """
     pos = np.asarray(state["pos"], dtype=float)
     ci = state_array(state, "contact_i").astype(np.int64)
     cj = state_array(state, "contact_j").astype(np.int64)
     f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 2), axis=1)
     y = 0.5 * (pos[ci, 1] + pos[cj, 1])
+    keep = ~pair_pulls(state) if pushing_only else np.ones(len(f), bool)
+    f, y = f[keep], y[keep]
     if include_walls:
         fw = np.linalg.norm(state_array(state, "wall_force").reshape(-1, 2), axis=1)
         yw = wall_contact_points(state)[:, 1]
-        f, y = np.concatenate([f, fw]), np.concatenate([y, yw])
+        keep = ~wall_pulls(state) if pushing_only else np.ones(len(fw), bool)
+        f, y = np.concatenate([f, fw[keep]]), np.concatenate([y, yw[keep]])
     return f, y
 
 

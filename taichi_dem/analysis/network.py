@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taichi_dem.analysis.forces import state_array, wall_contact_points
+from taichi_dem.analysis.forces import pair_pulls, state_array, wall_contact_points, wall_pulls
 from taichi_dem.analysis.periodic import is_periodic, pair_separation
 
 # Sampling spacing as a fraction of the smallest box: a segment that cuts a box corner along a
@@ -58,11 +58,8 @@ def contact_pulls(state, include_walls: bool = True) -> np.ndarray:
     force on the disk at p0 points towards p1 (the other disk, or the wall), a tensile
     normal force. None in a dry pile; a cohesive contact (docs/MODEL.md 3.10) or an unclamped
     dashpot's (``material.clamp_normal = false``) may pull."""
-    p0, p1, _ = contact_segments(state, include_walls)
-    f = state_array(state, "contact_force").reshape(-1, 2)
-    if include_walls:
-        f = np.concatenate([f, state_array(state, "wall_force").reshape(-1, 2)])
-    return np.einsum("ij,ij->i", f, p1 - p0) > 0.0
+    pulls = pair_pulls(state)
+    return np.concatenate([pulls, wall_pulls(state)]) if include_walls else pulls
 
 
 def strong_network(p0: np.ndarray, p1: np.ndarray, f: np.ndarray):

@@ -10,6 +10,7 @@ from taichi_dem.analysis.forces import (
     normalise_by_bands,
     normalise_by_depth,
     normalise_global,
+    pair_pulls,
     state_array,
 )
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
@@ -61,7 +62,9 @@ def _fractal(state) -> tuple[float, float]:
 def summarise(state) -> dict:
     """Scalar results of a state (dict of float/int; NaN where undefined).
 
-    Keys: n_contacts (disk-disk), mean_coordination, mean_coordination_no_rattlers,
+    Keys: n_contacts (disk-disk), n_pulling (those of them that pull: cohesion, an unclamped
+    dashpot; the force statistics below are of the others, the compressive contacts, as a
+    pull's |F| is a tension), mean_coordination, mean_coordination_no_rattlers,
     n_rattlers (see :func:`~taichi_dem.analysis.structure.coordination`, walls counted in the
     rattler test), packing_fraction, force_tail_beta and _r2 (disk-disk |F| / global mean,
     tail fitted on [1, 4]), force_tail_beta_local and _r2 (the same, depth-normalised in 8
@@ -86,7 +89,7 @@ def summarise(state) -> dict:
     wall_force = state_array(state, "wall_force").reshape(-1, 2)
 
     coord = coordination(len(pos), ci, cj, wall_i)
-    f, y = force_magnitudes(state, include_walls=False)
+    f, y = force_magnitudes(state, include_walls=False, pushing_only=True)
     beta, beta_r2 = _tail(normalise_global(f))
     beta_local, beta_local_r2 = _tail(normalise_by_depth(f, y))
     band = BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
@@ -101,6 +104,7 @@ def summarise(state) -> dict:
 
     return {
         "n_contacts": int(ci.size),
+        "n_pulling": int(ci.size - f.size),
         "mean_coordination": float(coord.mean),
         "mean_coordination_no_rattlers": float(coord.mean_no_rattlers),
         "n_rattlers": int(coord.n_rattlers),
@@ -140,10 +144,12 @@ def summarise_spheres(state) -> dict:
     wall_force = state_array(state, "wall_force").reshape(-1, 3)
     coord = coordination(len(pos), ci, cj, state_array(state, "wall_contact_i"))
     f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 3), axis=1)
+    f = f[~pair_pulls(state)]  # the compressive contacts' (a pull is a tension)
     f_glob = normalise_global(f)
     sides = np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_FRONT, WALL_BACK))
     return {
         "n_contacts": int(ci.size),
+        "n_pulling": int(ci.size - f.size),
         "mean_coordination": float(coord.mean),
         "mean_coordination_no_rattlers": float(coord.mean_no_rattlers),
         "n_rattlers": int(coord.n_rattlers),

@@ -25,6 +25,7 @@ from taichi_dem.analysis.forces import (
     force_pdf,
     normalise_by_depth,
     normalise_global,
+    pair_pulls,
     state_array,
 )
 from taichi_dem.analysis.network import contact_pulls, contact_segments
@@ -199,8 +200,10 @@ def save_force_chains(state, path, bodies: str = "disk", where: str = "") -> Pat
 
 
 def _pdf_curves(state):
-    """[(label, f_norm, TailFit or None)] for the depth and the global normalisations."""
-    f, y = force_magnitudes(state, include_walls=False)
+    """[(label, f_norm, TailFit or None)] for the depth and the global normalisations, of
+    the compressive contacts (a pulling one's |F| is a tension: left out, and counted in
+    :func:`save_force_pdf`'s title)."""
+    f, y = force_magnitudes(state, include_walls=False, pushing_only=True)
     curves = []
     # per depth first: under gravity the global mean mixes the depths' scales (docs/ANALYSIS.md)
     for label, f_norm in (
@@ -219,7 +222,8 @@ def save_force_pdf(state, path) -> Path:
     """PDF of f = |F| / <|F|> for disk-disk contacts, linear (Fig. 9a) and semi-log (Fig. 9b),
     normalised by the mean at each depth (8 layers; the primary view) and by the global mean
     (the secondary one, labelled so), with fitted exponential tails A exp(-beta f) drawn over
-    their fit range and beta in the legend."""
+    their fit range and beta in the legend. Pulling contacts (cohesion, an unclamped
+    dashpot) are left out: the title counts them."""
     fig = _new_figure(12.0, 4.5)
     axes = fig.subplots(1, 2)
     curves = _pdf_curves(state)
@@ -261,6 +265,9 @@ def save_force_pdf(state, path) -> Path:
             ax.text(0.5, 0.5, "no contacts", transform=ax.transAxes, ha="center")
         else:
             ax.legend(fontsize=8)
+    n_pull = int(np.count_nonzero(pair_pulls(state)))
+    if n_pull:
+        fig.suptitle(f"compressive contacts only: {n_pull} pulling contacts left out")
     fig.tight_layout()
     return _save(fig, path)
 

@@ -114,7 +114,7 @@ def outcomes(snap: dict) -> tuple[dict, np.ndarray]:
     out = {k: s[k] for k in SCALARS if k in s}
     out["floor_share"] = (s["bottom_wall_force_y"] / s["total_weight"]
                           if s["total_weight"] > 0 else math.nan)
-    f, _ = force_magnitudes(snap, include_walls=False)
+    f, _ = force_magnitudes(snap, include_walls=False, pushing_only=True)
     return out, normalise_global(f)
 
 
