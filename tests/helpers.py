@@ -97,3 +97,20 @@ def rest_and_pull_off(net, hi: float = 1e-3) -> tuple[float, float]:
         lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
     d = np.linspace(1e-12, lo, 1_000_001)
     return lo, float(net(d).max())
+
+
+def ovito_pipeline(particles, contacts, dim: int = 2):
+    """OVITO's pipeline of taichi_dem's LAMMPS dumps: the particle dump(s) ``particles`` (a
+    path or a wildcard), with the contact dump(s) ``contacts`` loaded as bonds by a Load
+    trajectory modifier, its columns mapped as docs/FORMATS.md tells a user to."""
+    from ovito.io import import_file
+    from ovito.modifiers import LoadTrajectoryModifier
+
+    from taichi_dem.trajectory.lammps_dump import contact_columns
+
+    pipe = import_file(str(particles))
+    load = LoadTrajectoryModifier()
+    load.source.load(str(contacts), columns=["Particle Identifiers.1", "Particle Identifiers.2",
+                                             *contact_columns(dim)[2:]])
+    pipe.modifiers.append(load)
+    return pipe

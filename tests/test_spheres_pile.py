@@ -29,7 +29,7 @@ from taichi_dem.analysis.summary import summarise
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.trajectory.write import write_dump, write_vtk
 
-from .helpers import tool_part_missing
+from .helpers import ovito_pipeline, tool_part_missing
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -113,16 +113,7 @@ def check_frames_against(snap, dumps, vtp):
     if importlib.util.find_spec("ovito") is None:
         tool_part_missing("OVITO part: the ovito package is not installed")
     else:
-        from ovito.io import import_file
-        from ovito.modifiers import LoadTrajectoryModifier
-
-        pipe = import_file(str(dumps[0]))
-        load = LoadTrajectoryModifier()
-        load.source.load(str(dumps[1]), columns=[
-            "Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft", "fx", "fy", "fz",
-            "bx", "by", "bz"])
-        pipe.modifiers.append(load)
-        data = pipe.compute()
+        data = ovito_pipeline(dumps[0], dumps[1], dim=3).compute()
         p = data.particles
         ulp = dict(rtol=2 * np.finfo(float).eps, atol=0)
         np.testing.assert_allclose(p["Position"][...], snap["pos"], **ulp)

@@ -21,7 +21,7 @@ from taichi_dem.trajectory import lammps_dump, thermo, vtk_xml
 from taichi_dem.trajectory.frame import disk_contact_force, frame_of
 from taichi_dem.trajectory.recorder import Recorder
 
-from .helpers import tool_part_missing
+from .helpers import ovito_pipeline, tool_part_missing
 
 
 def _missing(module: str) -> str | None:
@@ -71,19 +71,11 @@ def same(got, want):
 def test_lammps_dumps_round_trip_through_ovito(tmp_path):
     if _missing("ovito"):
         pytest.skip(_missing("ovito"))
-    from ovito.io import import_file
-    from ovito.modifiers import LoadTrajectoryModifier
-
     s = synthetic()
     fr = frame_of(s)
     lammps_dump.write_frame(tmp_path, fr)
-    pipe = import_file(str(tmp_path / "dump.particles.*.txt"))
-    load = LoadTrajectoryModifier()
-    load.source.load(str(tmp_path / "dump.contacts.*.txt"),
-                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
-                              "fx", "fy", "bx", "by"])
-    pipe.modifiers.append(load)
-    data = pipe.compute()
+    data = ovito_pipeline(tmp_path / "dump.particles.*.txt",
+                          tmp_path / "dump.contacts.*.txt").compute()
     p = data.particles
     same(p["Particle Identifier"][...], np.arange(1, 31))
     same(p["Position"][:, :2], s["pos"])
@@ -101,29 +93,37 @@ def test_lammps_dumps_round_trip_through_ovito(tmp_path):
     same(b["fn"][...], fr.fn)
 
 
-def test_lammps_particle_dump_is_read_by_lammps_read_dump(tmp_path):
-    lmp = shutil.which("lmp")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_lammps_particle_dump_is_read_by_lammps_read_dump(tmp_path, dim):
+    from taichi_dem.interop.lammps_deck import lmp_path
+
+    lmp = lmp_path()
     if lmp is None:
         pytest.skip("LAMMPS (lmp) is not installed")
-    s = synthetic()
+    s = synthetic() if dim == 2 else synthetic_3d()
     lammps_dump.write_frame(tmp_path, frame_of(s))
-    # 30 atoms to replace (read_dump sets the forces of atoms it replaces, not of added ones)
+    axes = "xy" if dim == 2 else "xyz"
+    columns = " ".join([*axes, *(f"v{a}" for a in axes), *(f"f{a}" for a in axes)])
+    box = ("boundary f f p\nregion box block 0 0.3 0 0.25 -0.009 0.009" if dim == 2 else
+           "boundary f f f\nregion box block 0 0.3 0 0.2 0 0.25")
+    # 30 atoms to replace (read_dump sets the forces of atoms it replaces, not of added ones;
+    # in 2D it takes neither z nor radius)
     (tmp_path / "in.read").write_text(
-        "units si\ndimension 2\natom_style sphere\nboundary f f p\n"
-        "region box block 0 0.3 0 0.25 -0.009 0.009\ncreate_box 2 box\n"
-        + "create_atoms 1 single 0.15 0.1 0\n" * 30
-        + "read_dump dump.particles.0000001000.txt 1000 x y vx vy fx fy box yes\n"
-        "write_dump all custom back.txt id x y vx vy fx fy modify format float %.17g\n")
+        f"units si\ndimension {dim}\natom_style sphere\n{box}\ncreate_box 2 box\n"
+        + "create_atoms 1 single 0.15 0.1 0.0\n" * 30
+        + f"read_dump dump.particles.{int(s['step']):010d}.txt {int(s['step'])} {columns} box yes\n"
+        f"write_dump all custom back.txt id {columns} modify format float %.17g\n")
     done = subprocess.run([lmp, "-in", "in.read", "-log", "none"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, OMP_NUM_THREADS="1"))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "30 atoms replaced" in done.stdout
     back = np.loadtxt(tmp_path / "back.txt", skiprows=9)
     back = back[np.argsort(back[:, 0])]
     np.testing.assert_array_equal(back[:, 0], np.arange(1, 31))
-    np.testing.assert_array_equal(back[:, 1:3], s["pos"])
-    np.testing.assert_array_equal(back[:, 3:5], s["vel"])
-    np.testing.assert_array_equal(back[:, 5:7], disk_contact_force(s))
+    np.testing.assert_array_equal(back[:, 1:1 + dim], s["pos"])
+    np.testing.assert_array_equal(back[:, 1 + dim:1 + 2 * dim], s["vel"])
+    np.testing.assert_array_equal(back[:, 1 + 2 * dim:], disk_contact_force(s))
 
 
 # -- VTK ------------------------------------------------------------------------------------
@@ -221,19 +221,11 @@ def test_a_3d_frame_has_3_vectors_and_the_tangential_magnitude():
 def test_3d_lammps_dumps_round_trip_through_ovito(tmp_path):
     if _missing("ovito"):
         pytest.skip(_missing("ovito"))
-    from ovito.io import import_file
-    from ovito.modifiers import LoadTrajectoryModifier
-
     s = synthetic_3d()
     fr = frame_of(s)
     lammps_dump.write_frame(tmp_path, fr)
-    pipe = import_file(str(tmp_path / "dump.particles.*.txt"))
-    load = LoadTrajectoryModifier()
-    load.source.load(str(tmp_path / "dump.contacts.*.txt"),
-                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
-                              "fx", "fy", "fz", "bx", "by", "bz"])
-    pipe.modifiers.append(load)
-    data = pipe.compute()
+    data = ovito_pipeline(tmp_path / "dump.particles.*.txt",
+                          tmp_path / "dump.contacts.*.txt", dim=3).compute()
     p = data.particles
     same(p["Position"][...], s["pos"])
     same(p["Radius"][...], s["radius"])
@@ -248,33 +240,6 @@ def test_3d_lammps_dumps_round_trip_through_ovito(tmp_path):
                                                                     s["contact_j"]]))
     same(np.column_stack([b["fx"][...], b["fy"][...], b["fz"][...]]), s["contact_force"])
     same(b["ft"][...], fr.ft)
-
-
-def test_3d_particle_dump_is_read_by_lammps_read_dump(tmp_path):
-    from taichi_dem.interop.lammps_deck import lmp_path
-
-    lmp = lmp_path()
-    if lmp is None:
-        pytest.skip("LAMMPS (lmp) is not installed")
-    s = synthetic_3d()
-    lammps_dump.write_frame(tmp_path, frame_of(s))
-    (tmp_path / "in.read").write_text(
-        "units si\ndimension 3\natom_style sphere\nboundary f f f\n"
-        "region box block 0 0.3 0 0.2 0 0.25\ncreate_box 2 box\n"
-        + "create_atoms 1 single 0.15 0.1 0.1\n" * 30
-        + "read_dump dump.particles.0000002000.txt 2000 x y z vx vy vz fx fy fz box yes\n"
-        "write_dump all custom back.txt id x y z vx vy vz fx fy fz modify format float "
-        "%.17g\n")
-    done = subprocess.run([lmp, "-in", "in.read", "-log", "none"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=60,
-                          env=dict(os.environ, OMP_NUM_THREADS="1"))
-    assert done.returncode == 0, done.stdout[-2000:]
-    assert "30 atoms replaced" in done.stdout
-    back = np.loadtxt(tmp_path / "back.txt", skiprows=9)
-    back = back[np.argsort(back[:, 0])]
-    np.testing.assert_array_equal(back[:, 1:4], s["pos"])
-    np.testing.assert_array_equal(back[:, 4:7], s["vel"])
-    np.testing.assert_array_equal(back[:, 7:10], disk_contact_force(s))
 
 
 def test_3d_vtk_frame_round_trips_through_vtk(tmp_path):
@@ -489,15 +454,8 @@ def test_real_run_thermo_and_dumps_match_the_final_state(runs):
     if _missing("ovito"):
         tool_part_missing(f"OVITO part: {_missing('ovito')}")
         return
-    from ovito.io import import_file
-    from ovito.modifiers import LoadTrajectoryModifier
-
-    pipe = import_file(str(out / "trajectory" / "dump.particles.*.txt"))
-    load = LoadTrajectoryModifier()
-    load.source.load(str(out / "trajectory" / "dump.contacts.*.txt"),
-                     columns=["Particle Identifiers.1", "Particle Identifiers.2", "fn", "ft",
-                              "fx", "fy", "bx", "by"])
-    pipe.modifiers.append(load)
+    pipe = ovito_pipeline(out / "trajectory" / "dump.particles.*.txt",
+                          out / "trajectory" / "dump.contacts.*.txt")
     assert pipe.source.num_frames == 4
     data = pipe.compute(3)
     assert data.attributes["Timestep"] == STEPS

@@ -34,18 +34,7 @@ def side_view(state) -> dict:
     height); no contacts. A 2D state is returned as it is."""
     if not is_3d(state):
         return state
-    order = front_order(state["pos"])
-    view = {k: np.asarray(state[k])[order] for k in PER_SPHERE if k in state}
-    view["pos"] = view["pos"][:, [0, 2]]
-    if "vel" in view:
-        view["vel"] = view["vel"][:, [0, 2]]
-    box = np.asarray(state["box"], dtype=float).ravel()
-    view["box"] = np.array([box[0], box[2]])
-    view["periodic_x"] = np.bool_(bool(np.asarray(state.get("periodic_x", False))))
-    view["vertical_axis"] = "z"
-    if "gravity" in state:
-        g = np.asarray(state["gravity"], dtype=float).ravel()
-        view["gravity"] = np.array([g[0], g[-1]])
+    view = _front(state, front_order(state["pos"]))
     for key in ("contact_i", "contact_j", "wall_contact_i", "wall_id"):
         view[key] = np.zeros(0, np.int64)
     view["contact_force"] = np.zeros((0, 2))
@@ -79,16 +68,7 @@ def slice_view(state, half_width: float | None = None) -> dict:
     keep = np.flatnonzero(np.abs(pos[:, 1] - 0.5 * box[1]) < h)
     new_index = np.full(len(pos), -1, np.int64)
     new_index[keep] = np.arange(len(keep))
-    view = {k: np.asarray(state[k])[keep] for k in PER_SPHERE if k in state}
-    view["pos"] = view["pos"][:, [0, 2]]
-    if "vel" in view:
-        view["vel"] = view["vel"][:, [0, 2]]
-    view["box"] = np.array([box[0], box[2]])
-    view["periodic_x"] = np.bool_(bool(np.asarray(state.get("periodic_x", False))))
-    view["vertical_axis"] = "z"
-    if "gravity" in state:
-        g = np.asarray(state["gravity"], dtype=float).ravel()
-        view["gravity"] = np.array([g[0], g[-1]])
+    view = _front(state, keep)
     ci = np.asarray(state["contact_i"], dtype=np.int64)
     cj = np.asarray(state["contact_j"], dtype=np.int64)
     both = (new_index[ci] >= 0) & (new_index[cj] >= 0)
@@ -111,6 +91,24 @@ def slice_view(state, half_width: float | None = None) -> dict:
     view["wall_origin"] = planes_of(state)[0][list(FRONT_VISIBLE_WALLS)][:, [0, 2]]
     view["slab_half_width"] = np.float64(h)
     view["slab_count"] = np.int64(len(keep))
+    return view
+
+
+def _front(state, spheres: np.ndarray) -> dict:
+    """The 2D state of the listed ``spheres`` of a 3D state seen from the front: their
+    per-sphere arrays in that order, positions and velocities (x, z), the box (width,
+    height), gravity (x, z), no contacts yet."""
+    view = {k: np.asarray(state[k])[spheres] for k in PER_SPHERE if k in state}
+    view["pos"] = view["pos"][:, [0, 2]]
+    if "vel" in view:
+        view["vel"] = view["vel"][:, [0, 2]]
+    box = np.asarray(state["box"], dtype=float).ravel()
+    view["box"] = np.array([box[0], box[2]])
+    view["periodic_x"] = np.bool_(bool(np.asarray(state.get("periodic_x", False))))
+    view["vertical_axis"] = "z"
+    if "gravity" in state:
+        g = np.asarray(state["gravity"], dtype=float).ravel()
+        view["gravity"] = np.array([g[0], g[-1]])
     return view
 
 
