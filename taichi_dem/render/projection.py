@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.periodic import pair_separation
+from ..core.walls import planes_of
+
 PER_SPHERE = ("pos", "vel", "omega", "radius", "mass")
 
 
@@ -72,8 +75,6 @@ def slice_view(state, half_width: float | None = None) -> dict:
     ci = np.asarray(state["contact_i"], dtype=np.int64)
     cj = np.asarray(state["contact_j"], dtype=np.int64)
     both = (new_index[ci] >= 0) & (new_index[cj] >= 0)
-    from ..analysis.periodic import pair_separation
-
     branch = pair_separation(state, ci[both], cj[both])
     view["contact_i"], view["contact_j"] = new_index[ci[both]], new_index[cj[both]]
     view["contact_force"] = _along(np.asarray(state["contact_force"], float)[both], branch,
@@ -85,8 +86,6 @@ def slice_view(state, half_width: float | None = None) -> dict:
     d = towards[wid[seen]]  # from the sphere towards its wall
     view["wall_contact_i"], view["wall_id"] = new_index[wi[seen]], wid[seen]
     view["wall_force"] = _along(np.asarray(state["wall_force"], float)[seen], d, d[:, [0, 2]])
-    from ..core.walls import planes_of
-
     # the left, right, bottom and top walls where they were, seen edge-on: (x, z) of each
     view["wall_origin"] = planes_of(state)[0][list(FRONT_VISIBLE_WALLS)][:, [0, 2]]
     view["slab_half_width"] = np.float64(h)
