@@ -228,3 +228,34 @@ def test_pulling_contacts_are_counted_and_left_out_of_the_force_statistics():
     for key in ("force_tail_beta", "force_tail_beta_local", "force_tail_beta_mle_depth",
                 "force_tail_beta_mle", "weak_fraction_depth", "weak_fraction"):
         assert got[key] == want[key], key
+
+
+def test_a_3d_pile_normalises_its_forces_by_height_bands():
+    """summarise_spheres' primary tail is per 4-diameter band in z: forces exponential at
+    every height with a mean growing linearly with depth give beta ~ 1 per band (the MLE's
+    sampling error at ~9,000 contacts in [1, 4] is 0.012: tolerance 0.05, as the 2D bands'
+    test), while the global normalisation mixes the heights' scales (beta well below 1;
+    measured 1.001 per band, 0.891 global)."""
+    from taichi_dem.analysis.summary import summarise_spheres
+
+    rng = np.random.default_rng(5)
+    n, m = 1000, 40_000
+    r = 0.005
+    pos = np.column_stack([rng.uniform(0, 0.1, n), rng.uniform(0, 0.1, n),
+                           np.sort(rng.uniform(0, 0.6, n))])  # pairs (k, k + 1): neighbours in z
+    ci = rng.integers(0, n - 1, m)
+    cj = ci + 1
+    z = 0.5 * (pos[ci, 2] + pos[cj, 2])
+    branch = pos[cj] - pos[ci]
+    unit = branch / np.linalg.norm(branch, axis=1)[:, None]
+    magnitude = (0.1 + 0.6 - z) * rng.exponential(1.0, m)
+    state = {"pos": pos, "vel": np.zeros((n, 3)), "omega": np.zeros((n, 3)),
+             "radius": np.full(n, r), "mass": np.ones(n), "contact_i": ci, "contact_j": cj,
+             "contact_force": -magnitude[:, None] * unit,  # pushing: on i away from j
+             "wall_contact_i": np.zeros(0, np.int64), "wall_id": np.zeros(0, np.int64),
+             "wall_force": np.zeros((0, 3)), "box": np.array([0.1, 0.1, 0.6]),
+             "gravity": np.array([0.0, 0.0, -9.81])}
+    s = summarise_spheres(state)
+    assert s["n_pulling"] == 0
+    assert s["force_tail_beta_mle_depth"] == pytest.approx(1.0, abs=0.05)
+    assert s["force_tail_beta_mle"] < 0.9

@@ -130,12 +130,14 @@ def summarise_spheres(state) -> dict:
     """:func:`summarise` of a 3D state (spheres; z up): n_contacts, mean_coordination,
     mean_coordination_no_rattlers, n_rattlers (the same test as in 2D: fewer than 2
     contacts, walls counted), packing_fraction (the bulk's volume fraction,
-    :func:`~taichi_dem.analysis.structure.volume_fraction`), force_tail_beta_mle (the
-    truncated-exponential MLE on [1, 4] of |F| over its global mean: a 3D pile has no depth
-    bands yet), weak_fraction, total_weight (N), bottom_wall_force_z and side_wall_force_z
-    (the z components of the floor's and the four side walls' forces, N: at rest they add up
-    to total_weight). The 2D-only keys (depth-normalised tails, the fractal dimension,
-    bottom_cv) are left out."""
+    :func:`~taichi_dem.analysis.structure.volume_fraction`), force_tail_beta_mle_depth and
+    weak_fraction_depth (the primary tail exponent and P(f < 0.1): the truncated-exponential
+    MLE on [1, 4] of |F| over the mean of its 4-diameter band in z, the height, as in 2D),
+    force_tail_beta_mle and weak_fraction (by the global mean), n_pulling (as in 2D: the
+    statistics are of the compressive contacts), total_weight (N), bottom_wall_force_z and
+    side_wall_force_z (the z components of the floor's and the four side walls' forces, N:
+    at rest they add up to total_weight). The 2D-only keys (the least-squares tails, the
+    fractal dimension, bottom_cv) are left out."""
     pos = np.asarray(state["pos"], dtype=float).reshape(-1, 3)
     radius = np.asarray(state["radius"], dtype=float)
     mass = np.asarray(state["mass"], dtype=float)
@@ -143,9 +145,11 @@ def summarise_spheres(state) -> dict:
     wall_id = state_array(state, "wall_id")
     wall_force = state_array(state, "wall_force").reshape(-1, 3)
     coord = coordination(len(pos), ci, cj, state_array(state, "wall_contact_i"))
-    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 3), axis=1)
-    f = f[~pair_pulls(state)]  # the compressive contacts' (a pull is a tension)
-    f_glob = normalise_global(f)
+    push = ~pair_pulls(state)  # the compressive contacts' (a pull is a tension)
+    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 3), axis=1)[push]
+    z = 0.5 * (pos[ci, 2] + pos[cj, 2])[push]  # the contacts' heights
+    band = BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
+    f_band, f_glob = normalise_by_bands(f, z, band), normalise_global(f)
     sides = np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_FRONT, WALL_BACK))
     return {
         "n_contacts": int(ci.size),
@@ -154,7 +158,9 @@ def summarise_spheres(state) -> dict:
         "mean_coordination_no_rattlers": float(coord.mean_no_rattlers),
         "n_rattlers": int(coord.n_rattlers),
         "packing_fraction": volume_fraction(pos, radius, np.asarray(state["box"])),
+        "force_tail_beta_mle_depth": _mle(f_band),
         "force_tail_beta_mle": _mle(f_glob),
+        "weak_fraction_depth": float(np.mean(f_band < WEAK)) if f.size else _NAN,
         "weak_fraction": float(np.mean(f_glob < WEAK)) if f.size else _NAN,
         "total_weight": float(mass.sum() * np.linalg.norm(np.asarray(state["gravity"]))),
         "bottom_wall_force_z": float(wall_force[wall_id == WALL_BOTTOM, 2].sum()),
