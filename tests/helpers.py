@@ -114,3 +114,17 @@ def ovito_pipeline(particles, contacts, dim: int = 2):
                                              *contact_columns(dim)[2:]])
     pipe.modifiers.append(load)
     return pipe
+
+
+def fresh_runtime():
+    """A new Taichi runtime as the ``rt`` fixture makes it, after resetting the current one
+    (whose fields are gone then: take their snapshots first). A Simulation of the same scene
+    built in it loads the kernels the first one compiled (they reached the kernel cache at the
+    reset), where a second Simulation in one runtime compiles them all again (its fields' ids
+    are part of the kernels' cache key)."""
+    import taichi as ti
+
+    from taichi_dem.engine.backend import runtime
+
+    ti.reset()
+    return runtime.init("cpu", "f64", threads=2)

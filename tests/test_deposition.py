@@ -14,6 +14,8 @@ from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 from taichi_dem.setup.scene import disks_of_checkpoint
 
+from .helpers import fresh_runtime
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -43,11 +45,12 @@ def test_restart_is_bit_identical(rt, tmp_path):
     a.advance(50_000)  # landing: many sliding and sticking contacts
     path = save_checkpoint(tmp_path / "ck.npz", a)
     a.advance(10_000)
+    sa = a.snapshot()
     ck = io.load_checkpoint(path)
-    b = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    b = Simulation(cfg, fresh_runtime(), disks_of_checkpoint(ck))  # as a later resume is
     restore_checkpoint(b, ck)
     b.advance(10_000)
-    sa, sb = a.snapshot(), b.snapshot()
+    sb = b.snapshot()
     assert np.count_nonzero(np.linalg.norm(sa["contact_force"], axis=1)) > 50
     for key in ("pos", "vel", "omega", "contact_force", "wall_force"):
         np.testing.assert_array_equal(sa[key], sb[key], err_msg=key)

@@ -70,11 +70,18 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
         floor_force, floor_height = floor.force, floor.position
         path = save_checkpoint(tmp_path / "ck.npz", sim)
         sim.advance(2_000)
-        ck = io.load_checkpoint(path)
+        ahead = sim.snapshot()
+    finally:
+        ti.reset()
+    # resumed in a runtime of its own, as a run resumed later is (and a second Simulation
+    # in one runtime would compile every kernel again: a new one loads the first's)
+    ck = io.load_checkpoint(path)
+    rt = runtime.init("cpu", "f64", threads=2)
+    try:
         again = Simulation(cfg, rt, disks_of_checkpoint(ck))
         restore_checkpoint(again, ck)
         again.advance(2_000)
-        ahead, resumed = sim.snapshot(), again.snapshot()
+        resumed = again.snapshot()
     finally:
         ti.reset()
     stats = summarise(snap)

@@ -21,6 +21,8 @@ from taichi_dem.engine.schedules.team import Team, handshake
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import disks_of_checkpoint, touching_pairs
 
+from .helpers import fresh_runtime
+
 
 def small():
     return config.preset("small").replace(packing={"n_columns": 12, "n_rows": 12},
@@ -146,6 +148,7 @@ def test_a_team_checkpoint_resumes_bit_identically_and_in_serial_mode(rt, tmp_pa
     sim.advance(1500)
     straight = sim.snapshot()
     ck = io.load_checkpoint(path)
+    rt = fresh_runtime()  # as a later resume is: it loads the team kernels sim compiled
     again = Simulation(cfg, rt, disks_of_checkpoint(ck))
     restore_checkpoint(again, ck)
     again.advance(1500)
