@@ -5,6 +5,8 @@ import numpy as np
 from taichi_dem import config
 from taichi_dem.engine.simulation import Simulation
 
+from .helpers import fresh_runtime
+
 
 def small(n=8, **model):
     return config.preset("small").replace(packing={"n_columns": n, "n_rows": n},
@@ -43,9 +45,10 @@ def test_switched_runs_are_reproducible_with_a_seed(rt):
     cfg = small(global_damping=False, tangential_damping=False).replace(run={"seed": 5})
     a = Simulation(cfg, rt)
     a.advance(10_000)
-    b = Simulation(cfg, rt)
+    first = a.snapshot()["pos"]
+    b = Simulation(cfg, fresh_runtime())  # loads the kernels a compiled
     b.advance(10_000)
-    np.testing.assert_array_equal(a.snapshot()["pos"], b.snapshot()["pos"])
+    np.testing.assert_array_equal(first, b.snapshot()["pos"])
 
 
 def test_frictionless_preset_compiles_friction_out():

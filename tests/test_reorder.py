@@ -15,6 +15,7 @@ from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 from taichi_dem.setup.scene import disks_of_checkpoint
 
+from .helpers import fresh_runtime
 from .test_resume_modes import _pile
 
 KEYS = ("contact_i", "contact_j", "contact_force", "wall_contact_i", "wall_id", "wall_force")
@@ -110,7 +111,10 @@ def _run(rt, mode, renumber: bool):
 def test_renumbered_run_continues_as_the_unrenumbered_one(rt, mode):
     ref, springs = _run(rt, mode, False)
     assert np.abs(ref.table.xi.to_numpy()).max() > 1e-9, "no loaded spring: vacuous"
-    sim, _ = _run(rt, mode, True)
+    ref.advance(200)
+    a = ref.snapshot()
+    # the renumbered run in a runtime of its own: it loads the kernels ref compiled
+    sim, _ = _run(fresh_runtime(), mode, True)
     now = sim.snapshot()  # the same contacts, by id, before any step
     for key in KEYS:
         if key == "contact_force" and mode == "parallel":  # a full table lists both sides,
@@ -119,9 +123,8 @@ def test_renumbered_run_continues_as_the_unrenumbered_one(rt, mode):
             assert np.abs(now[key] - springs[key]).max() < 1e-14 * scale
         else:
             assert np.array_equal(now[key], springs[key]), key
-    for s in (ref, sim):
-        s.advance(200)
-    a, b = ref.snapshot(), sim.snapshot()
+    sim.advance(200)
+    b = sim.snapshot()
     scale = np.abs(a["contact_force"]).max()
     assert np.array_equal(a["contact_i"], b["contact_i"])
     assert np.abs(a["contact_force"] - b["contact_force"]).max() < 1e-9 * scale
