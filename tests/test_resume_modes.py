@@ -17,7 +17,7 @@ from taichi_dem.engine.simulation import Simulation
 from taichi_dem.files import io
 from taichi_dem.setup.scene import disks_of_checkpoint
 
-from .helpers import disks, scene
+from .helpers import disks, fresh_runtime, scene
 
 R = 0.008
 
@@ -89,10 +89,11 @@ def test_a_team_checkpoint_resumes_bit_for_bit_with_its_work_split(rt, tmp_path)
     lo = sim.team.lo.to_numpy()
     assert lo.tolist() != [0, 10, 20], "the split is the even one: the test would be vacuous"
     ck = io.load_checkpoint(save_checkpoint(tmp_path / "ck.npz", sim))
-    again = Simulation(cfg, rt, disks_of_checkpoint(ck))
+    sim.advance(500)
+    straight = sim.snapshot()
+    again = Simulation(cfg, fresh_runtime(), disks_of_checkpoint(ck))  # loads sim's kernels
     restore_checkpoint(again, ck)
     assert again.team.lo.to_numpy().tolist() == lo.tolist()
-    for s in (sim, again):
-        s.advance(500)
+    again.advance(500)
     for key in ("pos", "vel", "omega", "contact_force"):
-        assert np.array_equal(sim.snapshot()[key], again.snapshot()[key]), key
+        assert np.array_equal(straight[key], again.snapshot()[key]), key
