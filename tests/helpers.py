@@ -128,3 +128,26 @@ def fresh_runtime():
 
     ti.reset()
     return runtime.init("cpu", "f64", threads=2)
+
+
+def pull_until_open(sim, ramp, f_pair: float, f_wall: float, r_pair: float,
+                    r_wall: float) -> tuple[float | None, float | None]:
+    """The cohesion tests' pull-off ramp (disks or spheres, ``sim.dim``): bodies 0 and 1, a
+    pair of radius ``r_pair`` along x, are pulled apart by s f_pair, body 2 (radius
+    ``r_wall``, on the floor) up by s f_wall, 100 steps at each s of ``ramp``; returns the
+    forces at which the pair and the wall contact opened (None: not within the ramp)."""
+    up = sim.dim - 1  # y in 2D, z in 3D
+    unit = np.eye(sim.dim)
+    opened = {"pair": None, "wall": None}
+    for s in ramp:
+        sim.set_external_force([0, 1, 2], [-s * f_pair * unit[0], s * f_pair * unit[0],
+                                           s * f_wall * unit[up]])
+        sim.advance(100)
+        v = sim.state_view()
+        if opened["pair"] is None and v.pos[1, 0] - v.pos[0, 0] > 2 * r_pair:
+            opened["pair"] = s * f_pair
+        if opened["wall"] is None and v.pos[2, up] > r_wall:
+            opened["wall"] = s * f_wall
+        if opened["pair"] and opened["wall"]:
+            break
+    return opened["pair"], opened["wall"]

@@ -15,7 +15,7 @@ from taichi_dem.core.errors import ConfigError
 from taichi_dem.interop import lammps_deck
 from taichi_dem.setup.scene import initial_disks
 
-from .helpers import rest_and_pull_off
+from .helpers import pull_until_open, rest_and_pull_off
 
 K_N = K_WALL = 1.0e7  # the paper's stiffnesses, N/m
 R_PAIR, R_WALL = 0.008, 0.009  # m: the paper's two radii
@@ -71,19 +71,10 @@ def _pull(material: dict, f_pair: float, f_wall: float, coarse: float = 0.0) -> 
     sim.advance(4000)
     v = sim.state_view()
     out = {"pair_rest": 2 * R_PAIR - (v.pos[1, 0] - v.pos[0, 0]),
-           "wall_rest": R_WALL - v.pos[2, 1], "pair_open": None, "wall_open": None}
+           "wall_rest": R_WALL - v.pos[2, 1]}
     ramp = [*np.arange(0.01, coarse, 0.01), *np.arange(max(coarse, 0.002), 1.2, 0.002)]
-    for s in ramp:
-        sim.set_external_force([0, 1, 2], [[-s * f_pair, 0], [s * f_pair, 0],
-                                           [0, s * f_wall]])
-        sim.advance(100)
-        v = sim.state_view()
-        if out["pair_open"] is None and v.pos[1, 0] - v.pos[0, 0] > 2 * R_PAIR:
-            out["pair_open"] = s * f_pair
-        if out["wall_open"] is None and v.pos[2, 1] > R_WALL:
-            out["wall_open"] = s * f_wall
-        if out["pair_open"] and out["wall_open"]:
-            break
+    out["pair_open"], out["wall_open"] = pull_until_open(sim, ramp, f_pair, f_wall, R_PAIR,
+                                                         R_WALL)
     return out, sim
 
 

@@ -16,7 +16,7 @@ import pytest
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import disks_from_arrays
 
-from .helpers import rest_and_pull_off, scene
+from .helpers import pull_until_open, rest_and_pull_off, scene
 
 R_PAIR, R_WALL = 0.008, 0.009
 K_C = 5.0e7  # N/m^2: a pair rests 1e-3 of its radius deep; pull-off ~100 sphere weights
@@ -52,20 +52,13 @@ def test_spheres_rest_and_let_go_where_numpy_says(rt):
     pair_rest = 2 * R_PAIR - (v.pos[1, 0] - v.pos[0, 0])
     wall_rest = R_WALL - v.pos[2, 2]
     f_pair, f_wall = ref["pair_pull_off"], ref["wall_pull_off"]
-    opened = {"pair": None, "wall": None}
-    for s in [*np.arange(0.01, 0.9, 0.01), *np.arange(0.9, 1.2, 0.001)]:
-        sim.set_external_force([0, 1, 2], [[-s * f_pair, 0, 0], [s * f_pair, 0, 0],
-                                           [0, 0, s * f_wall]])
-        sim.advance(100)  # near the top 0.1 % of the pull-off force every 100 steps: a
-        # contact past its largest pull takes a few hundred steps to open, which the
-        # measured force overshoots by about one ramp step's worth
-        v = sim.state_view()
-        if opened["pair"] is None and v.pos[1, 0] - v.pos[0, 0] > 2 * R_PAIR:
-            opened["pair"] = s * f_pair
-        if opened["wall"] is None and v.pos[2, 2] > R_WALL:
-            opened["wall"] = s * f_wall
-        if opened["pair"] and opened["wall"]:
-            break
+    # near the top 0.1 % of the pull-off force every 100 steps: a contact past its largest
+    # pull takes a few hundred steps to open, which the measured force overshoots by about
+    # one ramp step's worth
+    pair_open, wall_open = pull_until_open(
+        sim, [*np.arange(0.01, 0.9, 0.01), *np.arange(0.9, 1.2, 0.001)], f_pair, f_wall,
+        R_PAIR, R_WALL)
+    opened = {"pair": pair_open, "wall": wall_open}
     print(f"rest: pair {pair_rest:.6e} m ({pair_rest / ref['pair_rest'] - 1:+.1e}), wall "
           f"{wall_rest:.6e} m ({wall_rest / ref['wall_rest'] - 1:+.1e}); pull-off: pair "
           f"{opened['pair']} N of {f_pair:.5g}, wall {opened['wall']} N of {f_wall:.5g}")
