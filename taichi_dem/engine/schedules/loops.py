@@ -88,15 +88,14 @@ def serial(ph, P) -> Schedule:
         ti.loop_config(serialize=True)
         for s in range(n_steps):
             if flags.code[None] == OK:
-                if moving:
-                    for i in range(n):
+                # One call of the body forces, not one per branch: each call site is its
+                # own copy of the wall code for Taichi to transform and compile
+                for i in range(n):
+                    if moving:
                         if s > 0:
                             ph.kick(i, p)
                         ph.drift(i, p)
-                        ph.body_forces(i, p)
-                else:
-                    for i in range(n):
-                        ph.body_forces(i, p)
+                    ph.body_forces(i, p)
                 # Tested once here: the rebuild's loops over every grid cell each test the
                 # request themselves (the parallel mode needs that), which cost a step 1.8 ns
                 # a cell when nothing is due (a 3D box's cells outnumber its spheres)
