@@ -30,7 +30,7 @@ from ..setup.stability import (
 )
 from . import observables, population, state
 from .backend import layout, registry
-from .backend.runtime import Runtime
+from .backend.runtime import Runtime, build_field_tree
 from .flags import Flags
 from .neighbours.contacts import ContactTable, slots_needed
 from .neighbours.grid import CellGrid
@@ -144,7 +144,7 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
                          dim=dim, period_y=float(d.box[1]) if periodic_y else 0.0)
     servo = ServoWalls(cfg.walls, walls, d.box)
     flags = Flags()
-    # The first kernel launch (the team's handshake, or load_box below) to the priming
+    # The first kernel launch (the team's handshake, or the disks' load) to the priming
     # pass: compiles, or loads from Taichi's kernel cache, nearly every kernel of a run.
     if log is not None:
         log(COMPILING)
@@ -165,7 +165,7 @@ def assemble(cfg: SceneConfig, rt: Runtime, disks: Disks | None = None, spare: i
     # Taichi's SPIR-V layout misplaces 8-byte fields after 4 mod 8 bytes (layout.py):
     # padded here, before the first launch builds the tree, and checked after it.
     layout_padding = layout.pad_for_spirv(rt.arch)
-    walls.load_box()  # the first kernel launch (in serial and parallel modes)
+    build_field_tree()  # the walls' planes are loaded with the disks
     engine = Engine(d, n_scene, n, mass, inertia, limit, stable, hertz_ratio, overlap, skin,
                     slot_radius_min, mode, team, mode_probe, st, props, gear, order, grid,
                     model, walls, table, servo, flags, Params, phases, schedule, guard,

@@ -77,7 +77,7 @@ class Simulation:
         for part in fields(engine):  # the builder's parts, by their names (builder.Engine)
             setattr(self, part.name, getattr(engine, part.name))
         n, d = self.n, self.disks
-        self.id_map = IdMap(n)
+        self.id_map = IdMap(n)  # every slot holds its own id (order.ids, loaded below)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
         self._state_copy = None  # bulk copies of the fields state_view() reads
@@ -85,16 +85,19 @@ class Simulation:
                                                             self.state.dim)
         self.stop_requested = False
         self.servo.start()
-        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius,
-                   self.mass, self.inertia)
-        if spare:
-            state.set_rows(self.state.active, 0, np.arange(self.n_scene, n))
+        # One bulk copy loads everything (a kernel per dtype): the disks, which slots are
+        # parked (the spare ones, and ``parked``), the walls' planes, the slots' ids
+        active = np.ones(n, np.int32)
+        active[self.n_scene:] = 0
         if parked is not None and len(parked):
-            state.set_rows(self.state.active, 0, np.asarray(parked, dtype=np.int64))
-        self.order.ids.from_numpy(np.arange(n, dtype=np.int32))
-        self.id_map.refresh(self.order)  # host copies: every slot holds its own id
+            active[np.asarray(parked, dtype=np.int64)] = 0
+        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius,
+                   self.mass, self.inertia, active=active, also={
+                       "walls.origin": (self.walls.origin, self.walls.home_origins()),
+                       "order.ids": (self.order.ids, np.arange(n, dtype=np.int32))})
         if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
-            self.reorder()
+            pos_dtype = registry.array_spec(self.state.pos)[1]
+            self._sort_by_cell(np.asarray(d.pos, dtype=pos_dtype), active)
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
@@ -245,8 +248,10 @@ class Simulation:
         contact history with them, and rebuild the table at the next step. The disks keep
         their ids; the physics is unchanged (the next steps differ by round-off only: another
         summation order)."""
-        pos = self.state.pos.to_numpy()
-        active = self.state.active.to_numpy()
+        self._sort_by_cell(self.state.pos.to_numpy(), self.state.active.to_numpy())
+
+    def _sort_by_cell(self, pos: np.ndarray, active: np.ndarray) -> None:
+        """:meth:`reorder`, given the slots' positions and active flags (as in the fields)."""
         g = self.grid
         perm = reorder.cell_order(pos, active, g.nx, g.ny, g.cell_w, g.cell_h, g.nz, g.cell_d)
         self.id_map.sorted_at = int(self.table.n_builds[None])

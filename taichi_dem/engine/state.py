@@ -139,11 +139,15 @@ def allocate(n: int, rt: Runtime, gear: bool = False, layout: str = "grouped", d
     return state, props, (GearState(n, rt, dim) if gear else NoGear())
 
 
-def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
+def load(state, props, gear, pos, vel, omega, radius, mass, inertia,
+         active: np.ndarray | None = None,
+         also: dict[str, tuple[object, np.ndarray]] | None = None) -> None:
     """Copy NumPy arrays in; forces, external forces and Gear's derivatives are zeroed (the
     driver recomputes the forces; the first Gear predictor takes its acceleration from
-    them); every disk active. In bulk (:mod:`taichi_dem.engine.backend.transfer`): a kernel per
-    dtype, where a ``from_numpy`` or ``fill`` per field set up a dozen."""
+    them); every disk active, or those where ``active`` is 1. ``also``: other fields to fill
+    in the same copy, ``{name: (field, array)}`` (the walls' planes, the slots' ids). In
+    bulk (:mod:`taichi_dem.engine.backend.transfer`): a kernel per dtype, where a
+    ``from_numpy`` or ``fill`` per field set up a dozen."""
     n = state.n
     fields = {"pos": state.pos, "vel": state.vel, "omega": state.omega, "force": state.force,
               "torque": state.torque, "ext_force": state.ext_force, "active": state.active}
@@ -151,12 +155,14 @@ def load(state, props, gear, pos, vel, omega, radius, mass, inertia) -> None:
     # each array in its field's own dtype (mixed: f64 motion, f32 forces); forces zeroed
     arrays = {k: np.asarray(given[k], dtype=_np(f.dtype)) if k in given
               else np.zeros(*array_spec(f)) for k, f in fields.items()}
-    arrays["active"] = np.ones(n, np.int32)
+    arrays["active"] = np.ones(n, np.int32) if active is None else np.asarray(active, np.int32)
     for name, (field, v) in props.values(radius, mass, inertia).items():
         fields["props." + name], arrays["props." + name] = field, v
     for name, field in taichi_fields(gear).items():
         fields["gear." + name] = field
         arrays["gear." + name] = np.zeros(*array_spec(field))
+    for name, (field, v) in (also or {}).items():
+        fields[name], arrays[name] = field, v
     Transfer(fields).from_numpy(arrays)
 
 

@@ -137,3 +137,10 @@ def available_archs() -> list[str]:
         if done.returncode == 0 and done.stdout.strip().endswith(name):
             found.append(name)
     return found
+
+
+def build_field_tree() -> None:
+    """Lay out every field declared so far in memory, as the first kernel launch would: the
+    engine's layout is checked before anything is loaded, and the load is then one bulk copy
+    (a kernel launched for this alone costs 0.1 s to compile, 0.03 s to load from the cache)."""
+    ti.lang.impl.get_runtime().materialize()

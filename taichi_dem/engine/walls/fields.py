@@ -75,10 +75,15 @@ class Walls:
         """(origins, normals), NumPy, of the box's own planes (where the walls start)."""
         return self._origins.copy(), np.array(self.normals)
 
+    def home_origins(self) -> np.ndarray:
+        """The box's own planes' points, as the ``origin`` field holds them (its dtype)."""
+        return self._origins.astype(_np(self.pos_real))
+
     def load_box(self) -> None:
         """Write the box's planes into the fields (a kernel launch: call it once every field
-        of the engine exists, so that they all go into one SNode tree)."""
-        self.origin.from_numpy(self._origins.astype(_np(self.pos_real)))
+        of the engine exists, so that they all go into one SNode tree). A Simulation loads
+        them with its disks instead (:func:`taichi_dem.engine.state.load`)."""
+        self.origin.from_numpy(self.home_origins())
 
     def set_gap(self, wall: int, lo: float, hi: float) -> None:
         """Open [lo, hi] (m, along the wall's tangent) in ``wall``; hi <= lo closes it. An open
