@@ -1,6 +1,8 @@
 """The caches of Taichi's frontend (taichi_dem/engine/backend/frontend_cache.py) give the source
-lines and excerpts that Taichi's own functions give, for every function and node of the engine's
-kernels, and leave compile errors as they were."""
+lines, wrapped lines and excerpts that Taichi's own functions give, for every function and node
+of the engine's kernels, and leave compile errors as they were."""
+
+import textwrap
 
 import pytest
 import taichi as ti
@@ -31,8 +33,25 @@ def test_every_source_and_excerpt_is_the_one_taichi_reads_and_formats(rt, monkey
         reads.append(func.__code__)
         return got
 
+    wrapped = kernel_impl.textwrap
+    assert isinstance(wrapped, frontend_cache.CachedTextwrap)
+    fills = []
+
+    class Both:
+        def fill(self, text, **kwargs):
+            got = wrapped.fill(text, **kwargs)
+            assert got == textwrap.fill(text, **kwargs)
+            fills.append(text)
+            return got
+
+        def dedent(self, text):
+            got = wrapped.dedent(text)
+            assert got == textwrap.dedent(text)
+            return got
+
     monkeypatch.setattr(ASTTransformerContext, "get_pos_info", both)
     monkeypatch.setattr(kernel_impl, "getsourcelines", both_lines)
+    monkeypatch.setattr(kernel_impl, "textwrap", Both())
     cfg = config.preset("small").replace(packing={"n_columns": 6, "n_rows": 5},
                                          numerics={"mode": "serial"})
     sim = Simulation(cfg, rt)
@@ -41,6 +60,7 @@ def test_every_source_and_excerpt_is_the_one_taichi_reads_and_formats(rt, monkey
     Simulation(cfg, rt).advance(10)
     assert len(calls) > 1000 and len(set(calls)) < len(calls) / 2
     assert len(reads) > 100 and len(set(reads)) < len(reads) / 2
+    assert len(fills) > 1000 and len(set(fills)) < len(fills) / 2
 
 
 def test_a_compile_error_still_points_at_its_line(rt):

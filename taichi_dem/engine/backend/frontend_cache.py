@@ -14,13 +14,15 @@ sources 0.4 s of the 5.6 s spent building the simulation and running it.
 (``ASTTransformerContext.get_pos_info``) in a dictionary keyed by everything an excerpt is
 made from: the file, the function, the node's kind and positions, and the source lines it
 shows. It keeps each function's source lines by its code object (closures made from one
-``def`` share it, and holding it keeps no closure alive). So both return the very values
+``def`` share it, and holding it keeps no closure alive), and the lines the frontend wraps
+and dedents from them (:class:`CachedTextwrap`). So both return the very values
 Taichi's own functions would, and the compiled kernels, their cache keys and every error
 message stay as they were. Installed by :func:`taichi_dem.engine.backend.runtime.init`; Taichi
 versions other than 1.7 are left alone (the project pins ``taichi>=1.7,<1.8``).
 """
 
 import ast
+import textwrap
 
 import taichi as ti
 
@@ -74,5 +76,32 @@ def install() -> bool:
     getsourcelines.__wrapped__ = read_lines
     ASTTransformerContext.get_pos_info = get_pos_info
     kernel_impl.getsourcelines = getsourcelines
+    if getattr(kernel_impl, "textwrap", None) is textwrap:
+        kernel_impl.textwrap = CachedTextwrap()
     _installed = True
     return True
+
+
+class CachedTextwrap:
+    """The ``textwrap`` that Taichi's frontend calls (``fill`` on each source line of a
+    function, ``dedent`` on the function) with each answer kept: the frontend reads a
+    ``ti.func``'s source at every call site it inlines, 250 of them in a 2D engine's step
+    kernel, and wrapping their lines anew took 0.13 s of the 1.0 s it spent. Everything else
+    is the module's own."""
+
+    def __init__(self):
+        self._filled, self._dedented = {}, {}
+
+    def fill(self, text, **kwargs):
+        key = (text, tuple(sorted(kwargs.items())))
+        if key not in self._filled:
+            self._filled[key] = textwrap.fill(text, **kwargs)
+        return self._filled[key]
+
+    def dedent(self, text):
+        if text not in self._dedented:
+            self._dedented[text] = textwrap.dedent(text)
+        return self._dedented[text]
+
+    def __getattr__(self, name):
+        return getattr(textwrap, name)
