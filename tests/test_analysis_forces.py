@@ -16,6 +16,8 @@ from taichi_dem.analysis import (
     normalise_global,
     wall_contact_points,
 )
+from taichi_dem.analysis.forces import wall_pulls
+from taichi_dem.analysis.structure import floor_map
 
 
 def tiny_state():
@@ -46,6 +48,43 @@ def test_force_magnitudes_hand_made():
 def test_wall_contact_points_lie_on_the_walls():
     points = wall_contact_points(tiny_state())
     np.testing.assert_allclose(points, [[0.0, 0.1], [1.0, 0.2], [0.1, 0.0]], atol=1e-15)
+
+
+def tiny_spheres():
+    """Three spheres in a 1 x 0.5 x 2 m box (z up): 0 rests on the floor and carries 1 above
+    it; 2 leans on the right wall and on the back wall, which pulls it (a cohesive wall)."""
+    return {
+        "pos": np.array([[0.1, 0.2, 0.1], [0.1, 0.2, 0.3], [0.9, 0.4, 0.6]]),
+        "radius": np.array([0.1, 0.1, 0.1]),
+        "contact_i": np.array([0]),
+        "contact_j": np.array([1]),
+        "contact_force": np.array([[0.0, 0.0, -12.0]]),  # on 0 from 1: pushes 0 down
+        "wall_contact_i": np.array([0, 2, 2]),
+        "wall_id": np.array([2, 1, 5]),  # floor, right, back
+        "wall_force": np.array([[2.0, 3.0, 6.0], [-4.0, 0.0, 0.0], [0.0, 1.5, 0.0]]),
+        "box": np.array([1.0, 0.5, 2.0]),
+    }
+
+
+def test_force_magnitudes_and_wall_points_of_spheres_hand_made():
+    """The 3D forms: |F| of 3-vectors, heights in z, and each wall contact at the sphere
+    centre's foot on its plane (the floor at z = 0, the right wall at x = 1, the back at
+    y = 0.5); the back wall's force points towards the wall: a pull."""
+    state = tiny_spheres()
+    f, z = force_magnitudes(state, include_walls=True)
+    np.testing.assert_allclose(f, [12.0, 7.0, 4.0, 1.5], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(z, [0.2, 0.0, 0.6, 0.6], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(wall_contact_points(state),
+                               [[0.1, 0.2, 0.0], [1.0, 0.4, 0.6], [0.9, 0.5, 0.6]], atol=1e-15)
+    np.testing.assert_array_equal(wall_pulls(state), [False, False, True])
+    f, z = force_magnitudes(state, include_walls=True, pushing_only=True)
+    np.testing.assert_allclose(f, [12.0, 7.0, 4.0], atol=1e-15)
+    xy, fz = floor_map(state)
+    np.testing.assert_allclose(xy, [[0.1, 0.2]], atol=1e-15)
+    np.testing.assert_allclose(fz, [6.0], atol=1e-15)
+    state["wall_id"] = np.array([2, 1, 9])
+    with pytest.raises(ValueError, match="back"):  # the 3D walls named
+        wall_contact_points(state)
 
 
 def test_unknown_wall_id_is_an_error():

@@ -1,12 +1,13 @@
 """3D states drawn in 2D (taichi_dem.render.projection): the front view and the slab a 3D
-pile's force chains are drawn from. NumPy and matplotlib only."""
+pile's force chains are drawn from; a 3D pile's force PDF and its floor seen from above.
+NumPy and matplotlib only."""
 
 import numpy as np
 import pytest
 
 from taichi_dem.analysis.network import contact_pulls, contact_segments
 from taichi_dem.core.walls import planes_of_box
-from taichi_dem.render.figures import save_force_chains
+from taichi_dem.render.figures import save_floor_map, save_force_chains, save_force_pdf
 from taichi_dem.render.projection import side_view, slab_half_width, slice_view
 
 
@@ -78,3 +79,20 @@ def test_a_slice_draws_and_a_2d_state_is_refused(tmp_path):
     with pytest.raises(ValueError, match="3D state"):
         slice_view({"box": np.array([0.2, 0.1]), "pos": np.zeros((1, 2))})
     assert side_view(s)["pos"].shape == (60, 2)
+
+
+def test_a_3d_force_pdf_and_floor_map_draw(tmp_path):
+    """Both read the state's 3D forces (the PDF of |F| by 4-diameter bands in z and by the
+    global mean; the floor's F_z at each contact's (x, y)); a state without contacts draws
+    the empty axes."""
+    import imageio.v2 as imageio
+
+    s = spheres_state()
+    for save, name in ((save_force_pdf, "pdf.png"), (save_floor_map, "floor.png")):
+        path = save(s, tmp_path / name)
+        image = imageio.imread(path)[..., :3]
+        assert (image < 250).any(axis=2).mean() > 0.02, name  # drawn on, not blank
+    empty = {k: v for k, v in s.items() if not k.startswith(("contact_", "wall_"))}
+    assert save_floor_map(empty, tmp_path / "empty.png").stat().st_size > 5_000
+    assert save_force_pdf(empty, tmp_path / "empty_pdf.png").stat().st_size > 5_000
+

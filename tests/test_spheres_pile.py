@@ -25,6 +25,7 @@ import pytest
 import taichi as ti
 
 from taichi_dem import config
+from taichi_dem.analysis.structure import floor_map
 from taichi_dem.analysis.summary import summarise
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.trajectory.write import write_dump, write_vtk
@@ -98,6 +99,9 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
     assert stats["bottom_wall_force_z"] + stats["side_wall_force_z"] == pytest.approx(
         weight, rel=0.05)  # the snapshot's, at one instant
     assert 0.45 < stats["packing_fraction"] < 0.64
+    xy, fz = floor_map(snap)  # the floor map's contacts: summary.json's floor force, in the box
+    assert fz.sum() == pytest.approx(stats["bottom_wall_force_z"], rel=1e-12)
+    assert np.all((xy >= 0.0) & (xy <= np.asarray(snap["box"])[:2]))
     assert 3.0 < stats["mean_coordination_no_rattlers"] < 6.0
     assert np.all(snap["pos"][:, 2] > 0)
     # the walls by name: the floor (z = 0) pushes up with most of the weight

@@ -277,6 +277,8 @@ def test_a_3d_deposition_dumps_its_spheres(tmp_path):
     folder = out / "trajectory"
     assert summary["trajectory_frames"] == 3
     assert (out / "force_chains.png").stat().st_size > 10_000  # a slab's chains
+    for name in ("force_pdf.png", "bottom_forces.png"):  # the PDF, the floor from above
+        assert (out / name).stat().st_size > 10_000, name
     assert sorted(p.name for p in folder.glob("frame.*.vtp")) == [
         f"frame.{s:010d}.vtp" for s in (0, 1000, 2000)]
     state = io.load_state(out / "final.npz")

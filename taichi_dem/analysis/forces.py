@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.walls import WALL_NAMES, planes_of, wall_points
+from ..core.walls import WALL_NAMES, WALL_NAMES_3D, planes_of, wall_points
 from .periodic import pair_separation
 
 # Default (empty) values for the contact keys, so states without contacts need not carry them.
@@ -44,8 +44,14 @@ def state_array(state, key: str) -> np.ndarray:
     raise KeyError(f"state has no key {key!r}; docs/FORMATS.md lists the keys a state carries")
 
 
+def dimension(state) -> int:
+    """2 for a state of disks, 3 for one of spheres (its box's sides)."""
+    return len(np.asarray(state["box"]).ravel())
+
+
 def wall_contact_points(state) -> np.ndarray:
-    """Contact point on the wall plane of each wall contact, shape (K, 2), m.
+    """Contact point on the wall plane of each wall contact, shape (K, 2), m ((K, 3) for
+    spheres: the centre's foot on the plane).
 
     The point is the disk centre projected on the wall's plane (:func:`taichi_dem.core.walls.
     wall_points`): (0, y) on the left wall, (W, y) on the right wall with W = ``box[0]``,
@@ -55,11 +61,12 @@ def wall_contact_points(state) -> np.ndarray:
     """
     wall_i = state_array(state, "wall_contact_i").astype(np.int64)
     wall_id = state_array(state, "wall_id").astype(np.int64)
-    centres = np.asarray(state["pos"], dtype=float)[wall_i].reshape(-1, 2)
+    centres = np.asarray(state["pos"], dtype=float)[wall_i].reshape(-1, dimension(state))
     origins = planes_of(state)[0]
     bad = (wall_id < 0) | (wall_id >= len(origins))
     if bad.any():
-        names = ", ".join(f"{k} ({v})" for k, v in WALL_NAMES.items() if k < len(origins))
+        known = WALL_NAMES_3D if dimension(state) == 3 else WALL_NAMES
+        names = ", ".join(f"{k} ({v})" for k, v in known.items() if k < len(origins))
         raise ValueError(f"wall_id must be one of {names}; got {np.unique(wall_id[bad])}")
     return wall_points(wall_id, centres, state["box"], origins)
 
@@ -71,18 +78,19 @@ def pair_pulls(state) -> np.ndarray:
     dashpot's (``material.clamp_normal = false``) may pull. Disks or spheres."""
     ci = state_array(state, "contact_i").astype(np.int64)
     cj = state_array(state, "contact_j").astype(np.int64)
-    dim = len(np.asarray(state["box"]).ravel())
+    dim = dimension(state)
     f = state_array(state, "contact_force").reshape(-1, dim)
     return np.einsum("ij,ij->i", f, pair_separation(state, ci, cj).reshape(-1, dim)) > 0.0
 
 
 def wall_pulls(state) -> np.ndarray:
-    """Which wall contacts (2D) pull, shape (K,) bool: the force on the disk points towards
-    its contact point on the wall (:func:`wall_contact_points`)."""
-    pos = np.asarray(state["pos"], dtype=float)
+    """Which wall contacts pull, shape (K,) bool: the force on the disk (sphere) points
+    towards its contact point on the wall (:func:`wall_contact_points`)."""
+    dim = dimension(state)
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, dim)
     wi = state_array(state, "wall_contact_i").astype(np.int64)
-    towards = wall_contact_points(state) - pos[wi].reshape(-1, 2)
-    f = state_array(state, "wall_force").reshape(-1, 2)
+    towards = wall_contact_points(state) - pos[wi]
+    f = state_array(state, "wall_force").reshape(-1, dim)
     return np.einsum("ij,ij->i", f, towards) > 0.0
 
 
@@ -93,20 +101,23 @@ def force_magnitudes(state, include_walls: bool = True,
     Returns ``(f, y)``, both shape (M,) (M disk-disk contacts, then the K wall contacts when
     ``include_walls``): f in N is the norm of normal plus tangential force (the paper's Fig. 7
     measure); y in m is the midpoint of the two centres for a pair, the wall contact point
-    (:func:`wall_contact_points`) for a wall contact. ``pushing_only``: without the contacts
-    that pull (:func:`pair_pulls`, :func:`wall_pulls`), whose |F| is a tension: a force PDF
-    of a cohesive pile is the compressive contacts' (the same as all of them in a dry pile).
+    (:func:`wall_contact_points`) for a wall contact: its y in 2D, its z (up) for spheres.
+    ``pushing_only``: without the contacts that pull (:func:`pair_pulls`,
+    :func:`wall_pulls`), whose |F| is a tension: a force PDF of a cohesive pile is the
+    compressive contacts' (the same as all of them in a dry pile).
     """
-    pos = np.asarray(state["pos"], dtype=float)
+    dim = dimension(state)
+    up = dim - 1
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, dim)
     ci = state_array(state, "contact_i").astype(np.int64)
     cj = state_array(state, "contact_j").astype(np.int64)
-    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 2), axis=1)
-    y = 0.5 * (pos[ci, 1] + pos[cj, 1])
+    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, dim), axis=1)
+    y = 0.5 * (pos[ci, up] + pos[cj, up])
     keep = ~pair_pulls(state) if pushing_only else np.ones(len(f), bool)
     f, y = f[keep], y[keep]
     if include_walls:
-        fw = np.linalg.norm(state_array(state, "wall_force").reshape(-1, 2), axis=1)
-        yw = wall_contact_points(state)[:, 1]
+        fw = np.linalg.norm(state_array(state, "wall_force").reshape(-1, dim), axis=1)
+        yw = wall_contact_points(state)[:, up]
         keep = ~wall_pulls(state) if pushing_only else np.ones(len(fw), bool)
         f, y = np.concatenate([f, fw[keep]]), np.concatenate([y, yw[keep]])
     return f, y

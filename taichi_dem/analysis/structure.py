@@ -173,6 +173,21 @@ def _volume_below(z: np.ndarray, r: np.ndarray, level: float) -> np.ndarray:
     return np.pi * h * h * (3.0 * r - h) / 3.0
 
 
+def floor_map(state) -> tuple[np.ndarray, np.ndarray]:
+    """The floor's contacts in a 3D state (spheres, z up), for a map of the floor.
+
+    Returns ``(xy, fz)``, shapes (K, 2) and (K,): xy in m is the contact point on the floor
+    (the sphere centre's x and y), fz in N the vertical force of the floor on the sphere
+    (positive: pushing up). Their sum is summary.json's ``bottom_wall_force_z``.
+    """
+    wall_id = state_array(state, "wall_id")
+    on_floor = wall_id == WALL_BOTTOM
+    sphere = state_array(state, "wall_contact_i").astype(np.int64)[on_floor]
+    xy = np.asarray(state["pos"], dtype=float).reshape(-1, 3)[sphere, :2]
+    fz = state_array(state, "wall_force").reshape(-1, 3)[on_floor, 2]
+    return xy, fz
+
+
 def bottom_profile(state) -> tuple[np.ndarray, np.ndarray]:
     """Bottom-wall forces along the floor, sorted by x.
 

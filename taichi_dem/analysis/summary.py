@@ -10,7 +10,6 @@ from taichi_dem.analysis.forces import (
     normalise_by_bands,
     normalise_by_depth,
     normalise_global,
-    pair_pulls,
     state_array,
 )
 from taichi_dem.analysis.network import box_counting_dimension, contact_segments, strong_network
@@ -22,6 +21,13 @@ from taichi_dem.core.walls import WALL_BACK, WALL_BOTTOM, WALL_FRONT, WALL_LEFT,
 _NAN = float("nan")
 BAND_DIAMETERS = 4.0  # depth bands of the per-depth normalisation (docs/MODELS.md)
 WEAK = 0.1  # weak forces: f < WEAK <f>
+
+
+def depth_band(state) -> float:
+    """The height of the per-depth normalisation's bands, m: BAND_DIAMETERS mean diameters
+    (1 m for a state without particles)."""
+    radius = np.asarray(state["radius"], dtype=float)
+    return BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
 
 
 def _mle(f_norm: np.ndarray) -> float:
@@ -92,8 +98,7 @@ def summarise(state) -> dict:
     f, y = force_magnitudes(state, include_walls=False, pushing_only=True)
     beta, beta_r2 = _tail(normalise_global(f))
     beta_local, beta_local_r2 = _tail(normalise_by_depth(f, y))
-    band = BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
-    f_band, f_glob = normalise_by_bands(f, y, band), normalise_global(f)
+    f_band, f_glob = normalise_by_bands(f, y, depth_band(state)), normalise_global(f)
     dimension, dimension_r2 = _fractal(state)
 
     on_floor = wall_id == WALL_BOTTOM
@@ -145,11 +150,9 @@ def summarise_spheres(state) -> dict:
     wall_id = state_array(state, "wall_id")
     wall_force = state_array(state, "wall_force").reshape(-1, 3)
     coord = coordination(len(pos), ci, cj, state_array(state, "wall_contact_i"))
-    push = ~pair_pulls(state)  # the compressive contacts' (a pull is a tension)
-    f = np.linalg.norm(state_array(state, "contact_force").reshape(-1, 3), axis=1)[push]
-    z = 0.5 * (pos[ci, 2] + pos[cj, 2])[push]  # the contacts' heights
-    band = BAND_DIAMETERS * 2.0 * float(radius.mean()) if radius.size else 1.0
-    f_band, f_glob = normalise_by_bands(f, z, band), normalise_global(f)
+    # the compressive contacts' (a pull is a tension), at their heights z
+    f, z = force_magnitudes(state, include_walls=False, pushing_only=True)
+    f_band, f_glob = normalise_by_bands(f, z, depth_band(state)), normalise_global(f)
     sides = np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_FRONT, WALL_BACK))
     return {
         "n_contacts": int(ci.size),

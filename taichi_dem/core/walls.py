@@ -84,7 +84,16 @@ def planes_of(state) -> tuple[np.ndarray, np.ndarray]:
 def wall_points(wall_id: np.ndarray, disk_pos: np.ndarray, box, origins=None) -> np.ndarray:
     """The foot on its wall's plane of each wall contact's disk centre (NumPy; the contact
     point of force-chain plots): origin + ((x - origin) . t) t, t the wall's tangent.
-    ``origins``: the planes' points (:func:`planes_of`), else the box's."""
+    ``origins``: the planes' points (:func:`planes_of`), else the box's. In 3D (a box of
+    three sides) the foot is x - ((x - origin) . n) n, n the plane's normal."""
+    box = np.asarray(box, dtype=float)
+    if len(box) == 3:
+        if origins is None:
+            origins = planes_of_box(box)[0]
+        origins = np.asarray(origins, dtype=float).reshape(-1, 3)
+        normals = planes_of_box(box, float(origins[WALL_TOP, 2]))[1]
+        o, n = origins[wall_id], normals[wall_id]
+        return disk_pos - np.sum((disk_pos - o) * n, axis=1)[:, None] * n
     if origins is None:
         origins, normals = box_planes(float(np.asarray(box)[0]))
     else:

@@ -1,7 +1,8 @@
 """The paper's figures from a state dict (docs/MODEL.md, section 7), each saved as a PNG.
 
 Fig. 5 / 6: :func:`save_disks`; Fig. 7: :func:`save_force_chains`; Fig. 9a, 9b:
-:func:`save_force_pdf`; Fig. 9c: :func:`save_bottom_forces`. Each builds its own ``Figure``
+:func:`save_force_pdf`; Fig. 9c: :func:`save_bottom_forces` (a 3D pile's floor:
+:func:`save_floor_map`). Each builds its own ``Figure``
 on an Agg canvas (no pyplot state), saves at ``DPI`` and returns the path. The numbers come
 from :mod:`taichi_dem.analysis`; this module only draws. A periodic state (``periodic_x``,
 docs/MODEL.md 1.8) is drawn without side walls, the seam dashed, its straddling disks on
@@ -17,12 +18,14 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LinearSegmentedColormap
 from matplotlib.figure import Figure
-from matplotlib.patches import Patch
+from matplotlib.patches import Patch, Rectangle
 
 from taichi_dem.analysis.forces import (
+    dimension,
     fit_exponential_tail,
     force_magnitudes,
     force_pdf,
+    normalise_by_bands,
     normalise_by_depth,
     normalise_global,
     pair_pulls,
@@ -30,7 +33,8 @@ from taichi_dem.analysis.forces import (
 )
 from taichi_dem.analysis.network import contact_pulls, contact_segments
 from taichi_dem.analysis.periodic import is_periodic, period_x, split_at_seam
-from taichi_dem.analysis.structure import bottom_profile
+from taichi_dem.analysis.structure import bottom_profile, floor_map
+from taichi_dem.analysis.summary import BAND_DIAMETERS, depth_band
 from taichi_dem.render.frames import add_disks, clip_to_box, disk_colour_values, draw_box, tiled
 from taichi_dem.render.network import draw_force_network
 
@@ -205,11 +209,14 @@ def _pdf_curves(state):
     :func:`save_force_pdf`'s title)."""
     f, y = force_magnitudes(state, include_walls=False, pushing_only=True)
     curves = []
-    # per depth first: under gravity the global mean mixes the depths' scales (docs/ANALYSIS.md)
-    for label, f_norm in (
-        ("depth <f>(y), 8 layers", normalise_by_depth(f, y)),
-        ("global <f> (secondary)", normalise_global(f)),
-    ):
+    # per depth first: under gravity the global mean mixes the depths' scales
+    # (docs/ANALYSIS.md); a sphere pile's as summary.json's (4-diameter bands in z)
+    if dimension(state) == 3:
+        by_depth = (f"depth <f>(z), {BAND_DIAMETERS:g}-diameter bands",
+                    normalise_by_bands(f, y, depth_band(state)))
+    else:
+        by_depth = ("depth <f>(y), 8 layers", normalise_by_depth(f, y))
+    for label, f_norm in (by_depth, ("global <f> (secondary)", normalise_global(f))):
         try:
             fit = fit_exponential_tail(f_norm)
         except ValueError:
@@ -268,6 +275,37 @@ def save_force_pdf(state, path) -> Path:
     n_pull = int(np.count_nonzero(pair_pulls(state)))
     if n_pull:
         fig.suptitle(f"compressive contacts only: {n_pull} pulling contacts left out")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def save_floor_map(state, path) -> Path:
+    """A 3D pile's floor seen from above: each floor contact at its (x, y), a dot whose area
+    and colour grow with the floor's vertical force on it, over the floor's outline; the
+    title gives the count, the mean and the floor's share of the weight."""
+    xy, fz = floor_map(state)
+    box = np.asarray(state["box"], dtype=float)
+    fig = _new_figure(7.0, 6.0)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.add_patch(Rectangle((0.0, 0.0), box[0], box[1], fill=False, color="0.3", lw=0.8))
+    if fz.size:
+        f_max = float(fz.max()) if fz.max() > 0 else 1.0
+        dots = ax.scatter(xy[:, 0], xy[:, 1], s=4.0 + 60.0 * np.clip(fz, 0.0, None) / f_max,
+                          c=fz, cmap="viridis", vmin=0.0, vmax=f_max, edgecolors="none")
+        fig.colorbar(dots, ax=ax, label="floor force F_z (N)")
+        weight = float(np.sum(state["mass"]) * np.linalg.norm(np.asarray(state["gravity"])))
+        share = f", {fz.sum() / weight:.3f} of the weight" if weight > 0 else ""
+        title = (f"Floor contacts from above: {fz.size}, mean F_z {fz.mean():.3g} N{share}\n"
+                 "dot area and colour proportional to F_z")
+    else:
+        ax.text(0.5, 0.5, "no floor contacts", transform=ax.transAxes, ha="center")
+        title = "Floor contacts from above: none"
+    ax.set_xlim(0.0, box[0])
+    ax.set_ylim(0.0, box[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
     fig.tight_layout()
     return _save(fig, path)
 
