@@ -25,6 +25,7 @@ import pytest
 import taichi as ti
 
 from taichi_dem import config
+from taichi_dem.analysis.slab_stress import slab_stress
 from taichi_dem.analysis.structure import floor_map
 from taichi_dem.analysis.summary import summarise
 from taichi_dem.engine.simulation import Simulation
@@ -99,6 +100,14 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
     assert stats["bottom_wall_force_z"] + stats["side_wall_force_z"] == pytest.approx(
         weight, rel=0.05)  # the snapshot's, at one instant
     assert 0.45 < stats["packing_fraction"] < 0.64
+    # Newton on every plane: each slab's sigma_zz is the weight above less the side walls'
+    # support, over the floor (to the spheres' m a_z, as the walls' sum above at an instant)
+    d = 2.0 * float(np.mean(snap["radius"]))
+    slabs = slab_stress(snap, np.arange(0.0, float(snap["pos"][:, 2].max()), d))
+    worst = np.max(np.abs(slabs.sigma[:, 2, 2] - slabs.static)) / slabs.static[0]
+    print(f"slab sigma_zz against the static balance: worst {worst:.2e} of the floor's "
+          f"{slabs.static[0]:.4g} Pa")
+    assert worst < 0.05
     xy, fz = floor_map(snap)  # the floor map's contacts: summary.json's floor force, in the box
     assert fz.sum() == pytest.approx(stats["bottom_wall_force_z"], rel=1e-12)
     assert np.all((xy >= 0.0) & (xy <= np.asarray(snap["box"])[:2]))

@@ -3,6 +3,7 @@ read_dump, VTK PolyData and its collection read back by the vtk package, the the
 [output] table, and one short real deposition with dumps on (written, resumed, read back)."""
 
 import importlib.util
+import json
 import os
 import shutil
 import signal
@@ -279,6 +280,14 @@ def test_a_3d_deposition_dumps_its_spheres(tmp_path):
     assert (out / "force_chains.png").stat().st_size > 10_000  # a slab's chains
     for name in ("force_pdf.png", "bottom_forces.png"):  # the PDF, the floor from above
         assert (out / name).stat().st_size > 10_000, name
+    # taichi-dem stress on a 3D state: its slab stresses (a pile still falling: no balance)
+    from taichi_dem.cli.main import main as cli_main
+
+    assert cli_main(["stress", "--state", str(out / "final.npz"), "--out",
+                     str(tmp_path / "stress")]) == 0
+    report = json.loads((tmp_path / "stress" / "stress.json").read_text())
+    assert len(report["sigma_Pa"]) == len(report["slab_z_m"]) > 0
+    assert (tmp_path / "stress" / "stress_depth.png").stat().st_size > 10_000
     assert sorted(p.name for p in folder.glob("frame.*.vtp")) == [
         f"frame.{s:010d}.vtp" for s in (0, 1000, 2000)]
     state = io.load_state(out / "final.npz")

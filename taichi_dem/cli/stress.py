@@ -8,8 +8,10 @@ writes into --out: stress_maps.png (the coarse-grained sigma_yy, sigma_xx, sigma
 stress_depth.png (width-averaged sigma_yy and sigma_xx against depth with the hydrostatic
 line rho_b g (H - y), K(z) = sigma_xx / sigma_yy, fabric anisotropy by depth), with
 --janssen janssen.png (sigma_v(z), Janssen's fit, the hydrostatic line), and stress.json
-(every number; definitions in docs/ANALYSIS.md). Exit status: 0 done, 2 bad input, 4 a
-file error (cli.main maps the exceptions).
+(every number; definitions in docs/ANALYSIS.md). A 3D state (spheres) gets its slab
+stresses (taichi_dem.analysis.slab_stress): stress_depth.png (sigma_zz, sigma_xx, sigma_yy in
+slabs one mean diameter thick, with the static balance's sigma_zz) and stress.json. Exit
+status: 0 done, 2 bad input, 4 a file error (cli.main maps the exceptions).
 """
 
 from __future__ import annotations
@@ -46,6 +48,13 @@ def main(args) -> int:
                                      spacing=args.spacing)
     except ValueError as exc:  # a state the analysis cannot use (no contacts, no weight)
         raise ConfigError(f"--state {args.state}: {exc}") from None
+    if "slab_z_m" in report:  # a 3D state: its slab stresses
+        zz = report["sigma_Pa"]
+        runlog.log_function()(
+            f"{len(zz)} slabs of {1e3 * report['slab_m']:.3g} mm: sigma_zz at the floor "
+            f"{zz[0][2][2]:.4g} Pa, the static balance {report['sigma_zz_at_rest_Pa'][0]:.4g}"
+            f" Pa (worst slab {100 * report['balance_worst_rel']:.2f} % of the floor's)")
+        return EXIT_OK
     j = report.get("janssen")
     line = (f"K bulk {report['k_bulk']:.3f}, fabric anisotropy "
             f"{report['fabric_anisotropy']:.3f} (isotropic 95th percentile "

@@ -1,6 +1,7 @@
 """Stress figures of a state: field maps, stress against depth, Janssen's fit (PNG).
 
-The numbers come from :mod:`taichi_dem.analysis.stress`, ``fabric`` and ``janssen``; this
+The numbers come from :mod:`taichi_dem.analysis.stress`, ``fabric``, ``janssen`` and (3D)
+``slab_stress``; this
 module only draws, plus :func:`write_stress_report`, which measures and draws everything for
 a ``final.npz`` state into a folder (docs/ANALYSIS.md).
 """
@@ -16,6 +17,7 @@ import numpy as np
 from taichi_dem.analysis import fabric as fabric_mod
 from taichi_dem.analysis import janssen as janssen_mod
 from taichi_dem.analysis import stress as stress_mod
+from taichi_dem.analysis.slab_stress import SlabProfile, slab_stress
 from taichi_dem.render.figures import _new_figure, _save
 
 _MAP_HEIGHT_IN = 6.0
@@ -123,11 +125,67 @@ def save_janssen(m: janssen_mod.ColumnMeasurement, path, title: str = "") -> Pat
     return _save(fig, path)
 
 
+def save_slab_stress(profile: SlabProfile, path, title: str = "") -> Path:
+    """A 3D pile's slab stresses against height: sigma_zz, sigma_xx, sigma_yy, and the
+    static balance's sigma_zz (the weight above less the side walls' support, over the
+    floor's area) as a line; K = sigma_xx / sigma_zz beside them."""
+    fig = _new_figure(10.0, 5.0)
+    ax, ax_k = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+    z = profile.z
+    for (name, a, b), colour in zip((("σ_zz", 2, 2), ("σ_xx", 0, 0), ("σ_yy", 1, 1)),
+                                    ("C0", "C1", "C2"), strict=True):
+        ax.plot(profile.sigma[:, a, b], z, "o-", ms=3, color=colour, label=name)
+    ax.plot(profile.static, z, "k--", lw=1.2,
+            label="σ_zz at rest: weight above less the walls' support, over A")
+    ax.set_xlabel("stress (Pa), compression positive")
+    ax.set_ylabel("z (m)")
+    ax.legend(fontsize=8)
+    ax.set_title(title or "slab stresses of the pile")
+    loaded = profile.sigma[:, 2, 2] > 0
+    ax_k.plot(profile.sigma[loaded, 0, 0] / profile.sigma[loaded, 2, 2], z[loaded], "o-",
+              ms=3, color="C1", label="σ_xx / σ_zz")
+    ax_k.plot(profile.sigma[loaded, 1, 1] / profile.sigma[loaded, 2, 2], z[loaded], "o-",
+              ms=3, color="C2", label="σ_yy / σ_zz")
+    ax_k.set_xlabel("K")
+    ax_k.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_slab_report(state, out, log=print) -> dict:
+    """A 3D state's stress (:mod:`taichi_dem.analysis.slab_stress`): slabs one mean diameter
+    thick from the floor to the highest sphere, stress_depth.png and stress.json."""
+    out = Path(out)
+    d = stress_mod.mean_diameter(state)
+    top = float(np.max(np.asarray(state["pos"], dtype=float)[:, 2])) + 0.5 * d
+    profile = slab_stress(state, np.arange(0.0, top + 1e-12 * d, d))
+    save_slab_stress(profile, out / "stress_depth.png",
+                     f"slab stresses: {len(profile.z)} slabs one mean diameter "
+                     f"({1e3 * d:.3g} mm) thick")
+    zz = profile.sigma[:, 2, 2]
+    report = {
+        "mean_diameter_m": d, "slab_m": d, "floor_area_m2": profile.area,
+        "slab_z_m": profile.z.tolist(), "sigma_Pa": profile.sigma.tolist(),
+        "sigma_zz_at_rest_Pa": profile.static.tolist(),
+        "balance_worst_rel": float(np.max(np.abs(zz - profile.static))
+                                   / np.max(np.abs(profile.static)))
+        if np.max(np.abs(profile.static)) > 0 else None,
+    }
+    (out / "stress.json").write_text(json.dumps(report, indent=2) + "\n")
+    log(f"wrote {out / 'stress_depth.png'} and {out / 'stress.json'}")
+    return report
+
+
 def write_stress_report(state, out, janssen: bool = False, width: float = 1.0,
                         spacing: float = 0.5, log=print) -> dict:
     """Measure and draw the stress of ``state`` into ``out``: stress_maps.png,
-    stress_depth.png, (with ``janssen``) janssen.png, and stress.json; returns the dict."""
+    stress_depth.png, (with ``janssen``) janssen.png, and stress.json; returns the dict. A
+    3D state (spheres): :func:`write_slab_report` (no maps, fabric or Janssen yet)."""
     out = Path(out)
+    if len(np.asarray(state["box"]).ravel()) == 3:
+        if janssen:
+            raise ValueError("--janssen: a 2D column's; a 3D state has its slab stresses only")
+        return write_slab_report(state, out, log)
     d = stress_mod.mean_diameter(state)
     g = float(np.linalg.norm(np.asarray(state["gravity"])))
     bulk = stress_mod.bulk(state)
