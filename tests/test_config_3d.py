@@ -115,3 +115,20 @@ def test_what_is_2d_only_refuses_a_3d_scene_where_it_starts():
 
     with pytest.raises(ConfigError, match="--renderer ggui draws 2D scenes"):
         preflight(cfg, Options(renderer="ggui"))
+
+
+def test_the_sphere_presets():
+    """``spheres-small`` is examples/spheres.toml under another name (the README's numbers
+    are its); ``spheres`` is the same pile grown to 22 x 22 x 21 = 10,164 spheres."""
+    from pathlib import Path
+
+    example = config.load_scene(str(Path(__file__).resolve().parents[1] / "examples"
+                                     / "spheres.toml"))
+    small = config.load_scene("spheres-small")
+    assert small.replace(name="spheres") == example
+    big = config.preset("spheres")
+    assert big.packing.dim == 3
+    assert big.packing.n_columns * big.packing.n_depth * big.packing.n_rows == 10_164
+    assert big.replace(packing={"n_columns": 12, "n_depth": 12, "n_rows": 12},
+                       run={"steps": small.run.steps}, name=small.name) == small
+

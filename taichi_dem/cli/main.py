@@ -126,8 +126,8 @@ def _parents() -> dict[str, argparse.ArgumentParser]:
     common.add_argument("--version", action="version", version=_version())
     scene = argparse.ArgumentParser(add_help=False)
     scene.add_argument("--scene", default=None,
-                       help="paper, small (the default), frictionless, column, or a scene "
-                            ".toml file")
+                       help="paper, small (the default), frictionless, column, spheres, "
+                            "spheres-small, or a scene .toml file")
     rt = argparse.ArgumentParser(add_help=False)
     from ..config import PRECISIONS
 

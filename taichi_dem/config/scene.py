@@ -365,7 +365,9 @@ def load_toml(path: str | Path) -> SceneConfig:
 
 def preset(name: str) -> SceneConfig:
     """``paper``: docs/MODEL.md, section 1.6. ``small``: 400 disks, same physics, a few seconds.
-    ``frictionless``: the paper without friction. ``column``: a tall narrow silo (Janssen)."""
+    ``frictionless``: the paper without friction. ``column``: a tall narrow silo (Janssen).
+    ``spheres``: 10,164 spheres in 3D (22 x 22 on the floor, 21 layers); ``spheres-small``:
+    1,728 (12 x 12 x 12)."""
     if name == "paper":
         return SceneConfig(name="paper")
     if name == "small":
@@ -392,12 +394,26 @@ def preset(name: str) -> SceneConfig:
             packing=Packing(n_columns=18, n_rows=190),
             run=Run(steps=1_200_000, frames=0, settle_ke=1e-14),
         )
+    if name in ("spheres", "spheres-small"):
+        # A 3D pile of the paper's bidisperse grains (16 and 18 mm, a quarter large) poured
+        # from a lattice into a box with four side walls, under the small preset's law and
+        # friction, z up (docs/MODEL.md, section 9); 26 contact slots, the 3D packing bound
+        # of these sizes. It stops once at rest (1e-11 J per sphere, trimmed: at 1e-8 the
+        # walls still carried 0.2 % less than the weight).
+        side, layers = (22, 21) if name == "spheres" else (12, 12)
+        return SceneConfig(
+            name=name,
+            packing=Packing(dim=3, n_columns=side, n_depth=side, n_rows=layers),
+            run=Run(steps=400_000 if name == "spheres" else 200_000, frames=40,
+                    settle_ke=1e-11),
+            numerics=Numerics(contact_slots=26),
+        )
     hint = difflib.get_close_matches(str(name), PRESETS, n=1)
     raise ConfigError(f"preset = {name!r}: unknown; choose {', '.join(PRESETS)}, or give a "
                       f".toml file" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
 
 
-PRESETS = ("paper", "small", "frictionless", "column")
+PRESETS = ("paper", "small", "frictionless", "column", "spheres", "spheres-small")
 
 
 def load_scene(spec: str) -> SceneConfig:
