@@ -18,6 +18,7 @@ packing needs 6.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +79,12 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
     # resumed in a runtime of its own, as a run resumed later is (and a second Simulation
     # in one runtime would compile every kernel again: a new one loads the first's)
     ck = io.load_checkpoint(path)
+    # --resume takes it as a 3D run's checkpoint: N_SIDE**3 spheres, not N_SIDE**2 disks
+    from taichi_dem.runs.deposition import _resume_checkpoint
+
+    (tmp_path / "run").mkdir()
+    shutil.copy(path, tmp_path / "run" / "checkpoint.npz")
+    assert int(_resume_checkpoint(tmp_path / "run")["step"]) == int(ck["step"])
     rt = runtime.init("cpu", "f64", threads=2)
     try:
         again = Simulation(cfg, rt, disks_of_checkpoint(ck))

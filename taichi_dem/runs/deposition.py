@@ -289,10 +289,12 @@ def _resume_checkpoint(out: Path) -> dict:
     cfg = loads_toml(ck["config_toml"])
     step = int(ck["step"])
     p, n = cfg.packing, ck["radius"].shape[0]
-    if not p.particle_file and n != p.n_columns * p.n_rows:  # a deposition has no spare slots
-        raise ConfigError(f"--resume {str(out)!r}: the checkpoint holds {n} disks, its scene "
-                          f"{p.n_columns} x {p.n_rows} = {p.n_columns * p.n_rows}: the file is "
-                          f"damaged")
+    if not p.particle_file and n != p.n_seeded:  # a deposition has no spare slots
+        lattice = " x ".join(str(k) for k in (p.n_columns, *((p.columns_y,) if p.dim == 3
+                                                            else ()), p.n_rows))
+        raise ConfigError(f"--resume {str(out)!r}: the checkpoint holds {n} "
+                          f"{'spheres' if p.dim == 3 else 'disks'}, its scene {lattice} = "
+                          f"{p.n_seeded}: the file is damaged")
     if extra.get("finished") or step >= cfg.max_steps:
         why = "settled" if extra.get("settled") else "done"
         raise ConfigError(f"--resume {str(out)!r}: the run is complete ({why} at step {step} "
