@@ -30,6 +30,26 @@ os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(1 << 30))
 os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 
 
+# The heaviest modules first, by their measured cold time (worker seconds, 2-core AMD EPYC,
+# 2026-12-24): xdist's --dist loadfile hands modules to the workers in collection order, so
+# the last to finish are small ones and the two workers end together (they ended 21 s
+# apart in alphabetical order). Unlisted modules follow in their own order.
+HEAVY_FIRST = (
+    "test_interop_lammps.py", "test_stability.py", "test_interactive_controller.py",
+    "test_reorder.py", "test_team.py", "test_exact.py", "test_doc_recipes.py",
+    "test_grid.py", "test_cli.py", "test_integrators.py", "test_periodic.py",
+    "test_moving_walls.py", "test_reliability_restart.py", "test_rolling_resistance.py",
+    "test_deposition.py", "test_hertz_mindlin.py", "test_resume_modes.py",
+    "test_cohesion_sjkr.py", "test_config.py", "test_bench_lammps.py",
+    "test_parallel_deposition.py", "test_trajectory.py",
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: k for k, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: in-module order
+
+
 @pytest.fixture
 def rt():
     from taichi_dem.engine.backend import runtime
