@@ -66,9 +66,9 @@ def test_an_empty_scene_file_is_refused_not_run_as_the_paper(tmp_path, capsys):
     code, err = _call(capsys, "deposit", "--scene", empty, "--out", tmp_path / "out")
     assert code == 2
     assert err == (f"error: scene file {str(empty)!r}: sets nothing (empty, or comments only): to "
-                   "run a preset, name it (--scene paper or --scene small or --scene "
-                   "frictionless or --scene column), or begin the file with preset = \"paper\" "
-                   "and change what differs")
+                   "run a preset, name it (--scene NAME, NAME one of paper, small, "
+                   "frictionless, column, spheres, spheres-small), or begin the file with "
+                   "preset = \"paper\" and change what differs")
     assert not (tmp_path / "out").exists()
 
 

@@ -339,7 +339,8 @@ def loads_toml(text: str, name: str = "custom", base_dir: Path | None = None,
                           "deeply") from None
     if source and not doc:
         raise ConfigError(f"{where}sets nothing (empty, or comments only): to run a preset, "
-                          f"name it (--scene {' or --scene '.join(PRESETS)}), or begin the "
+                          f"name it (--scene NAME, NAME one of {', '.join(PRESETS)}), or "
+                          "begin the "
                           'file with preset = "paper" and change what differs')
     try:
         cfg = from_dict(doc, name=name)
