@@ -106,6 +106,8 @@ def test_pile_settles_and_walls_carry_its_weight(tmp_path):
     assert carried == pytest.approx(weight, rel=1e-3)
     assert stats["bottom_wall_force_z"] + stats["side_wall_force_z"] == pytest.approx(
         weight, rel=0.05)  # the snapshot's, at one instant
+    assert stats["floor_share"] == stats["bottom_wall_force_z"] / weight
+    assert stats["side_wall_share"] == stats["side_wall_force_z"] / weight
     assert 0.45 < stats["packing_fraction"] < 0.64
     # Newton on every plane: each slab's sigma_zz is the weight above less the side walls'
     # support, over the floor (to the spheres' m a_z, as the walls' sum above at an instant)

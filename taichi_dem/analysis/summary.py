@@ -141,7 +141,8 @@ def summarise_spheres(state) -> dict:
     force_tail_beta_mle and weak_fraction (by the global mean), n_pulling (as in 2D: the
     statistics are of the compressive contacts), total_weight (N), bottom_wall_force_z and
     side_wall_force_z (the z components of the floor's and the four side walls' forces, N:
-    at rest they add up to total_weight). The 2D-only keys (the least-squares tails, the
+    at rest they add up to total_weight), floor_share and side_wall_share (each over
+    total_weight). The 2D-only keys (the least-squares tails, the
     fractal dimension, bottom_cv) are left out."""
     pos = np.asarray(state["pos"], dtype=float).reshape(-1, 3)
     radius = np.asarray(state["radius"], dtype=float)
@@ -154,6 +155,9 @@ def summarise_spheres(state) -> dict:
     f, z = force_magnitudes(state, include_walls=False, pushing_only=True)
     f_band, f_glob = normalise_by_bands(f, z, depth_band(state)), normalise_global(f)
     sides = np.isin(wall_id, (WALL_LEFT, WALL_RIGHT, WALL_FRONT, WALL_BACK))
+    weight = float(mass.sum() * np.linalg.norm(np.asarray(state["gravity"])))
+    floor = float(wall_force[wall_id == WALL_BOTTOM, 2].sum())
+    on_sides = float(wall_force[sides, 2].sum())
     return {
         "n_contacts": int(ci.size),
         "n_pulling": int(ci.size - f.size),
@@ -165,7 +169,9 @@ def summarise_spheres(state) -> dict:
         "force_tail_beta_mle": _mle(f_glob),
         "weak_fraction_depth": float(np.mean(f_band < WEAK)) if f.size else _NAN,
         "weak_fraction": float(np.mean(f_glob < WEAK)) if f.size else _NAN,
-        "total_weight": float(mass.sum() * np.linalg.norm(np.asarray(state["gravity"]))),
-        "bottom_wall_force_z": float(wall_force[wall_id == WALL_BOTTOM, 2].sum()),
-        "side_wall_force_z": float(wall_force[sides, 2].sum()),
+        "total_weight": weight,
+        "bottom_wall_force_z": floor,
+        "side_wall_force_z": on_sides,
+        "floor_share": floor / weight if weight > 0 else _NAN,
+        "side_wall_share": on_sides / weight if weight > 0 else _NAN,
     }
