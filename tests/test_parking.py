@@ -79,7 +79,7 @@ def test_the_orifice_edges_are_corners_continuous_with_the_floor(rt):
     from taichi_dem.engine.walls.fields import Walls
 
     walls = Walls((0.4, 0.3), ti.f64, ti.f64, edges=True)
-    walls.load_box()
+    walls.origin.from_numpy(walls.home_origins())
     walls.set_gap(WALL_BOTTOM, 0.1, 0.2)
     r = 0.01
     pts = np.array([[0.105, 0.004], [0.195, -0.002], [0.15, 0.004], [0.1, 0.004],

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.forces import dimension
 from ..analysis.periodic import pair_separation
 from ..core.walls import planes_of
 
@@ -22,7 +23,7 @@ PER_SPHERE = ("pos", "vel", "omega", "radius", "mass")
 
 def is_3d(state) -> bool:
     """Whether a state (a snapshot, a final.npz) holds spheres: a 3-component box."""
-    return len(np.asarray(state["box"]).ravel()) == 3
+    return dimension(state) == 3
 
 
 def front_order(pos: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from taichi_dem.analysis import janssen as janssen_mod
 from taichi_dem.analysis import stress as stress_mod
 from taichi_dem.analysis.slab_stress import SlabProfile, slab_stress
 from taichi_dem.render.figures import _new_figure, _save
+from taichi_dem.render.projection import is_3d
 
 _MAP_HEIGHT_IN = 6.0
 _COMPONENTS = (("sigma_yy", 1, 1), ("sigma_xx", 0, 0), ("sigma_xy", 0, 1))
@@ -182,7 +183,7 @@ def write_stress_report(state, out, janssen: bool = False, width: float = 1.0,
     stress_depth.png, (with ``janssen``) janssen.png, and stress.json; returns the dict. A
     3D state (spheres): :func:`write_slab_report` (no maps, fabric or Janssen yet)."""
     out = Path(out)
-    if len(np.asarray(state["box"]).ravel()) == 3:
+    if is_3d(state):
         if janssen:
             raise ValueError("--janssen: a 2D column's; a 3D state has its slab stresses only")
         return write_slab_report(state, out, log)

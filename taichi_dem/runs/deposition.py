@@ -290,8 +290,8 @@ def _resume_checkpoint(out: Path) -> dict:
     step = int(ck["step"])
     p, n = cfg.packing, ck["radius"].shape[0]
     if not p.particle_file and n != p.n_seeded:  # a deposition has no spare slots
-        lattice = " x ".join(str(k) for k in (p.n_columns, *((p.columns_y,) if p.dim == 3
-                                                            else ()), p.n_rows))
+        sides = (p.n_columns, p.columns_y, p.n_rows) if p.dim == 3 else (p.n_columns, p.n_rows)
+        lattice = " x ".join(map(str, sides))
         raise ConfigError(f"--resume {str(out)!r}: the checkpoint holds {n} "
                           f"{'spheres' if p.dim == 3 else 'disks'}, its scene {lattice} = "
                           f"{p.n_seeded}: the file is damaged")

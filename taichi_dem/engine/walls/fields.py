@@ -79,12 +79,6 @@ class Walls:
         """The box's own planes' points, as the ``origin`` field holds them (its dtype)."""
         return self._origins.astype(_np(self.pos_real))
 
-    def load_box(self) -> None:
-        """Write the box's planes into the fields (a kernel launch: call it once every field
-        of the engine exists, so that they all go into one SNode tree). A Simulation loads
-        them with its disks instead (:func:`taichi_dem.engine.state.load`)."""
-        self.origin.from_numpy(self.home_origins())
-
     def set_gap(self, wall: int, lo: float, hi: float) -> None:
         """Open [lo, hi] (m, along the wall's tangent) in ``wall``; hi <= lo closes it. An open
         gap needs the edges compiled in (``edges``): without them a disk leaving the gap
