@@ -42,6 +42,7 @@ class Mutant:
 
 CONTACT_LAW = "engine/physics/contact_law.py"
 FORCES = "engine/physics/forces.py"
+ROLLING = "parts/rolling_epsd.py"
 MUTANTS: tuple[Mutant, ...] = (
     # The three the suite let live (issue 29), and the two only the golden states caught.
     Mutant("auto-load-ignored", "engine/schedules/calibrate.py",
@@ -49,7 +50,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "loaded = False",
            ("tests/test_team.py::"
             "test_the_load_look_sees_a_busy_process_and_the_probe_picks_serial",)),
-    Mutant("rolling-cap-no-abs", CONTACT_LAW, "if ti.abs(total) > cap:", "if total > cap:"),
+    Mutant("rolling-cap-no-abs", ROLLING, "if ti.abs(total) > cap:", "if total > cap:"),
     Mutant("wall-rolling-inertia-no-mR2", FORCES,
            "i_r = props.inertia[i] + m_i * r_i * r_i", "i_r = props.inertia[i]"),
     Mutant("m-eff-from-m-i-twice", "engine/neighbours/contacts.py",
@@ -60,14 +61,17 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("coulomb-cap-no-abs", CONTACT_LAW, "f_max = mu * ti.abs(f_n)", "f_max = mu * f_n"),
     Mutant("spring-not-projected", CONTACT_LAW,
            "xi = xi_old - xi_old.dot(n) * n + v_t * dt", "xi = xi_old + v_t * dt"),
-    Mutant("normal-dashpot-half", "engine/physics/params.py",
-           "c_n=2.0 * m.zeta_n * math.sqrt(m.k_n)", "c_n=m.zeta_n * math.sqrt(m.k_n)"),
+    Mutant("normal-dashpot-half", "parts/damping_viscoelastic.py",
+           "2.0 * material.zeta_n", "material.zeta_n"),
     Mutant("normal-not-clamped", CONTACT_LAW, "f_n = ti.max(f_n, 0.0)", "f_n = f_n"),
-    Mutant("hertz-linear-in-delta", CONTACT_LAW, "k_n = p.hz_kn * a", "k_n = p.hz_kn * delta"),
-    Mutant("tsuji-stiffness-not-1.5", CONTACT_LAW, "p.hz_c * ti.sqrt(1.5 * k_n) * sqrt_m_eff",
-           "p.hz_c * ti.sqrt(k_n) * sqrt_m_eff"),
-    Mutant("rolling-stiffness-one-r", CONTACT_LAW, "k_r = p.roll_k * r_star * r_star * k_n",
-           "k_r = p.roll_k * r_star * k_n"),
+    Mutant("hertz-linear-in-delta", "parts/normal_hertz.py", "return p.hz_kn * a, a",
+           "return p.hz_kn * delta, a"),
+    Mutant("tsuji-stiffness-not-1.5", "parts/normal_hertz.py",
+           "p.damp_c * ti.sqrt(1.5 * k_n) * s_m", "p.damp_c * ti.sqrt(k_n) * s_m"),
+    Mutant("rolling-stiffness-one-r", ROLLING, "k_r = p.roll_k * r_star * r_star * k_n\n"
+           "        damp = 2.0 * p.zeta_roll * ti.sqrt(inertia_roll * k_r) * w_rel\n",
+           "k_r = p.roll_k * r_star * k_n\n"
+           "        damp = 2.0 * p.zeta_roll * ti.sqrt(inertia_roll * k_r) * w_rel\n"),
     Mutant("spin-kick-half", "engine/physics/integrate.py",
            "state.omega[i] + h * state.torque[i] * props.inv_inertia[i]",
            "state.omega[i] + 0.5 * h * state.torque[i] * props.inv_inertia[i]"),
@@ -76,11 +80,11 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("translational-drag-no-mass", FORCES, "force -= p.gamma_t * m_i * v_i",
            "force -= p.gamma_t * v_i"),
     Mutant("wall-friction-torque-sign", FORCES,
-           "torque += r_i * cross2(n, f_t)\n    if ti.static(model.wall_law.rolling):",
-           "torque -= r_i * cross2(n, f_t)\n    if ti.static(model.wall_law.rolling):"),
+           "torque += r_i * lever_cross(n, f_t)\n    if ti.static(model.has_rolling):",
+           "torque -= r_i * lever_cross(n, f_t)\n    if ti.static(model.has_rolling):"),
     Mutant("pair-torque-sign-gather", FORCES,
-           "torque += r_i * cross2(n, f_t)\n            if ti.static(model.pair_law.rolling):",
-           "torque -= r_i * cross2(n, f_t)\n            if ti.static(model.pair_law.rolling):"),
+           "torque += r_i * lever_cross(n, f_t)\n            if ti.static(model.has_rolling",
+           "torque -= r_i * lever_cross(n, f_t)\n            if ti.static(model.has_rolling"),
 )
 
 

@@ -21,7 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_dem.config.material import hertz_moduli, tsuji_factor
+from taichi_dem.core.contact_math import hertz_moduli, tsuji_factor
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import mass_and_inertia
 
@@ -39,12 +39,14 @@ def hertz(m_star: float, r_star: float, v: float) -> dict:
             "t_c": 2.868 * (m_star**2 / (r_star * E_STAR**2 * v)) ** 0.2}
 
 
-def impact(rt, kind: str, v: float, restitution: float = 1.0, clamp: bool = True) -> dict:
+def impact(rt, kind: str, v: float, restitution: float = 1.0, clamp: bool = True,
+           material: dict | None = None) -> dict:
     """Run one head-on impact; returns the measured largest overlap, force, duration and
-    restitution beside Hertz theory's."""
+    restitution beside Hertz theory's. ``material``: keys over Hertz-Mindlin's (another
+    damping part: tests/test_law_parts.py)."""
     cfg = scene(material={"law": "hertz_mindlin", "youngs_modulus": E, "poisson_ratio": NU,
                           "restitution": restitution, "mu": 0.0, "mu_wall": 0.0,
-                          "clamp_normal": clamp},
+                          "clamp_normal": clamp, **(material or {})},
                 packing={"max_initial_speed": v})
     m = float(mass_and_inertia(np.array([R]), cfg.material)[0][0])
     m_star, r_star = (m / 2.0, R / 2.0) if kind == "pair" else (m, R)

@@ -48,7 +48,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_dem.config.material import hertz_moduli
+from taichi_dem.core.contact_math import hertz_moduli
 from taichi_dem.engine.simulation import Simulation
 from taichi_dem.setup.scene import disks_from_arrays, mass_and_inertia
 

@@ -23,7 +23,6 @@ from .checks import I32_MAX, I64_MAX
 from .material import (
     LAWS,
     MASS_MODELS,
-    ROLLING_MODELS,
     Material,
     damping_ratio_from_restitution,
     restitution_from_damping_ratio,
@@ -58,7 +57,7 @@ from .walls import WALL_IDS, WALL_MOTIONS, WallSpec, lid_height
 
 __all__ = [
     "I32_MAX", "I64_MAX", "INTEGRATORS", "LAWS", "LOGNORMAL_CUT", "MASS_MODELS",
-    "OUTPUT_FORMATS", "PLACEMENTS", "PRECISIONS", "PRESETS", "ROLLING_MODELS",
+    "OUTPUT_FORMATS", "PLACEMENTS", "PRECISIONS", "PRESETS",
     "SIZE_DISTRIBUTIONS", "SIZE_TABLE_ROWS", "WALL_IDS", "WALL_MOTIONS", "Material", "Model",
     "Numerics", "Output", "Packing", "Run", "SceneConfig", "Stage", "WallSpec",
     "damping_ratio_from_restitution", "from_dict", "gravity_vector", "lid_height", "load_scene",

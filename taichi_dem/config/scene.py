@@ -11,7 +11,7 @@ from typing import Any
 
 from ..core.errors import ConfigError
 from ..core.sizes import scene_bound
-from ..parts import FAMILIES, MODEL_KEY, PARTS
+from ..parts import LAW_FAMILIES, OPTIONAL, PARTS
 from .checks import I32_MAX, _as_float, _check_name, _fail, _show
 from .material import Material
 from .packing import Packing
@@ -89,9 +89,7 @@ def _check_cross(cfg: SceneConfig) -> None:
             _fail(f"material.{key}", rate,
                   f"{key} * run.dt = {rate * dt:.3g} must be < 1 (a global damping faster than "
                   f"one time step reverses the velocities)", f"lower {key} or run.dt")
-    if cfg.material.rolling != "none" and not cfg.model.rotation:
-        _fail("material.rolling", cfg.material.rolling, "needs model.rotation = true (the "
-              "rolling torque acts on the spins)", 'set rolling = "none" or rotation = true')
+    _check_parts(cfg)
     named = [w.wall for w in cfg.walls]
     for w in set(named):
         if named.count(w) > 1:
@@ -105,13 +103,6 @@ def _check_cross(cfg: SceneConfig) -> None:
                   f"{cfg.packing.box_height} m (the lid stands in the gridded domain)")
         if cfg.packing.periodic_x and w.wall in ("left", "right"):
             _fail("walls.wall", w.wall, "does not exist in a periodic box (packing.periodic_x)")
-    if cfg.material.twisting != "none" and cfg.packing.dim != 3:
-        _fail("material.twisting", cfg.material.twisting, "twisting turns a contact about its "
-              "normal, which a disk cannot (its spin is along z, normal to every contact)",
-              'set twisting = "none", or packing.dim = 3')
-    if cfg.material.twisting != "none" and not cfg.model.rotation:
-        _fail("material.twisting", cfg.material.twisting, "needs model.rotation = true (the "
-              "twisting torque acts on the spins)", 'set twisting = "none" or rotation = true')
     if cfg.packing.dim == 3:
         _check_3d(cfg)
     p, slots = cfg.packing, cfg.numerics.contact_slots
@@ -127,19 +118,33 @@ def _check_cross(cfg: SceneConfig) -> None:
         _check_slots(p, cfg.numerics)
 
 
+def _check_parts(cfg: SceneConfig) -> None:
+    """The contact parts against the scene: each has kernels for its dimension, and one that
+    acts on the spins has them integrated (their declarations: ``dims``,
+    ``needs_rotation``)."""
+    dim = cfg.packing.dim
+    for part, _ in PARTS.chosen(cfg.material):
+        key = (f"material.{part.family}" + ("" if part.family in LAW_FAMILIES else ".model"))
+        off = (f"leave [material.{part.family}] out" if part.family not in LAW_FAMILIES else
+               f'set {part.family} = "none"' if part.family in OPTIONAL else
+               f"choose another {part.family} part")
+        if dim not in part.dims:
+            why = ("twisting turns a contact about its normal, which a disk cannot (its spin is "
+                   "along z, normal to every contact)" if part.family == "twisting" else
+                   f"this part has kernels for {'spheres' if dim == 2 else 'disks'} only")
+            _fail(key, part.name, f"{why} (its dimensions: {', '.join(map(str, part.dims))})",
+                  f"{off}, or packing.dim = {part.dims[0]}")
+        if part.needs_rotation and not cfg.model.rotation:
+            _fail(key, part.name, f"needs model.rotation = true (the {part.family} torque acts "
+                  "on the spins)", f"{off} or rotation = true")
+
+
 def _check_3d(cfg: SceneConfig) -> None:
     """What a 3D scene (packing.dim = 3) cannot have yet, or must have."""
     m = cfg.material
     if m.mass_model != "sphere":
         _fail("material.mass_model", m.mass_model, "a 3D scene's bodies are spheres",
               'set mass_model = "sphere"')
-    for family in FAMILIES:
-        name = getattr(m, family)[MODEL_KEY]
-        part = PARTS.get(family, name)
-        if part is not None and 3 not in part.dims:
-            _fail(f"material.{family}.model", name, "this part has kernels for disks only "
-                  f"(its dimensions: {', '.join(map(str, part.dims))})",
-                  f'leave [material.{family}] out of a 3D scene')
     for w in cfg.walls:
         if w.motion != "fixed":
             _fail("walls.motion", w.motion, "moving and servo walls are 2D only for now (a "

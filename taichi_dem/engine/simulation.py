@@ -15,7 +15,7 @@ import numpy as np
 from ..config import Material, SceneConfig
 from ..core.errors import ConfigError, SimulationError
 from ..core.walls import WALL_BOTTOM
-from ..parts import FAMILIES, MODEL_KEY
+from ..parts import LAW_FAMILIES, MODEL_KEY, TABLE_FAMILIES
 from ..setup.scene import Disks
 from . import builder, guards, observables, population, reorder, state
 from .backend import registry, transfer
@@ -123,15 +123,20 @@ class Simulation:
 
     def set_material(self, **changes) -> None:
         """Change friction, stiffness, damping... mid-run, with no recompile. Structural keys
-        (mass_model, clamp_normal, law, rolling, a contact part's model: compiled in) cannot
-        change here; a part's parameters can (``cohesion={"model": "sjkr",
+        (mass_model, clamp_normal, the contact parts: compiled in) cannot change here; a
+        part's parameters can (``zeta_n=0.1``, ``cohesion={"model": "sjkr",
         "energy_density": 2e4}``)."""
-        for key in ("mass_model", "clamp_normal", "density", "thickness", "law", "rolling",
-                    "twisting"):
+        for key in ("mass_model", "clamp_normal", "density", "thickness"):
             if key in changes and changes[key] != getattr(self.material, key):
                 raise ConfigError(f"material.{key} cannot change during a run")
         material = replace(self.material, **changes)
-        for family in FAMILIES:  # a part's values may change, not the part: it is compiled in
+        for family in LAW_FAMILIES:
+            if material.model_of(family) != self.material.model_of(family):
+                key = "law" if "law" in changes else family
+                raise ConfigError(f"material.{key} cannot change during a run (the "
+                                  f"{family} part {self.material.model_of(family)!r} is "
+                                  "compiled in)")
+        for family in TABLE_FAMILIES:  # a part's values may change, not the part: compiled in
             was, now = getattr(self.material, family), getattr(material, family)
             if now[MODEL_KEY] != was[MODEL_KEY]:
                 raise ConfigError(f"material.{family}.model cannot change during a run "

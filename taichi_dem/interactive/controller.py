@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import SceneConfig, damping_ratio_from_restitution, gravity_vector
+from ..config import SceneConfig, gravity_vector
 from ..core.errors import ConfigError, SimulationError
 from ..core.sizes import draw_diameters
 from ..files import io
@@ -176,12 +176,9 @@ class Controller:
         self.friction = mu
 
     def set_restitution(self, e: float) -> None:
-        """Normal restitution e in (0, 1]: the damping ratio zeta_n of the linear dashpot, or
-        Hertz-Mindlin's restitution itself."""
-        if self.sim.material.hertz:
-            self.sim.set_material(restitution=float(e))
-        else:
-            self.sim.set_material(zeta_n=damping_ratio_from_restitution(float(e)))
+        """Normal restitution e in (0, 1]: the damping part's restitution itself, or the
+        viscoelastic dashpot's zeta_n that restitutes it (``Material.dashpot_for``)."""
+        self.sim.set_material(**self.sim.material.dashpot_for(float(e)))
         self.restitution = float(e)
 
     def set_tilt(self, degrees: float) -> None:

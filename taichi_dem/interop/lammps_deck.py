@@ -55,6 +55,7 @@ How taichi_dem's model (docs/MODEL.md, sections 2-5 and 8.15) maps onto LAMMPS's
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import shutil
@@ -66,7 +67,7 @@ import numpy as np
 
 from ..config import SceneConfig
 from ..config.material import restitution_from_damping_ratio
-from ..parts import PARTS
+from ..parts import LAW_FAMILIES, PARTS, TABLE_FAMILIES
 from ..setup.scene import Disks, mass_and_inertia
 
 WALL_STYLES = ("granular", "hooke/history")
@@ -207,23 +208,24 @@ def model(cfg: SceneConfig, disks: Disks, exact_damping: bool = False,
     if cfg.run.integrator != "verlet":
         raise ValueError(f"run.integrator = {cfg.run.integrator!r}: LAMMPS's fix nve/sphere is "
                          f"velocity Verlet; only 'verlet' has a LAMMPS counterpart")
-    # Not mapped yet: LAMMPS has both (pair granular: hertz/material with damping tsuji and
-    # tangential mindlin, rolling sds), but its Tsuji dashpot and its rolling stiffness are
-    # other formulas than ours (docs/MODEL.md, 3.7-3.8): a silent near-match would mislead.
-    if m.law != "linear":
-        raise ValueError(f"material.law = {m.law!r}: the LAMMPS export writes the linear law "
-                         f"only (hertz_mindlin is not mapped to pair granular yet)")
+    # The law parts' declarations say whether the deck can say them (hooke, linear_history,
+    # the viscoelastic or coeff_restitution dashpot: the module docstring's mapping).
+    for part, _ in PARTS.chosen(m, LAW_FAMILIES):
+        if part.lammps is None:
+            raise ValueError(f"material.{part.family} = {part.name!r}: {part.lammps_refusal}")
+    # A dashpot set by its restitution is the viscoelastic one of the damping ratio it
+    # stands for (on the linear spring, exactly).
+    zeta = PARTS.get("damping", m.model_of("damping")).linearise(m, None)
+    if zeta:
+        m = dataclasses.replace(m, damping="viscoelastic", restitution=0.0, **zeta)
     if cfg.packing.dim == 3:
         raise ValueError("packing.dim = 3: the LAMMPS export writes 2D disks only for now "
                          "(dimension 2; a sphere deck is not written yet)")
     if cfg.packing.periodic_x:
         raise ValueError("packing.periodic_x: the LAMMPS export writes a walled box only "
                          "(periodic sides are not mapped to boundary p yet)")
-    if m.rolling != "none":
-        raise ValueError(f"material.rolling = {m.rolling!r}: the LAMMPS export has no rolling "
-                         f"resistance yet (LAMMPS's rolling sds is another stiffness)")
     words = []
-    for part, values in PARTS.chosen(m):  # their declarations say how, or why not
+    for part, values in PARTS.chosen(m, TABLE_FAMILIES):  # their declarations: how, or why not
         key = f"material.{part.family}.model = {part.name!r}"
         if part.lammps is None:
             raise ValueError(f"{key}: {part.lammps_refusal}")

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Material
-from ..config.material import hertz_moduli, tsuji_factor
-from ..parts import PARTS
+from ..core.contact_math import hertz_moduli
+from ..parts import PARTS, TABLE_FAMILIES, Reference
 from .scene import inertia_factor
 
 
@@ -85,7 +85,8 @@ def _modes(material: Material, mass: np.ndarray) -> dict[str, tuple[float, float
 def parts_stiffness(material: Material) -> float:
     """N/m the material's contact parts add to the normal stiffness (their declarations,
     taichi_dem.parts; 0 for a part that declares it adds none)."""
-    return sum(part.extra_stiffness(values) for part, values in PARTS.chosen(material))
+    return sum(part.extra_stiffness(values)
+               for part, values in PARTS.chosen(material, TABLE_FAMILIES))
 
 
 def critical_step(material: Material, mass: np.ndarray) -> StepLimit:
@@ -198,25 +199,30 @@ def hertz_reference_overlap(cfg, mass: np.ndarray, radius: np.ndarray,
 
 def linearised(cfg, mass: np.ndarray, radius: np.ndarray | None,
                box_width: float | None) -> Material:
-    """The material whose linear law the step limits are taken from: the scene's own under
-    the linear law; under Hertz-Mindlin, the linear law with the Hertz contact's stiffnesses
-    at :func:`hertz_reference_overlap` (the normal stiffness d f_n / d delta = 2 E* a, the
-    tangential 8 G* a, a = sqrt(R* delta), of the lightest disks with each other and with a
-    wall) and the damping ratio sqrt(5/6) |beta| of Tsuji's dashpots."""
+    """The material whose linear law the step limits are taken from: the linear law's keys
+    each of the scene's normal, damping and tangential parts stands for (their
+    ``linearise`` declarations, taichi_dem.parts), the scene's own material where they
+    stand for themselves (linear + viscoelastic + linear_history). A normal spring that
+    stiffens with the overlap (Hertz) is taken at :func:`hertz_reference_overlap` (the
+    normal stiffness d f_n / d delta = 2 E* a, the tangential 8 G* a, a = sqrt(R* delta),
+    of the lightest disks with each other and with a wall); Tsuji's dashpot stands for the
+    damping ratio sqrt(5/6) |beta|."""
     m = cfg.material
-    if not m.hertz:
+    factor = PARTS.get("damping", m.model_of("damping")).dashpot_factor(m)
+    reference = Reference(0.0, 0.0, factor)
+    if not PARTS.get("normal", m.model_of("normal")).constant_stiffness:
+        if radius is None or box_width is None:
+            raise ValueError("the step limits of a Hertz-Mindlin scene need the disks' radii")
+        delta = hertz_reference_overlap(cfg, mass, radius, box_width)
+        r = float(radius[int(np.argmin(mass))])
+        reference = Reference(math.sqrt(r / 2.0 * delta), math.sqrt(r * delta), factor)
+    keys: dict[str, float] = {}
+    for family in ("normal", "damping", "tangential"):
+        keys.update(PARTS.get(family, m.model_of(family)).linearise(m, reference))
+    if not keys:
         return m
-    if radius is None or box_width is None:
-        raise ValueError("the step limits of a Hertz-Mindlin scene need the disks' radii")
-    delta = hertz_reference_overlap(cfg, mass, radius, box_width)
-    e_star, g_star = hertz_moduli(m.youngs_modulus, m.poisson_ratio)
-    r = float(radius[int(np.argmin(mass))])
-    a_pair, a_wall = math.sqrt(r / 2.0 * delta), math.sqrt(r * delta)
-    zeta = tsuji_factor(m.restitution) / 2.0
-    return dataclasses.replace(
-        m, law="linear", youngs_modulus=0.0, poisson_ratio=0.0, restitution=0.0,
-        k_n=2.0 * e_star * a_pair, k_wall=2.0 * e_star * a_wall,
-        k_t=8.0 * g_star * max(a_pair, a_wall), zeta_n=zeta, zeta_t=zeta)
+    return dataclasses.replace(m, law="linear", normal="", damping="", tangential="",
+                               youngs_modulus=0.0, poisson_ratio=0.0, restitution=0.0, **keys)
 
 
 def hertz_unstable_ratio(cfg, mass: np.ndarray, radius: np.ndarray,

@@ -32,7 +32,6 @@ from ...core.walls import N_WALLS
 from ...parts import History
 from ...setup.scene import touching_pairs
 from ..flags import CONTACT_SLOTS
-from ..physics.contact_law import tangential_history
 from ..physics.geometry import periodic_separation
 
 HALF, FULL = "half", "full"  # table kinds
@@ -84,14 +83,14 @@ class ContactTable:
     width of a box periodic in x, 0 if it is not; :meth:`separation` then takes the minimum
     image, and the build wraps the grid's columns (``period_y``: the same in y, 3D only).
 
-    ``histories``: the per-contact histories beside the tangential spring
-    (``contact_law.TANGENTIAL``, always there), declared as :class:`~taichi_dem.parts.History`
-    (the law's rolling spring, a part's): each is a field ``<name>`` (n, slots) and
+    ``histories``: the per-contact histories the contact parts declare
+    (:class:`~taichi_dem.parts.History`), the tangential part's spring ``xi`` first (always
+    there; a vector of ``dim``): each is a field ``<name>`` (n, slots) and
     ``wall_<name>`` (n, n_walls), carried at a rebuild, a change of kind and a renumbering,
     zeroed when its contact opens; the renumbering's and the checkpoint's lists come from
     :attr:`histories` too."""
 
-    def __init__(self, n: int, slots: int, kind: str, real, pos_real, histories=(),
+    def __init__(self, n: int, slots: int, kind: str, real, pos_real, histories,
                  period_x: float = 0.0, n_walls: int = N_WALLS, dim: int = 2,
                  period_y: float = 0.0):
         if kind not in (HALF, FULL):
@@ -102,8 +101,11 @@ class ContactTable:
         self.dim = dim  # compiled in: 2 (disks) or 3 (spheres)
         # One array per attribute: measured faster than one record per slot at 36,000 disks
         # (streams from L3), slower at 3,600 with 16 slots; the table's size matters more.
-        tangential = tangential_history(dim)
-        self.histories = (tangential, *histories)
+        self.histories = tuple(histories)
+        tangential = self.histories[0] if self.histories else None
+        if tangential is None or tangential.name != "xi" or tangential.width != dim:
+            raise ValueError(f"the first contact history is the tangential spring xi of width "
+                             f"{dim}, not {tangential}")
         names = [h.name for h in self.histories]
         if len(set(names)) < len(names):
             raise ValueError(f"two contact histories of one name: {names}")

@@ -16,72 +16,58 @@ contact_force` with geometry from :mod:`taichi_dem.engine.physics.geometry` and
 
 import taichi as ti
 
-from ...parts import PARTS
-from .contact_law import (
-    TWISTING,
-    LawSwitches,
-    contact_force,
-    hertz_mindlin,
-    rolling_history,
-    rolling_torque,
-    rolling_torque_3d,
-    twisting_torque,
-)
+from ...parts import LAW_FAMILIES, PARTS, TABLE_FAMILIES
+from .contact_law import Law, contact_force
 from .geometry import lever_cross, pair_contact, relative_velocity, spin_zero
 
 
 @ti.data_oriented
 class ModelSwitches:
-    """The physics a scene compiles in (config ``[model]``, ``material.law``,
-    ``material.rolling``, ``material.twisting``): ``pair_law`` and ``wall_law``
-    (:class:`LawSwitches`), ``rotation`` (spins and torques), ``global_damping``. Rolling and
-    twisting resistance need rotation.
-    ``cohesion``: the Taichi side of each cohesion part compiled in (``taichi_dem.parts``),
-    added to the normal force of pairs and walls alike, after the law. ``histories``: the
-    per-contact histories the contact table holds beside the tangential spring (the rolling
-    spring, the twisting spring, then those the parts declare, ``part_histories``)."""
+    """The physics a scene compiles in (config ``[model]``, ``material.clamp_normal`` and the
+    contact parts the material chose, :mod:`taichi_dem.parts`): ``pair_law`` and ``wall_law``
+    (:class:`~taichi_dem.engine.physics.contact_law.Law`: the normal and tangential parts'
+    kernels, the friction switch differing), ``rotation`` (spins and torques),
+    ``global_damping``; ``rolling`` and ``twisting``: the Taichi side of those parts, or None
+    (none chosen, or no rotation); ``cohesion``: of each cohesion part, added to the normal
+    force of pairs and walls alike, after the law. ``histories``: the per-contact histories
+    the parts declare, the tangential spring first (the contact table's)."""
 
-    def __init__(self, rotation=True, friction=True, tangential_damping=True,
-                 global_damping=True, wall_friction=True, clamp=True, hertz=False,
-                 rolling=False, cohesion=(), part_histories=(), dim: int = 2,
-                 twisting=False):
+    def __init__(self, normal, tangential, rotation=True, friction=True,
+                 tangential_damping=True, global_damping=True, wall_friction=True, clamp=True,
+                 rolling=None, twisting=None, cohesion=(), histories=()):
         self.rotation = bool(rotation)
         self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
-        rolling = bool(rolling) and self.rotation
-        twisting = bool(twisting) and self.rotation and dim == 3
-        self.pair_law = LawSwitches(clamp, friction, tangential_damping, hertz, rolling,
-                                    twisting)
-        self.wall_law = LawSwitches(clamp, friction and wall_friction, tangential_damping,
-                                    hertz, rolling, twisting)
-        self.histories = (((rolling_history(dim),) if rolling else ())
-                          + ((TWISTING,) if twisting else ()) + tuple(part_histories))
+        self.rolling = rolling if self.rotation else None
+        self.twisting = twisting if self.rotation else None
+        # plain booleans for ti.static (Taichi's frontend takes no "is not")
+        self.has_rolling = self.rolling is not None
+        self.has_twisting = self.twisting is not None
+        # R* = R_i R_j / (R_i + R_j): read by a stiffening spring, rolling and twisting only
+        self.needs_r_star = (not normal.constant_stiffness or self.has_rolling
+                             or self.has_twisting)
+        self.pair_law = Law(normal, tangential, clamp, friction, tangential_damping)
+        self.wall_law = Law(normal, tangential, clamp, friction and wall_friction,
+                            tangential_damping)
+        self.histories = tuple(histories)
 
 
 def model_switches(cfg) -> ModelSwitches:
     """The compiled-in physics of a scene: its ``[model]`` table, ``material.clamp_normal``,
-    its law and its contact parts (their kernels made here, after ``ti.init``)."""
-    m = cfg.model
-    chosen = PARTS.chosen(cfg.material)
-    return ModelSwitches(rotation=m.rotation, friction=m.friction,
-                         tangential_damping=m.tangential_damping,
+    and its contact parts (their kernels made here, after ``ti.init``)."""
+    m, dim = cfg.model, cfg.packing.dim
+    laws = [part for part, _ in PARTS.chosen(cfg.material, LAW_FAMILIES)
+            if m.rotation or not part.needs_rotation]
+    tables = [part for part, _ in PARTS.chosen(cfg.material, TABLE_FAMILIES)]
+    kernels = {part.family: part.kernels(dim) for part in laws if part.kernels}
+    return ModelSwitches(kernels["normal"], kernels["tangential"], rotation=m.rotation,
+                         friction=m.friction, tangential_damping=m.tangential_damping,
                          global_damping=m.global_damping, wall_friction=m.wall_friction,
-                         clamp=cfg.material.clamp_normal, hertz=cfg.material.hertz,
-                         rolling=cfg.material.rolling != "none",
-                         cohesion=[part.kernels(cfg.packing.dim) for part, _ in chosen
+                         clamp=cfg.material.clamp_normal, rolling=kernels.get("rolling"),
+                         twisting=kernels.get("twisting"),
+                         cohesion=[part.kernels(dim) for part in tables
                                    if part.family == "cohesion"],
-                         part_histories=[h for part, _ in chosen for h in part.history],
-                         dim=cfg.packing.dim, twisting=cfg.material.twisting != "none")
-
-
-@ti.func
-def rolling_of(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p):
-    """The rolling torque on i and the new spring: :func:`rolling_torque` for a disk's scalar
-    spin, :func:`rolling_torque_3d` for a sphere's vector."""
-    if ti.static(n.n == 2):
-        return rolling_torque(m_old, w_rel, f_n, k_n, r_star, inertia_roll, p)
-    else:
-        return rolling_torque_3d(m_old, w_rel, n, f_n, k_n, r_star, inertia_roll, p)
+                         histories=[h for part in laws + tables for h in part.histories(dim)])
 
 
 @ti.func
@@ -124,30 +110,28 @@ def _wall_touch(i, w: ti.template(), n_p, delta_p, v_i, w_i, r_i, m_i, props, ta
         if table.wall_on[i, w]:
             xi_old = table.wall_xi[i, w]
     s_m = props.sqrt_mass[i]
-    k_n, b_n, k_t, b_t = p.k_wall, p.c_wall * s_m, p.k_t, p.c_t * s_m
-    if ti.static(model.wall_law.hertz):  # R* = R_i, m* = m_i
-        k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_i, s_m, p)
+    k_n, b_n, k_t, b_t = model.wall_law.constants(delta, r_i, s_m, p, True)  # R* = R_i
     f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu_wall, xi_old,
                                p.dt, model.wall_law)
     if ti.static(model.rotation):
         torque += r_i * lever_cross(n, f_t)
-    if ti.static(model.wall_law.rolling):
+    if ti.static(model.has_rolling):
         m_old = spin_zero(real, walls.dim)
         if table.wall_on[i, w]:
             m_old = table.wall_roll[i, w]
         f_n = -(f - f_t).dot(n)
         # the wall's rolling inertia is infinite: I_r = I_i + m_i R_i^2
         i_r = props.inertia[i] + m_i * r_i * r_i
-        tau, m_new = rolling_of(m_old, w_i, n, f_n, k_n, r_i, i_r, p)
+        tau, m_new = model.rolling.torque(m_old, w_i, n, f_n, k_n, r_i, i_r, p)
         torque += tau
         table.wall_roll[i, w] = m_new
-    if ti.static(model.wall_law.twisting):  # the wall does not spin: w_rel = w_i
+    if ti.static(model.has_twisting):  # the wall does not spin: w_rel = w_i
         t_old = ti.cast(0.0, real)
         if table.wall_on[i, w]:
             t_old = table.wall_twist[i, w]
         b = b_t if ti.static(model.wall_law.tangential_damping) else 0.0
-        tau, t_new = twisting_torque(t_old, w_i, n, -(f - f_t).dot(n), delta, r_i, k_t, b,
-                                     p.mu_wall, p.dt)
+        tau, t_new = model.twisting.torque(t_old, w_i, n, -(f - f_t).dot(n), delta, r_i, k_t,
+                                           b, p.mu_wall, p.dt)
         torque += tau
         table.wall_twist[i, w] = t_new
     for part in ti.static(model.cohesion):  # after the law: friction and rolling see the push
@@ -232,25 +216,22 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
         xi_old = ti.Vector.zero(real, dim)
         if ti.static(model.pair_law.friction):
             xi_old = table.xi[i, k]
-        k_n, b_n, k_t, b_t = p.k_n, p.c_n * s_m, p.k_t, p.c_t * s_m
         r_star = ti.cast(0.0, real)
-        if ti.static(model.pair_law.hertz or model.pair_law.rolling
-                     or model.pair_law.twisting):
+        if ti.static(model.needs_r_star):
             r_star = ti.cast(r_i * r_j / r_sum, real)
-        if ti.static(model.pair_law.hertz):
-            k_n, b_n, k_t, b_t = hertz_mindlin(delta, r_star, s_m, p)
+        k_n, b_n, k_t, b_t = model.pair_law.constants(delta, r_star, s_m, p, False)
         f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu, xi_old, p.dt,
                                    model.pair_law)
-        if ti.static(model.pair_law.rolling):
+        if ti.static(model.has_rolling):
             ri, rj = ti.cast(r_i, real), ti.cast(r_j, real)
             i_r = 1.0 / (1.0 / (props.inertia[i] + props.mass[i] * ri * ri)
                          + 1.0 / (props.inertia[j] + props.mass[j] * rj * rj))
             w_rel = w_i - ti.cast(state.omega[j], real)
-            tau_roll, m_roll = rolling_of(table.roll[i, k], w_rel, n, -(f - f_t).dot(n), k_n,
-                                          r_star, i_r, p)
-        if ti.static(model.pair_law.twisting):
+            tau_roll, m_roll = model.rolling.torque(table.roll[i, k], w_rel, n,
+                                                    -(f - f_t).dot(n), k_n, r_star, i_r, p)
+        if ti.static(model.has_twisting):
             b = b_t if ti.static(model.pair_law.tangential_damping) else 0.0
-            tau_twist, m_twist = twisting_torque(
+            tau_twist, m_twist = model.twisting.torque(
                 table.twist[i, k], w_i - ti.cast(state.omega[j], real), n, -(f - f_t).dot(n),
                 delta, r_star, k_t, b, p.mu, p.dt)
             tau_roll += tau_twist
@@ -262,9 +243,9 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
     if touching or table.touching[i, k]:
         if ti.static(model.pair_law.friction):
             table.xi[i, k] = xi
-        if ti.static(model.pair_law.rolling):
+        if ti.static(model.has_rolling):
             table.roll[i, k] = m_roll
-        if ti.static(model.pair_law.twisting):
+        if ti.static(model.has_twisting):
             table.twist[i, k] = m_twist
         table.f_pair[i, k] = f
         table.touching[i, k] = touching
@@ -287,7 +268,7 @@ def gather_forces(i, state, props, table, walls, p, model: ti.template()):
             force += f
             if ti.static(model.rotation):
                 torque += r_i * lever_cross(n, f_t)
-            if ti.static(model.pair_law.rolling or model.pair_law.twisting):
+            if ti.static(model.has_rolling or model.has_twisting):
                 torque += tau_roll
         own_totals(i, state, table, force, torque, worst)
     else:
@@ -327,7 +308,7 @@ def half_pair_forces(i, state, props, table, p, model: ti.template(), acc: ti.te
                     tau = lever_cross(n, f_t)
                     torque += r_i * tau
                     tau_j = ti.cast(props.radius[j], real) * tau
-                if ti.static(model.pair_law.rolling or model.pair_law.twisting):
+                if ti.static(model.has_rolling or model.has_twisting):
                     torque += tau_roll
                     tau_j -= tau_roll
                 acc.share(state, t, own_end, j, f, tau_j, model.rotation)
