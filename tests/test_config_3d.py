@@ -132,3 +132,16 @@ def test_the_sphere_presets():
     assert big.replace(packing={"n_columns": 12, "n_depth": 12, "n_rows": 12},
                        run={"steps": small.run.steps}, name=small.name) == small
 
+
+
+def test_the_window_refuses_a_3d_scene_before_taichi_starts():
+    """One line, exit 2, and no Taichi banner: the check comes before Taichi is imported."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "taichi_dem.cli", "interactive", "--offscreen",
+                           "--scene", "spheres-small", "--frames", "1"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert "the interactive window shows 2D scenes only" in done.stderr
+    assert "[Taichi]" not in done.stdout + done.stderr

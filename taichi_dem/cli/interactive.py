@@ -94,6 +94,10 @@ def main(args) -> int:
     except ValueError:
         runlog.logger().error(f"--size {args.size!r}: expected WxH, each at least 200 pixels")
         return EXIT_INPUT
+    from ..interactive.controller import check_scene
+
+    cfg = load_scene(args.scene or "small")
+    check_scene(cfg)  # before Taichi is imported: a refused scene prints one line, no banner
     from ..engine.backend import runtime
     from ..files.io import require_input
     from ..interactive import Controller
@@ -101,7 +105,6 @@ def main(args) -> int:
 
     script = (read_script(require_input(args.script, "--script", fix=SCRIPT_HINT).read_text())
               if args.script else None)
-    cfg = load_scene(args.scene or "small")
     rt = runtime.init(args.arch, args.precision, args.threads)
     ctl = Controller(cfg, rt, spare=args.spare, steps_per_frame=args.steps_per_frame,
                      out_dir=args.out, log=log)

@@ -40,6 +40,14 @@ def default_steps_per_frame(n: int) -> int:
     return int(min(1000, max(10, 200_000 // max(n, 1))))
 
 
+def check_scene(cfg: SceneConfig) -> None:
+    """ConfigError for a scene the window cannot show (before any kernel: the command checks
+    it before ``ti.init``)."""
+    if cfg.packing.dim == 3:
+        raise ConfigError("packing.dim = 3: the interactive window shows 2D scenes only "
+                          "for now (a 3D scene runs with taichi-dem deposit)")
+
+
 class Controller:
     """One live simulation. ``Controller(cfg, rt, spare=K)``; then ``frame()`` once per drawn
     frame, and the actions below. ``sim`` is the engine's Simulation (``spare`` parked slots
@@ -55,9 +63,7 @@ class Controller:
                  disks=None, clock=time.perf_counter, log=None):
         from ..engine.simulation import Simulation
 
-        if cfg.packing.dim == 3:
-            raise ConfigError("packing.dim = 3: the interactive window shows 2D scenes only "
-                              "for now (a 3D scene runs with taichi-dem deposit)")
+        check_scene(cfg)
         disks = initial_disks(cfg) if disks is None else disks
         self.n_scene = disks.n
         spare = max(128, self.n_scene // 4) if spare is None else int(spare)
