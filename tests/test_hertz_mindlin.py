@@ -94,15 +94,19 @@ def test_elastic_impact_matches_hertz_theory(rt, kind, v):
     assert got["e"] == pytest.approx(1.0, abs=1e-3)  # elastic: no dashpot at e = 1
 
 
-def clamped_tsuji_bounce(e: float, steps: int = 20_000) -> float:
-    """Independent reference: the head-on impact of Hertz's law with Tsuji's dashpot set for
-    e, the force clamped at f_n >= 0, integrated by RK4 in units where m* = v0 =
-    (4/3) E* sqrt(R*) = 1 (Tsuji's dashpot makes the result speed-free); the restitution is
-    the speed when the clamped force lets go. 20,000 steps per contact time: ~1e-7."""
-    c = tsuji_factor(e) * math.sqrt(1.5)  # b sqrt(...) = c delta^(1/4): S = 1.5 sqrt(delta)
+def hertz_bounce(factor: float, clamp: bool = True, steps: int = 20_000) -> float:
+    """Independent reference: the head-on impact of Hertz's spring with a dashpot
+    b = factor sqrt(S m*), S = 1.5 sqrt(delta) (Tsuji's form), integrated by RK4 in units
+    where m* = v0 = (4/3) E* sqrt(R*) = 1 (the form makes the result speed-free). With
+    ``clamp`` the force is held at f_n >= 0 and the restitution is the speed when it lets go;
+    without, the speed when the overlap closes. 20,000 steps per contact time: ~1e-7."""
+    c = factor * math.sqrt(1.5)  # b sqrt(...) = c delta^(1/4)
 
     def accel(d, v):
-        return -max(d**1.5 + c * d**0.25 * v, 0.0) if d > 0 else 0.0
+        if d <= 0:
+            return 0.0
+        f = d**1.5 + c * d**0.25 * v
+        return -max(f, 0.0) if clamp else -f
 
     dt = 2.868 * (1.0 / 0.75**2) ** 0.2 / steps
     d, v = 0.0, 1.0  # overlap and its rate
@@ -113,9 +117,14 @@ def clamped_tsuji_bounce(e: float, steps: int = 20_000) -> float:
         k4d, k4v = v + dt * k3v, accel(d + dt * k3d, v + dt * k3v)
         d += dt / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
         v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        if v < 0 and accel(d, v) >= 0:
+        if (clamp and v < 0 and accel(d, v) >= 0) or d < 0:
             return -v
     raise AssertionError("the contact never ended")
+
+
+def clamped_tsuji_bounce(e: float, steps: int = 20_000) -> float:
+    """:func:`hertz_bounce` with Tsuji's dashpot set for e, the force clamped."""
+    return hertz_bounce(tsuji_factor(e), clamp=True, steps=steps)
 
 
 def test_delivered_restitution_is_the_clamped_law_s():

@@ -28,7 +28,7 @@ from taichi_dem.parts import LAW_FAMILIES, PARTS
 from taichi_dem.setup.scene import mass_and_inertia
 
 from .helpers import disks, scene
-from .test_hertz_mindlin import NU, E, impact
+from .test_hertz_mindlin import NU, E, hertz_bounce, impact
 
 R = 0.008
 G = 9.81
@@ -58,36 +58,13 @@ def test_a_tangential_part_under_hertz_holds_a_resting_disk_where_its_stiffness_
     assert shift == pytest.approx(force / k_t, rel=1e-6)
 
 
-def tsuji_form_bounce(factor: float, steps: int = 20_000) -> float:
-    """Independent reference: the unclamped head-on impact of Hertz's spring with a dashpot
-    factor sqrt(S m*), S = 1.5 sqrt(delta) (units m* = v0 = (4/3) E* sqrt(R*) = 1, where the
-    result is speed-free), by RK4; the restitution is the speed when the overlap closes."""
-    c = factor * math.sqrt(1.5)
-
-    def accel(d, v):
-        return -(d**1.5 + c * d**0.25 * v) if d > 0 else 0.0
-
-    dt = 2.868 * (1.0 / 0.75**2) ** 0.2 / steps
-    d, v = 0.0, 1.0
-    for _ in range(20 * steps):
-        k1d, k1v = v, accel(d, v)
-        k2d, k2v = v + dt / 2 * k1v, accel(d + dt / 2 * k1d, v + dt / 2 * k1v)
-        k3d, k3v = v + dt / 2 * k2v, accel(d + dt / 2 * k2d, v + dt / 2 * k2v)
-        k4d, k4v = v + dt * k3v, accel(d + dt * k3d, v + dt * k3v)
-        d += dt / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
-        v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        if d < 0:
-            return -v
-    raise AssertionError("the contact never ended")
-
-
 def test_viscoelastic_damping_on_hertz_restitutes_its_tsuji_equivalent_at_every_speed(rt):
     zeta = 0.2
     mat = {"damping": "viscoelastic", "zeta_n": zeta, "restitution": 0.0}
     expected = config.Material(law="hertz_mindlin", youngs_modulus=E, poisson_ratio=NU,
                                damping="viscoelastic", zeta_n=zeta, clamp_normal=False
                                ).dashpot_restitution()
-    assert expected == pytest.approx(tsuji_form_bounce(2.0 * zeta), abs=1e-6)
+    assert expected == pytest.approx(hertz_bounce(2.0 * zeta, clamp=False), abs=1e-6)
     assert tsuji_factor(expected) == pytest.approx(2.0 * zeta, rel=1e-12)
     got = [impact(rt, "pair", v, clamp=False, material=mat)["e"] for v in (0.2, 2.0)]
     print("viscoelastic on hertz: e =", got, "expected", expected)
