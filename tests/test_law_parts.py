@@ -171,3 +171,4 @@ def test_a_bad_composition_in_a_real_process_is_one_line_and_exit_2(tmp_path):
         "'hertz', not 'linear': Mindlin's stiffness takes Hertz's contact radius and moduli; "
         'with the linear spring choose tangential = "linear_history"')
     assert "Traceback" not in done.stderr
+    assert "[Taichi]" not in done.stdout + done.stderr  # refused before Taichi is imported

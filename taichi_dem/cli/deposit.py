@@ -58,21 +58,29 @@ def configure(p) -> None:
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
 
 
-def _run(args, log) -> dict:
-    from taichi_dem.runs.deposition import Options, deposit
+def _options(args):
+    """The run's Options. Importing the run layer imports Taichi (and prints its banner), so
+    it comes after the scene and the arguments are checked: a bad input is one line."""
+    from taichi_dem.runs.deposition import Options
 
-    opts = Options(arch=args.arch, precision=args.precision, threads=args.threads,
+    return Options(arch=args.arch, precision=args.precision, threads=args.threads,
                    renderer=args.renderer, colour_by=args.colour_by, overwrite=args.overwrite,
                    checkpoint_every=args.checkpoint_every,
                    checkpoint_every_s=args.checkpoint_minutes * 60.0,
                    progress=not (args.quiet or args.no_progress))
+
+
+def _run(args, log) -> dict:
     if args.resume:
         given = [f"--{k.replace('_', '-')}" for k in RUN_OPTIONS if getattr(args, k) is not None]
         given += ["--out"] if args.out else []
         if given:
             raise ConfigError(f"--resume {args.resume}: continues the run exactly as its "
                               f"checkpoint configured it; drop {', '.join(given)}")
+        opts = _options(args)
         runlog.use_folder(args.resume)
+        from taichi_dem.runs.deposition import deposit
+
         return deposit(None, args.resume, opts, resume=True, log=log)
     cfg = load_scene(args.scene or "small")
     per_stage = [f"--{k.replace('_', '-')}" for k in ("steps", "settle_ke")
@@ -92,7 +100,10 @@ def _run(args, log) -> dict:
     if args.mode is not None:
         cfg = cfg.replace(numerics={"mode": args.mode})
     out = Path(args.out) if args.out else Path("out") / cfg.name
+    opts = _options(args)
     runlog.use_folder(out)
+    from taichi_dem.runs.deposition import deposit
+
     return deposit(cfg, out, opts, log=log)
 
 
