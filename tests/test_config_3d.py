@@ -133,7 +133,6 @@ def test_the_sphere_presets():
                        run={"steps": small.run.steps}, name=small.name) == small
 
 
-
 def test_the_window_refuses_a_3d_scene_before_taichi_starts():
     """One line, exit 2, and no Taichi banner: the check comes before Taichi is imported."""
     import subprocess

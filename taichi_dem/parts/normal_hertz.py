@@ -12,8 +12,6 @@ def _kernels(dim: int):
 
     @ti.data_oriented
     class Hertz:
-        constant_stiffness = False  # its k does not depend on the overlap
-
         @ti.func
         def stiffness(self, delta, r_star, p, wall: ti.template()):
             """(k_n, a): k_n = (4/3) E* a (p.hz_kn = 4/3 E*) and the contact radius a; a

@@ -10,8 +10,6 @@ def _kernels(dim: int):
 
     @ti.data_oriented
     class Linear:
-        constant_stiffness = True  # its k does not depend on the overlap
-
         @ti.func
         def stiffness(self, delta, r_star, p, wall: ti.template()):
             """(k_n, a): the constant k_n (a wall's k_wall), and no contact radius (0)."""

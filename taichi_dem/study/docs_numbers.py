@@ -38,7 +38,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
-CHEAP = ("small", "lattice", "tails", "restitution", "sizes")
+CHEAP = ("small", "lattice", "tails", "restitution", "sizes", "scenes")
 EXPENSIVE = ("paper", "janssen", "spheres", "periodic3d")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
@@ -179,6 +179,12 @@ QUOTES: tuple[Quote, ...] = (
       "coordination of {} ({} rattlers);", "spheres.n_spheres", grouped, "spheres.steps",
       grouped, "spheres.packing_fraction", fixed(3), "spheres.mean_coordination", fixed(2),
       "spheres.n_rattlers", integer),
+    # README, 3D, and docs/GALLERY.md: the sizes of the spheres preset and the 3D layer
+    q(R, "the preset `spheres` grows the same pile to {} spheres ({} x {} on the floor, {} "
+      "layers)", "scenes.spheres_n", grouped, "scenes.spheres_columns", integer,
+      "scenes.spheres_depth", integer, "scenes.spheres_rows", integer),
+    q(G, "onto a floor {} x {} spheres wide, {} layers,", "scenes.layer_columns", integer,
+      "scenes.layer_depth", integer, "scenes.layer_rows", integer),
     # docs/GALLERY.md: the 3D periodic layer (expensive)
     q(G, "after {} steps the {} spheres lie at a packing fraction of {} (mean coordination {}, "
       "{} rattlers);", "periodic3d.steps", grouped, "periodic3d.n_spheres", grouped,
@@ -340,6 +346,19 @@ def restitution() -> dict:
             "clamped_half": clamped_restitution(0.5)}
 
 
+def scenes() -> dict:
+    """The sizes of the presets and examples the docs describe, from their configuration (no
+    run): the ``spheres`` preset's and the 3D periodic layer's spheres along x, y and z."""
+    from taichi_dem import config
+
+    big = config.preset("spheres").packing
+    layer = config.load_toml(ROOT / "examples" / "periodic_layer_3d.toml").packing
+    return {"spheres_n": big.n_columns * big.n_depth * big.n_rows,
+            "spheres_columns": big.n_columns, "spheres_depth": big.n_depth,
+            "spheres_rows": big.n_rows, "layer_columns": layer.n_columns,
+            "layer_depth": layer.n_depth, "layer_rows": layer.n_rows}
+
+
 def sizes() -> dict:
     """The neighbour table's slot bounds of the paper's sizes (diameters 16 and 18 mm, the
     default skin and overlap limit: docs/MODEL.md 1.7 and 9), disks and spheres."""
@@ -364,6 +383,8 @@ def compute(sources, rt=None) -> dict[str, float]:
             got = restitution()
         elif src == "sizes":
             got = sizes()
+        elif src == "scenes":
+            got = scenes()
         elif src in ("small", "paper"):
             got = deposition(src, rt, SMALL_STEPS if src == "small" else None)
         elif src == "spheres":

@@ -38,14 +38,11 @@ class ModelSwitches:
         self.rotation = bool(rotation)
         self.cohesion = tuple(cohesion)
         self.global_damping = bool(global_damping)
-        self.rolling = rolling if self.rotation else None
-        self.twisting = twisting if self.rotation else None
+        self.rolling = rolling  # model_switches leaves out a part that needs rotation
+        self.twisting = twisting
         # plain booleans for ti.static (Taichi's frontend takes no "is not")
         self.has_rolling = self.rolling is not None
         self.has_twisting = self.twisting is not None
-        # R* = R_i R_j / (R_i + R_j): read by a stiffening spring, rolling and twisting only
-        self.needs_r_star = (not normal.constant_stiffness or self.has_rolling
-                             or self.has_twisting)
         self.pair_law = Law(normal, tangential, clamp, friction, tangential_damping)
         self.wall_law = Law(normal, tangential, clamp, friction and wall_friction,
                             tangential_damping)
@@ -216,9 +213,7 @@ def pair_force(i, k, x_i, v_i, w_i, r_i, state, props, table, p, model: ti.templ
         xi_old = ti.Vector.zero(real, dim)
         if ti.static(model.pair_law.friction):
             xi_old = table.xi[i, k]
-        r_star = ti.cast(0.0, real)
-        if ti.static(model.needs_r_star):
-            r_star = ti.cast(r_i * r_j / r_sum, real)
+        r_star = ti.cast(r_i * r_j / r_sum, real)  # R*: unused (compiled out) by linear parts
         k_n, b_n, k_t, b_t = model.pair_law.constants(delta, r_star, s_m, p, False)
         f, f_t, xi = contact_force(n, delta, v_rel, k_n, b_n, k_t, b_t, p.mu, xi_old, p.dt,
                                    model.pair_law)
