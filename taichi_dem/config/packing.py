@@ -101,9 +101,6 @@ class Packing:
             _fail("packing.n_depth", self.n_depth, "must be >= 0 (0: n_columns)")
         if self.box_depth < 0:
             _fail("packing.box_depth", self.box_depth, "must be >= 0 m (0 = automatic)")
-        if self.placement != "lattice":
-            _fail("packing.placement", self.placement, "3D scenes are placed on the lattice "
-                  "only (random placement is 2D for now)", 'set placement = "lattice"')
         if self.particle_file:
             _fail("packing.particle_file", self.particle_file, "3D scenes are seeded only "
                   "(particle files hold disks for now)", "leave particle_file out")

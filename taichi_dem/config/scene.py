@@ -146,10 +146,11 @@ def _check_3d(cfg: SceneConfig) -> None:
         _fail("material.mass_model", m.mass_model, "a 3D scene's bodies are spheres",
               'set mass_model = "sphere"')
     for w in cfg.walls:
-        if w.motion != "fixed":
-            _fail("walls.motion", w.motion, "moving and servo walls are 2D only for now (a "
-                  "3D scene takes a fixed lid)", "leave the entry out of a 3D scene, or give "
-                  'wall = "top" with motion = "fixed"')
+        if w.motion == "velocity" or (w.motion == "servo" and w.wall != "top"):
+            _fail("walls.motion", w.motion, "in a 3D scene only the lid moves, as a servo (a "
+                  "wall at a prescribed velocity, or a servoed side or floor, is 2D only for "
+                  "now)", 'give wall = "top" with motion = "servo" or "fixed", or leave the '
+                  "entry out")
     if cfg.opens_orifice:
         _fail("stages.orifice", "open", "an orifice is 2D only for now",
               "leave the stages' orifice out of a 3D scene")

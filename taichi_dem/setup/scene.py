@@ -67,7 +67,7 @@ def seeded(cfg: SceneConfig, progress=None) -> Disks:
     """
     p = cfg.packing
     if p.dim == 3:
-        return _seeded_spheres(cfg)
+        return _seeded_spheres(cfg, progress)
     rng = np.random.default_rng(cfg.run.seed)
     n = p.n_columns * p.n_rows
     diameters = draw_diameters(p, n, rng)
@@ -88,9 +88,10 @@ def seeded(cfg: SceneConfig, progress=None) -> Disks:
     return Disks(pos, vel, np.zeros(n), diameters / 2.0, (float(width), float(height)))
 
 
-def _seeded_spheres(cfg: SceneConfig) -> Disks:
+def _seeded_spheres(cfg: SceneConfig, progress=None) -> Disks:
     """Seeded spheres on the n_columns x n_depth x n_rows lattice (z up), layer by layer from
-    the floor, with :func:`seeded`'s sizes and speeds in uniformly random directions."""
+    the floor, or placed at random in the box the lattice fills, with :func:`seeded`'s sizes
+    and speeds in uniformly random directions."""
     p = cfg.packing
     rng = np.random.default_rng(cfg.run.seed)
     nx, ny, nz = p.n_columns, p.columns_y, p.n_rows
@@ -99,8 +100,11 @@ def _seeded_spheres(cfg: SceneConfig) -> Disks:
     width = p.box_width or nx * p.pitch
     depth = p.box_depth or ny * p.pitch
     top = nz * p.pitch
-    iz, iy, ix = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
-    pos = (np.stack([ix.ravel(), iy.ravel(), iz.ravel()], axis=1) + 0.5) * p.pitch
+    if p.placement == "random":
+        pos = random_sequential(diameters, width, top, rng, progress=progress, depth=depth)
+    else:
+        iz, iy, ix = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+        pos = (np.stack([ix.ravel(), iy.ravel(), iz.ravel()], axis=1) + 0.5) * p.pitch
     speed = rng.uniform(0.0, p.max_initial_speed, n)
     direction = rng.normal(size=(n, 3))
     direction /= np.linalg.norm(direction, axis=1)[:, None]

@@ -97,12 +97,16 @@ class Wall:
     def move(self, velocity) -> None:
         """Move the plane at ``velocity`` = (vx, vy) m/s from the next step on (the normal
         component moves it, the tangential one drags its contacts, as a belt); a servo wall
-        stops servoing. Needs a scene built with a moving or servo entry for some wall."""
+        stops servoing. Needs a scene built with a moving or servo entry for some wall. 2D
+        only: a 3D lid is servoed or stopped (:meth:`servo`, :meth:`stop`)."""
+        if self._sim.walls.dim != 2:
+            raise ConfigError(f"wall = {self.name!r}: a 3D scene's lid is servoed or stopped, "
+                              "not driven at a velocity (2D only for now)")
         self._sim.servo.set_velocity(self.id, _pair("velocity", velocity))
 
     def stop(self) -> None:
         """Stop the wall where it is (velocity zero; a servo wall stops servoing)."""
-        self.move((0.0, 0.0))
+        self._sim.servo.set_velocity(self.id, (0.0,) * self._sim.walls.dim)
 
     def servo(self, target_force: float, gain: float | None = None,
               max_speed: float | None = None, integral_time: float | None = None) -> None:

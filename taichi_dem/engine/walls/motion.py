@@ -29,12 +29,13 @@ from ...core.walls import WALL_NAMES, WALL_TOP
 
 class ServoWalls:
     """The host side of the moving walls: ``specs`` (config WallSpec), ``walls`` (the
-    fields), the box (width, height). ``forces()``: each wall's normal force on the disks, N."""
+    fields), the box ((width, height), or (width, depth, height) in 3D, where only the lid
+    moves). ``forces()``: each wall's normal force on the disks, N."""
 
     def __init__(self, specs, walls, box):
         self.specs = tuple(specs)
         self.walls = walls
-        self.box = (float(box[0]), float(box[1]))
+        self.box = tuple(float(b) for b in box)
         self.home, self.normals = walls.home_planes()
         # The live control of each servo wall, {wall id: target force}, N: a study may retarget
         # a wall (a confining stress times the sample's changing length) or hand it over to a
@@ -147,7 +148,8 @@ class ServoWalls:
         n = self.normals[w]
         # the plane's offset along its outward normal from the box's own wall: > 0 outside
         if w == WALL_TOP:  # the lid: within the gridded domain, above the floor
-            out, across = float(o[1] - self.box[1]), float(o[1]) < 0.0
+            up = len(self.box) - 1  # y in 2D, z in 3D
+            out, across = float(o[up] - self.box[up]), float(o[up]) < 0.0
         else:
             out = float(np.dot(o - self.home[w], n))
             across = -out > (self.box[0] if abs(n[0]) > 0 else self.box[1])
