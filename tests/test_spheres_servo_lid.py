@@ -1,10 +1,10 @@
 """A servo lid on a 3D pile, and spheres placed at random (docs/MODEL.md, sections 3.9 and 9).
 
-- The lid holds its target: frictional spheres (mu 0.3) poured into a box whose walls are
-  frictionless, a servo lid (wall = "top") coming down on them to push with a force F of
-  twice the pile's weight W. After 1.5 s, averaged over 0.05 s, the lid pushes with F
-  within 1 % (the controller's job: a proportional servo behind a pile that still creeps
-  lags a little) and the floor carries W plus the lid's force within 1e-3 (Newton: the
+- The lid holds its target: frictional spheres (mu 0.3, a drag of 10 1/s) poured into a box
+  whose walls are frictionless, a servo lid (wall = "top") coming down on them to push with
+  a force F of twice the pile's weight W. After 0.75 s, averaged over 0.05 s, the lid pushes
+  with F within 1 % (the controller's job: a proportional servo behind a pile that still
+  creeps lags a little) and the floor carries W plus the lid's force within 1e-3 (Newton: the
   frictionless side walls take no vertical force; what the mean leaves is the spheres' mean
   d p_z / dt).
 - Random sequential placement in 3D: the spheres overlap neither each other nor the walls,
@@ -35,7 +35,7 @@ def _spheres(**packing):
 
 
 def test_a_servo_lid_holds_its_force_and_the_floor_carries_weight_and_lid(rt):
-    base = _spheres().replace(material={"mu_wall": 0.0, "gamma_t": 5.0},
+    base = _spheres().replace(material={"mu_wall": 0.0, "gamma_t": 10.0},
                               numerics={"steps_per_call": 25, "mode": "serial"})
     weight = float(Simulation(base, rt).props.mass.to_numpy().sum()) * 9.81
     target = 2.0 * weight
@@ -46,7 +46,7 @@ def test_a_servo_lid_holds_its_force_and_the_floor_carries_weight_and_lid(rt):
     lid = {"wall": "top", "motion": "servo", "position": top, "target_force": target,
            "gain": 5e-6, "max_speed": 0.2}
     sim = Simulation(base.replace(walls=[lid]), rt)
-    sim.advance(300_000)
+    sim.advance(150_000)
     loads = np.zeros(3)
     for _ in range(SAMPLES):
         sim.advance(SAMPLE_EVERY)
