@@ -259,3 +259,57 @@ def test_a_3d_pile_normalises_its_forces_by_height_bands():
     assert s["n_pulling"] == 0
     assert s["force_tail_beta_mle_depth"] == pytest.approx(1.0, abs=0.05)
     assert s["force_tail_beta_mle"] < 0.9
+
+
+def _cubic_lattice_state(n: int, a: float, lid: float):
+    """A simple cubic lattice of touching spheres (diameter a, n per side, centres at (i +
+    1/2) a) with its 3 n^2 (n - 1) contacts, in a box n a wide closed by a lid at ``lid``."""
+    idx = np.arange(n ** 3)
+    i, j, k = np.unravel_index(idx, (n, n, n))
+    pos = (np.stack([i, j, k], axis=1) + 0.5) * a
+    ci, cj = [], []
+    for di, dj, dk in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
+        ok = (i + di < n) & (j + dj < n) & (k + dk < n)
+        ci.append(idx[ok])
+        cj.append(np.ravel_multi_index((i[ok] + di, j[ok] + dj, k[ok] + dk), (n, n, n)))
+    origins = np.zeros((6, 3))
+    origins[1, 0], origins[5, 1], origins[3, 2] = n * a, n * a, lid
+    return {"pos": pos, "radius": np.full(n ** 3, a / 2), "box": np.array([n * a, n * a, 2.0]),
+            "contact_i": np.concatenate(ci), "contact_j": np.concatenate(cj),
+            "wall_contact_i": np.zeros(0, np.int64), "wall_origin": origins}
+
+
+def test_the_bulk_core_of_a_cubic_lattice_fills_pi_over_6_with_6_contacts():
+    """Exact volumes: a core whose faces cut spheres through their centres (each cut sphere
+    counts half, by the cap formula) or pass between them holds pi / 6 of its volume; every
+    core sphere of a touching cubic lattice has 6 contacts and none is a rattler."""
+    from taichi_dem.analysis.structure import bulk_core
+
+    a, n = 0.01, 10
+    for margin in (2.5 * a, 3.0 * a):  # faces through centres, then between spheres
+        core = bulk_core(_cubic_lattice_state(n, a, n * a), margin, min_contacts=3)
+        assert core.fraction == pytest.approx(math.pi / 6, abs=1e-12)
+        assert core.contacts == 6.0 and core.rattlers == 0.0
+        assert core.histogram == (0,) * 6 + (core.n,)
+    with pytest.raises(ValueError, match="leaves no core"):
+        bulk_core(_cubic_lattice_state(n, a, n * a), 5 * a, min_contacts=4)
+
+
+def test_the_backbone_drops_spheres_with_too_few_contacts_iteratively():
+    """A cubic lattice's corners have 3 contacts, its edges 4, faces 5, inside 6. With at
+    least 3 needed every sphere stays; with 4 (d + 1, a frictionless sphere's least) the
+    corners go, then the edges one by one, then the faces from their corners in, and at last
+    the inside: a cubic lattice has no rigid backbone, and only repeating the removal finds
+    that (one pass removes the 8 corners alone)."""
+    from taichi_dem.analysis.structure import backbone
+
+    n = 5
+    s = _cubic_lattice_state(n, 0.01, 0.05)
+    args = (n ** 3, s["contact_i"], s["contact_j"], s["wall_contact_i"])
+    alive, live = backbone(*args, 3)
+    assert alive.all() and live.all()
+    alive, live = backbone(*args, 4)
+    assert not alive.any() and not live.any()
+    walls = np.arange(n ** 3)  # one wall contact each: now nobody has fewer than 4
+    alive, _ = backbone(n ** 3, s["contact_i"], s["contact_j"], walls, 4)
+    assert alive.all()

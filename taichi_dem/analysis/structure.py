@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from taichi_dem.analysis.forces import state_array
-from taichi_dem.core.walls import WALL_BOTTOM
+from taichi_dem.core.walls import WALL_BOTTOM, WALL_TOP, planes_of
 
 # A disk with fewer contacts than this cannot be held in place by its contacts (2D, friction).
 _MIN_CONTACTS = 2
@@ -39,13 +39,14 @@ def coordination(
     contact_i: np.ndarray,
     contact_j: np.ndarray,
     wall_contact_i: np.ndarray | None = None,
+    min_contacts: int = _MIN_CONTACTS,
 ) -> Coordination:
     """Coordination numbers of n disks with disk-disk contacts (contact_i[k], contact_j[k]).
 
-    Rattlers are found iteratively: a disk with fewer than 2 contacts is a rattler; its
-    contacts are removed, which can leave a neighbour with fewer than 2, a rattler too, until
-    no disk changes. When ``wall_contact_i`` (shape (K,)) is given, wall contacts count
-    toward a disk's contacts in this test (a floor contact supports a disk) and in
+    Rattlers are found iteratively: a disk with fewer than ``min_contacts`` (2) contacts is
+    a rattler; its contacts are removed, which can leave a neighbour with fewer, a rattler
+    too, until no disk changes. When ``wall_contact_i`` (shape (K,)) is given, wall contacts
+    count toward a disk's contacts in this test (a floor contact supports a disk) and in
     ``mean_with_walls``; ``mean`` and ``mean_no_rattlers`` count disk-disk contacts only.
     """
     ci = np.asarray(contact_i, dtype=np.int64).ravel()
@@ -60,18 +61,7 @@ def coordination(
     for name, arr in (("contact_i", ci), ("contact_j", cj), ("wall_contact_i", wi)):
         if arr.size and (arr.min() < 0 or arr.max() >= n):
             raise ValueError(f"{name} has indices outside [0, {n}): {arr.min()}..{arr.max()}")
-    wall_degree = np.bincount(wi, minlength=n)
-    alive = np.ones(n, dtype=bool)
-    live_contact = np.ones(ci.size, dtype=bool)
-    # One pass per removal generation (a handful), vectorised over disks and contacts.
-    while True:
-        degree = wall_degree + np.bincount(ci[live_contact], minlength=n)
-        degree += np.bincount(cj[live_contact], minlength=n)
-        new = alive & (degree < _MIN_CONTACTS)
-        if not new.any():
-            break
-        alive &= ~new
-        live_contact &= alive[ci] & alive[cj]
+    alive, live_contact = backbone(n, ci, cj, wi, min_contacts)
     n_alive = int(alive.sum())
     mean_nr = 2.0 * live_contact.sum() / n_alive if n_alive else float("nan")
     return Coordination(
@@ -80,6 +70,27 @@ def coordination(
         n_rattlers=int(n - n_alive),
         mean_with_walls=(2.0 * ci.size + wi.size) / n,
     )
+
+
+def backbone(n: int, contact_i: np.ndarray, contact_j: np.ndarray,
+             wall_contact_i: np.ndarray, min_contacts: int) -> tuple[np.ndarray, np.ndarray]:
+    """(alive (n,), live_contact (M,)) bool masks of the bodies and contacts left once the
+    rattlers are removed, iteratively (:func:`coordination`): a body with fewer than
+    ``min_contacts`` contacts, walls' included (``wall_contact_i``: the body of each wall
+    contact), goes, and its contacts with it. Indices checked by the caller."""
+    wall_degree = np.bincount(wall_contact_i, minlength=n)
+    alive = np.ones(n, dtype=bool)
+    live_contact = np.ones(contact_i.size, dtype=bool)
+    # One pass per removal generation (a handful), vectorised over disks and contacts.
+    while True:
+        degree = wall_degree + np.bincount(contact_i[live_contact], minlength=n)
+        degree += np.bincount(contact_j[live_contact], minlength=n)
+        new = alive & (degree < min_contacts)
+        if not new.any():
+            break
+        alive &= ~new
+        live_contact &= alive[contact_i] & alive[contact_j]
+    return alive, live_contact
 
 
 def _area_below(y: np.ndarray, r: np.ndarray, c: float) -> np.ndarray:
@@ -201,3 +212,65 @@ def bottom_profile(state) -> tuple[np.ndarray, np.ndarray]:
     fy = state_array(state, "wall_force").reshape(-1, 2)[on_floor, 1]
     order = np.argsort(x, kind="stable")
     return x[order], fy[order]
+
+
+@dataclass(frozen=True)
+class Core:
+    """The packing away from every wall of a 3D box (:func:`bulk_core`): ``fraction``, the
+    volume fraction of the spheres in the core (each sphere's volume inside it: exact for a
+    sphere cut by one face, the cap formula; the product of the faces' shares for the few
+    cut by an edge or a corner); ``contacts``, the mean number of sphere-sphere
+    contacts of the core's non-rattlers (partners anywhere), the rattlers removed as in
+    :func:`coordination` with ``min_contacts``; ``rattlers``: the share of the core's
+    spheres that are rattlers; ``n``: spheres in the core; ``bounds``: ((x0, y0, z0), (x1,
+    y1, z1)) m; ``histogram``: how many core non-rattlers have k contacts, k = 0, 1, ..."""
+
+    fraction: float
+    contacts: float
+    rattlers: float
+    n: int
+    bounds: tuple
+    histogram: tuple
+
+
+def bulk_core(state, margin: float, min_contacts: int) -> Core:
+    """:class:`Core` of a 3D state (a snapshot, final.npz) with its lid: the box [0, W] x
+    [0, D] x [0, lid] shrunk by ``margin`` (m) at every wall (a periodic axis is not
+    shrunk), so that the layering a flat wall imposes on its first few layers stays out."""
+    pos = np.asarray(state["pos"], dtype=float).reshape(-1, 3)
+    r = np.asarray(state["radius"], dtype=float).ravel()
+    box = np.asarray(state["box"], dtype=float)
+    origins, _ = planes_of(state)
+    top = float(origins[WALL_TOP, 2])
+    if not top > 0:
+        raise ValueError("bulk_core: the state has no lid (wall_origin's top row at z = 0)")
+    periodic = (bool(state.get("periodic_x", False)), bool(state.get("periodic_y", False)),
+                False)
+    hi_edge = (box[0], box[1], top)
+    lo = np.array([0.0 if periodic[a] else margin for a in range(3)])
+    hi = np.array([hi_edge[a] - (0.0 if periodic[a] else margin) for a in range(3)])
+    if np.any(hi <= lo):
+        raise ValueError(f"bulk_core: a margin of {margin:g} m leaves no core in the "
+                         f"{box[0]:g} x {box[1]:g} x {top:g} m box")
+    inside = np.all((pos >= lo) & (pos < hi), axis=1)
+    n = len(r)
+    ci = state_array(state, "contact_i").astype(np.int64).ravel()
+    cj = state_array(state, "contact_j").astype(np.int64).ravel()
+    wi = state_array(state, "wall_contact_i").astype(np.int64).ravel()
+    alive, live = backbone(n, ci, cj, wi, min_contacts)
+    degree = np.bincount(ci[live], minlength=n) + np.bincount(cj[live], minlength=n)
+    kept = inside & alive
+    share = np.ones(n)
+    for a in range(3):  # the share of each sphere between the core's faces along axis a
+        below = _volume_below(pos[:, a], r, hi[a]) - _volume_below(pos[:, a], r, lo[a])
+        share *= below / (4.0 / 3.0 * np.pi * r ** 3)
+    volume = float(np.sum(share * 4.0 / 3.0 * np.pi * r ** 3))
+    count = int(inside.sum())
+    return Core(
+        fraction=volume / float(np.prod(hi - lo)),
+        contacts=float(degree[kept].mean()) if kept.any() else float("nan"),
+        rattlers=float((inside & ~alive).sum() / count) if count else float("nan"),
+        n=count,
+        bounds=(tuple(lo.tolist()), tuple(hi.tolist())),
+        histogram=tuple(int(c) for c in np.bincount(degree[kept])),
+    )

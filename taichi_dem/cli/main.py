@@ -53,6 +53,7 @@ SUBCOMMANDS = {
     "janssen": "taichi_dem.cli.janssen",
     "beverloo": "taichi_dem.cli.beverloo",
     "biaxial": "taichi_dem.cli.biaxial",
+    "close-packing": "taichi_dem.cli.close_packing",
     "repose": "taichi_dem.cli.repose",
     "examples": "taichi_dem.cli.examples",
 }
@@ -69,6 +70,7 @@ SHARED = {
     "stress": (),
     "janssen": (),  # its scene and precision come from the checkpoint it continues
     "biaxial": (),  # the study builds its own scene
+    "close-packing": (),  # the study builds its own scene
     "beverloo": ("scene", "runtime"),  # one runtime for the fill and every discharge
     "repose": ("scene", "runtime"),
     "examples": (),  # its folder is a positional argument (examples DIR)
@@ -90,6 +92,8 @@ SUMMARY = {
     "janssen": "Janssen's column: lower the floor under a settled column, settle, fit Janssen's "
                "law",
     "biaxial": "the biaxial test: servo walls consolidate a sample, the lid shears it",
+    "close-packing": "random close packing: equal spheres squeezed by a servo lid, released, "
+                     "at rest",
     "beverloo": "Beverloo's law: a 2D silo discharged through slots of several widths, flow "
                 "rates, fit",
     "repose": "angle of repose: heaps poured on a floor, swept over mu and mu_roll, flanks "
