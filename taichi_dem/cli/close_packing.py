@@ -80,6 +80,8 @@ def main(args) -> int:
             report["runs"][label] = run
             runs.append(run)
             log(f"{label}: {json.dumps(run)}")
+            # written after each run: a long study stopped midway keeps what it measured
+            (out / "close_packing.json").write_text(json.dumps(report, indent=1))
             if seed == seeds[0]:
                 panels.append((state, run, f"mu = {mu:g}, seed {seed}: phi {run['fraction']:.3f}"
                                            f", Z {run['contacts']:.2f}"))

@@ -58,7 +58,7 @@ class ClosePacking:
     # the packing's stiffness under the lid is ~ k_n W^2 / (d H), 1e8 N/m: the loop's time
     # constant 1 / (K gain), 0.5 ms, is ten controller updates (every 10 steps)
     gain: float = 2.0e-5
-    drag: float = 20.0  # 1/s: removes the squeeze's kinetic energy in tenths of a second
+    drag: float = 20.0  # 1/s, on motion and spin: removes the squeeze's energy in tenths of a s
     margin: float = 3.0  # mean diameters
     rest_ke: float = 1.0e-14  # J a sphere: v ~ 3e-6 m/s, far below the overlaps' ~1e-7 m / ms
     squeeze_ke: float = 1.0e-9  # J a sphere: the squeeze holds its force at rest, jammed
@@ -80,7 +80,9 @@ def scene(c: ClosePacking) -> SceneConfig:
                  "sizes": "uniform", "d_min": c.diameter, "d_max": c.diameter,
                  "placement": "random", "pitch_factor": c.pitch_factor,
                  "max_initial_speed": 1.0},
-        material={"mu": c.mu, "mu_wall": 0.0, "gamma_t": c.drag},
+        # the drag on the spins too: with friction, spins the drag did not reach fed the
+        # spheres' motion through their contacts (3e-14 J a sphere for 1.1 million steps)
+        material={"mu": c.mu, "mu_wall": 0.0, "gamma_t": c.drag, "gamma_r": c.drag},
         model={"friction": friction, "wall_friction": False, "rotation": friction},
         numerics={"contact_slots": 26, "steps_per_call": 10},
         run={"gravity": 0.0, "seed": c.seed, "steps": c.max_steps, "settle_ke": 0.0},
