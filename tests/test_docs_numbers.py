@@ -96,9 +96,9 @@ def test_a_write_that_reruns_no_ensemble_keeps_their_tables_with_their_date():
 
 
 def test_the_docs_commands_are_the_runs_the_expensive_sources_make():
-    """The inline commands README.md and docs/GALLERY.md give for the 3D LAMMPS cross-check,
-    the biaxial runs and random close packing are the ones docs_numbers runs (its sources
-    would regenerate other runs' numbers otherwise)."""
+    """The inline commands README.md and docs/GALLERY.md give for the 3D LAMMPS cross-check
+    and the biaxial runs are the ones docs_numbers runs (its sources would regenerate other
+    runs' numbers otherwise)."""
     def flat(path):
         return " ".join((dn.ROOT / path).read_text().split())
 
@@ -111,6 +111,4 @@ def test_the_docs_commands_are_the_runs_the_expensive_sources_make():
     assert f"`taichi-dem biaxial --mu M --dense-only --seeds {seeds}`" in gallery
     dense = [mu for sample, mu in dn.BIAXIAL_RUNS.values() if sample == "dense"]
     assert "| mu | " + " | ".join(f"{mu:g}" for mu in sorted(dense)) + " |" in gallery
-    seeds = ",".join(map(str, dn.CLOSE_PACKING_SEEDS))
-    assert f"`taichi-dem close-packing --out out/close_packing --seeds {seeds}`" in gallery
-    assert dn.CLOSE_PACKING_MUS == (0.0, 0.5)  # the command's default, which the text runs
+

@@ -39,8 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 EXPENSIVE_TABLE = "docs/numbers_expensive.md"
 CHEAP = ("small", "lattice", "tails", "restitution", "sizes", "scenes")
-EXPENSIVE = ("paper", "janssen", "spheres", "periodic3d", "piston", "biaxial", "close_packing",
-             "lammps3d")
+EXPENSIVE = ("paper", "janssen", "spheres", "periodic3d", "piston", "biaxial", "lammps3d")
 SMALL_STEPS = 120_000
 NUM = r"([+-]?\d[\d,]*(?:\.\d+)?(?:e[+-]?\d+)?)"  # one quoted number, the regex group
 
@@ -258,24 +257,6 @@ QUOTES: tuple[Quote, ...] = (
       "periodic3d.floor_share_mean", fixed(6), "periodic3d.floor_balance_abs", sci1),
     q(G, "At 1 s the trimmed kinetic energy is {} J a sphere;",
       "periodic3d.trimmed_ke_per_disk", sci1),
-    # docs/GALLERY.md: random close packing over three placements (expensive)
-    q(G, "(flat walls layer the first few layers; at least {} spheres)",
-      "close_packing.mu0.n_core_min", grouped),
-    *[q(G, f"| mu = {mu:g} | {{}} +- {{}} | {{}} +- {{}} | {{}} +- {{}} % |",
-        f"close_packing.mu{mu:g}.fraction", fixed(3), f"close_packing.mu{mu:g}.fraction_sd",
-        fixed(3), f"close_packing.mu{mu:g}.contacts", fixed(2),
-        f"close_packing.mu{mu:g}.contacts_sd", fixed(2), f"close_packing.mu{mu:g}.rattlers",
-        percent(1), f"close_packing.mu{mu:g}.rattlers_sd", percent(1)) for mu in (0, 0.5)],
-    q(G, "it would squeeze again (squeezes a placement took, at most: {}).",
-      "close_packing.all.squeezes_max", integer),
-    q(G, "The lid's pressure at rest is p d / k_n = {} at most", "close_packing.all.rigidity_max",
-      sci1),
-    q(G, "its contacts exceed 3 a sphere (isostatic) by {} - {} %",
-      "close_packing.mu0.maxwell_excess_min", percent(1),
-      "close_packing.mu0.maxwell_excess_max", percent(1)),
-    q(G, "every placement came to rest within {} steps ({} s of wall time at most)",
-      "close_packing.all.rest_at_max", grouped,
-      "close_packing.all.wall_s_max", integer),
     # docs/MODEL.md 9: the 3D slot bound of the paper's sizes
     q("docs/MODEL.md", "(`taichi_dem/core/sizes.py`, `neighbour_bound_3d`): {} for the paper's "
       "sizes", "sizes.bound_spheres", integer),
@@ -548,70 +529,6 @@ def biaxial_runs(out: Path, log=print) -> dict:
     return values
 
 
-# The gallery's random close packing (docs/GALLERY.md): `taichi-dem close-packing --out
-# <runs>/close_packing --seeds 0,1`, mu 0 and 0.5, the default 12 x 12 x 28 pitches (seed 2
-# did not jam: docs/GALLERY.md says so)
-CLOSE_PACKING_SEEDS = (0, 1)
-CLOSE_PACKING_MUS = (0.0, 0.5)
-
-
-def close_packing_runs(out: Path, log=print) -> dict:
-    """``mu<mu>.<key>_mean`` and ``_sd`` (fraction, contacts, rattlers) over the seeds, with
-    each mu's largest Maxwell excess and rigidity and the runs' step ranges, from
-    ``out/close_packing`` (run there as a subprocess unless its close_packing.json holds
-    these settings). The core's numbers are measured again from the kept packings, so a
-    change of the analysis reaches them without a rerun."""
-    import json
-    import subprocess
-
-    from taichi_dem.study import close_packing as cp
-
-    folder = out / "close_packing"
-    path = folder / "close_packing.json"
-
-    def current():
-        if not path.exists():
-            return None
-        got = json.loads(path.read_text())
-        runs = got.get("runs", {})
-        want = {f"mu{mu:g}_seed{s}" for mu in CLOSE_PACKING_MUS for s in CLOSE_PACKING_SEEDS}
-        same = all(got["settings"].get(k) == v for k, v in cp.settings(cp.ClosePacking()).items()
-                   if k not in ("mu", "seed"))
-        return got if same and set(runs) == want else None
-
-    if current() is None:
-        log(f"close_packing: into {folder}")
-        subprocess.run([sys.executable, "-m", "taichi_dem.cli", "close-packing", "-q", "--out",
-                        str(folder), "--seeds", ",".join(map(str, CLOSE_PACKING_SEEDS))]
-                       + [f"--mu={mu}" for mu in CLOSE_PACKING_MUS], check=True)
-    got = current()
-    if got is None:
-        raise RuntimeError(f"close_packing did not finish: see {folder / 'run.log'}")
-    values, rest, wall, rigid, squeezes = {}, [], [], [], []
-    for mu in CLOSE_PACKING_MUS:
-        runs = []
-        for seed in CLOSE_PACKING_SEEDS:
-            c = cp.ClosePacking(mu=mu, seed=seed)
-            state = dict(np.load(folder / f"state_mu{mu:g}_seed{seed}.npz"))
-            runs.append({"seed": seed, **got["runs"][f"mu{mu:g}_seed{seed}"],
-                         **cp.measure(state, c)})
-        for key, v in cp.ensemble(runs).items():
-            if key != "seeds":
-                values[f"mu{mu:g}.{key}"] = v
-        values[f"mu{mu:g}.maxwell_excess_max"] = max(r["maxwell_excess"] for r in runs)
-        values[f"mu{mu:g}.maxwell_excess_min"] = min(r["maxwell_excess"] for r in runs)
-        values[f"mu{mu:g}.rigidity_max"] = max(r["rigidity"] for r in runs)
-        values[f"mu{mu:g}.n_core_min"] = float(min(r["n_core"] for r in runs))
-        squeezes += [r["squeezes"] for r in runs]
-        rest += [r["rest_at"] for r in runs]
-        rigid += [r["rigidity"] for r in runs]
-        wall += [r["wall_s"] for r in runs]
-    values["all.rest_at_max"], values["all.wall_s_max"] = float(max(rest)), float(max(wall))
-    values["all.rigidity_max"] = float(max(rigid))
-    values["all.squeezes_max"] = float(max(squeezes))
-    return values
-
-
 # README's 3D LAMMPS cross-check: spheres-small, seeds 0-3, 200,000 steps in both codes
 LAMMPS3D = {"scene": "spheres-small", "seeds": (0, 1, 2, 3), "steps": 200_000}
 
@@ -661,8 +578,6 @@ def compute(sources, rt=None, runs: Path = Path("out/docs_numbers")) -> dict[str
             got = piston(rt)
         elif src == "biaxial":
             got = biaxial_runs(runs)
-        elif src == "close_packing":
-            got = close_packing_runs(runs)
         elif src == "lammps3d":
             got = lammps3d(runs)
         else:
@@ -844,9 +759,7 @@ def expensive_table(values: dict, tables: dict[str, str], when: str,
              "0-4, serial, the walls' vertical forces at its end (docs/GALLERY.md); "
              "`biaxial`: the biaxial test, 64 x 64 disks, seeds 0-2, dense at mu 0.1, 0.3, "
              "0.5 and 0.9 and loose at 0.5, mean and sd over the seeds (docs/GALLERY.md "
-             "quotes these); `close_packing`: random close packing, 12 x 12 x 28 pitches "
-             "of equal spheres, mu 0 and 0.5, seeds 0 and 1 (docs/GALLERY.md quotes these); "
-             "`lammps3d`: spheres-small in taichi_dem and in LAMMPS on 2 "
+             "quotes these); `lammps3d`: spheres-small in taichi_dem and in LAMMPS on 2 "
              "ranks, seeds 0-3, 200,000 steps (README.md quotes these). "
              "Ensembles run "
              f"this time: {runs}; their main tables are docs/MODELS.md's (compare's own "
