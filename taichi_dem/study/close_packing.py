@@ -90,16 +90,11 @@ def scene(c: ClosePacking) -> SceneConfig:
                 "target_force": c.squeeze_force, "gain": c.gain, "max_speed": 1.0}])
 
 
-def kinetic_energy(sim) -> float:
-    """The spheres' translational kinetic energy, J."""
-    s = sim.snapshot()
-    return float(0.5 * np.sum(s["mass"] * np.sum(s["vel"] ** 2, axis=1)))
-
-
 def compress(sim, c: ClosePacking, log=print) -> dict:
     """Squeeze, release, stop, come to rest (module docstring), as often as it takes to
     leave the packing jammed. The lid squeezes until it holds the squeeze force with the
-    spheres at rest (below ``squeeze_ke``; five checks running), is released to the hold
+    spheres at rest (their kinetic energy, spins' included, below ``squeeze_ke``; five
+    checks running), is released to the hold
     force until it pushes within 5 % of that, then stops where it is, and the spheres come
     to rest in the box it closes. If the lid's push then fades below ``JAMMED`` of the hold
     force, the packing was not jammed: the lid squeezes again from there. (Held at the
@@ -118,7 +113,7 @@ def compress(sim, c: ClosePacking, log=print) -> dict:
         if phase == "squeeze":
             # held, and still: a force the flow still makes would fade once the lid stops
             held = held + 1 if (lid.force > 0.9 * c.squeeze_force and
-                                kinetic_energy(sim) / sim.n < c.squeeze_ke) else 0
+                                sim.kinetic_energy() / sim.n < c.squeeze_ke) else 0
             if held >= 5:
                 phase, released = "release", sim.step
                 lid.servo(c.hold_force)
@@ -127,7 +122,7 @@ def compress(sim, c: ClosePacking, log=print) -> dict:
             continue
         if (sim.step - released) % REST_EVERY:
             continue
-        ke = kinetic_energy(sim) / sim.n
+        ke = sim.kinetic_energy() / sim.n
         log(f"step {sim.step}: kinetic energy {ke:.3e} J a sphere, lid {lid.force:.5g} N")
         if phase == "release" and abs(lid.force / c.hold_force - 1.0) < 0.05:
             phase, stopped = "rest", sim.step
@@ -170,7 +165,8 @@ def measure(state, c: ClosePacking) -> dict:
     return {"fraction": core.fraction, "contacts": core.contacts, "rattlers": core.rattlers,
             "n_core": core.n, "n": n, "histogram": list(core.histogram),
             "backbone": int(alive.sum()), "backbone_contacts": contacts,
-            "maxwell_excess": contacts / (3.0 * int(alive.sum())) - 1.0,
+            "maxwell_excess": (contacts / (3.0 * int(alive.sum())) - 1.0 if alive.any()
+                               else float("nan")),
             "core_bounds": [list(b) for b in core.bounds], "pressure": pressure,
             "rigidity": pressure * d / k_n, "min_contacts": c.min_contacts}
 
