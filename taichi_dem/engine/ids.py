@@ -26,10 +26,14 @@ class IdMap:
 
     def refresh(self, order) -> None:
         """Read the host copies again from the order's fields (after a sort or a load)."""
-        ids = order.ids.to_numpy()
+        self.refresh_from(order.ids.to_numpy(), order.sorted_at[None])
+
+    def refresh_from(self, ids: np.ndarray, sorted_at) -> None:
+        """Take the host copies from the arrays just written to the order's fields."""
+        ids = np.array(ids)
         self.ids = None if np.array_equal(ids, np.arange(self.n)) else ids
         self.slot_of = None if self.ids is None else inverse(ids)
-        self.sorted_at = int(order.sorted_at[None])
+        self.sorted_at = int(sorted_at)
 
     def slots_of(self, ids) -> np.ndarray:
         """The slots (memory rows) of the disks of ``ids``."""

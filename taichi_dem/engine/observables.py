@@ -150,17 +150,18 @@ def drop_parked(snap: dict[str, np.ndarray], active: np.ndarray) -> dict[str, np
 
 
 
-def trimmed_ke_per_disk(state, props, trim: float) -> float:
+def trimmed_ke_per_disk(arrays: dict[str, np.ndarray], trim: float) -> float:
     """Mean kinetic energy (J) of the active disks, the fastest ``trim`` fraction left out:
     the few floor disks that keep rolling (nothing in the paper's law resists rolling) and
-    rattlers would otherwise hold the settle test up."""
-    on = state.active.to_numpy().astype(bool)
+    rattlers would otherwise hold the settle test up. ``arrays``: the fields' values, in
+    memory order (``active``, ``vel``, ``omega``, ``mass``, ``inertia``: views.view_copy)."""
+    on = arrays["active"].astype(bool)
     if not on.any():
         return 0.0
-    vel = state.vel.to_numpy().astype(np.float64)[on]
-    w = state.omega.to_numpy().astype(np.float64)[on]
-    mass = props.mass.to_numpy().astype(np.float64)[on]
-    inertia = props.inertia.to_numpy().astype(np.float64)[on]
+    vel = arrays["vel"].astype(np.float64)[on]
+    w = arrays["omega"].astype(np.float64)[on]
+    mass = arrays["mass"].astype(np.float64)[on]
+    inertia = arrays["inertia"].astype(np.float64)[on]
     w2 = w**2 if w.ndim == 1 else np.sum(w**2, axis=1)  # a sphere's spin is a vector
     ke = 0.5 * mass * np.sum(vel**2, axis=1) + 0.5 * inertia * w2
     keep = max(1, int(math.floor(len(ke) * (1.0 - trim))))

@@ -79,25 +79,39 @@ class Simulation:
         n, d = self.n, self.disks
         self.id_map = IdMap(n)  # every slot holds its own id (order.ids, loaded below)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
-        self._snapshot_copy = None  # bulk copies of the fields snapshot() reads
         self._state_copy = None  # bulk copies of the fields state_view() reads
         self.material, self.gravity = cfg.material, upright(cfg.run.gravity_vector,
                                                             self.state.dim)
         self.stop_requested = False
         self.servo.start()
-        # One bulk copy loads everything (a kernel per dtype): the disks, which slots are
-        # parked (the spare ones, and ``parked``), the walls' planes, the slots' ids
+        # One bulk copy loads the disks, which slots are parked (the spare ones, and
+        # ``parked``), the walls' planes and the slots' ids: into their fields alone (one
+        # small kernel per dtype) where they stay in their order, or, where the cells
+        # reorder them (placed at random, imported), with every other field in the round
+        # trip of the later sorts, snapshots and checkpoints (a kernel per dtype for all)
         active = np.ones(n, np.int32)
         active[self.n_scene:] = 0
         if parked is not None and len(parked):
             active[np.asarray(parked, dtype=np.int64)] = 0
-        state.load(self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius,
-                   self.mass, self.inertia, active=active, also={
-                       "walls.origin": (self.walls.origin, self.walls.home_origins()),
-                       "order.ids": (self.order.ids, np.arange(n, dtype=np.int32))})
-        if cfg.numerics.sort_every:  # placed at random, imported: in cell order from the start
-            pos_dtype = registry.array_spec(self.state.pos)[1]
-            self._sort_by_cell(np.asarray(d.pos, dtype=pos_dtype), active)
+        loaded = state.load_values(
+            self.state, self.props, self.gear, d.pos, d.vel, d.omega, d.radius, self.mass,
+            self.inertia, active=active, also={
+                "walls.origin": (self.walls.origin, self.walls.home_origins()),
+                "order.ids": (self.order.ids, np.arange(n, dtype=np.int32))})
+        g = self.grid
+        perm = (reorder.cell_order(loaded["pos"][1], active, g.nx, g.ny, g.cell_w, g.cell_h,
+                                   g.nz, g.cell_d) if cfg.numerics.sort_every else None)
+        key_of = {id(f): k for k, f in self.fields().items()}
+        if perm is None or np.array_equal(perm, np.arange(n)):  # (sorted at build 0: as set)
+            state.write_values(loaded)
+        else:
+            arrays = self.field_arrays()  # as the builder set them
+            arrays.update({key_of[id(f)]: v for f, v in loaded.values()})
+            self._sorted_by_cell(arrays, perm)
+            self._write_all(arrays)
+        self._snapshot_keys = {name: key_of[id(f)] for name, f in {
+            **observables.snapshot_fields(self.state, self.props, self.table),
+            "wall_origin": self.walls.origin}.items()}
         self.flags.clear()
         self.step, self.time = 0, 0.0
         self.schedule.prime(self.params(dt_history=0.0))
@@ -253,21 +267,30 @@ class Simulation:
         contact history with them, and rebuild the table at the next step. The disks keep
         their ids; the physics is unchanged (the next steps differ by round-off only: another
         summation order)."""
-        self._sort_by_cell(self.state.pos.to_numpy(), self.state.active.to_numpy())
+        arrays = self.field_arrays()
+        self._sorted_by_cell(arrays)
+        self._write_all(arrays)
 
-    def _sort_by_cell(self, pos: np.ndarray, active: np.ndarray) -> None:
-        """:meth:`reorder`, given the slots' positions and active flags (as in the fields)."""
-        g = self.grid
-        perm = reorder.cell_order(pos, active, g.nx, g.ny, g.cell_w, g.cell_h, g.nz, g.cell_d)
-        self.id_map.sorted_at = int(self.table.n_builds[None])
-        self.order.sorted_at[None] = self.id_map.sorted_at
+    def _sorted_by_cell(self, arrays: dict[str, np.ndarray], perm=None) -> None:
+        """:meth:`reorder` done on ``arrays`` (every field's, as :meth:`field_arrays` gives
+        them), for :meth:`_write_all`: the slots renumbered by ``perm`` (default: by the
+        cells of their positions), the build count of this sort kept, and a rebuild asked
+        for where a disk moved."""
+        if perm is None:
+            g = self.grid
+            perm = reorder.cell_order(arrays["state.pos"], arrays["state.active"], g.nx, g.ny,
+                                      g.cell_w, g.cell_h, g.nz, g.cell_d)
+        sorted_at = arrays["order.sorted_at"]
+        arrays["order.sorted_at"] = np.asarray(arrays["table.n_builds"]).astype(sorted_at.dtype)
         if np.array_equal(perm, np.arange(self.n)):  # in order already: nothing moves
             return
-        arrays = self.field_arrays()
         arrays.update(reorder.permute_fields(arrays, perm, self.table))
+        arrays["table.need"] = np.ones_like(arrays["table.need"])  # request_rebuild
+
+    def _write_all(self, arrays: dict[str, np.ndarray]) -> None:
+        """Overwrite every field from ``arrays`` and take the slots' ids from them."""
         self._bulk().from_numpy(arrays)
-        self.id_map.refresh(self.order)
-        self.request_rebuild()
+        self.id_map.refresh_from(arrays["order.ids"], arrays["order.sorted_at"])
 
     def _sort_due(self) -> bool:
         every = self.cfg.numerics.sort_every
@@ -349,7 +372,10 @@ class Simulation:
     # -- observables, fields and checkpoints ---------------------------------------------------
 
     def trimmed_ke_per_disk(self) -> float:
-        return observables.trimmed_ke_per_disk(self.state, self.props, self.cfg.run.settle_trim)
+        # through the views' bulk copy (a kernel per dtype), where five fields' own
+        # to_numpy() compiled a kernel each in every run that tests for rest
+        return observables.trimmed_ke_per_disk(self._view_copy().to_numpy(),
+                                               self.cfg.run.settle_trim)
 
     def kinetic_energy(self) -> float:
         return self.guard().kinetic_energy
@@ -358,11 +384,8 @@ class Simulation:
         """NumPy copy of the active disks and of every contact with its force
         (docs/FORMATS.md), and ``periodic_x``: whether x wraps (the analysis then takes the
         minimum image, docs/MODEL.md 1.8)."""
-        if self._snapshot_copy is None:  # its fields in bulk: a few kernels, not one each
-            self._snapshot_copy = transfer.Transfer({
-                **observables.snapshot_fields(self.state, self.props, self.table),
-                "wall_origin": self.walls.origin})
-        arrays = self._snapshot_copy.to_numpy()
+        every = self.field_arrays()  # the bulk copy of every field: no kernel of its own
+        arrays = {name: every[key] for name, key in self._snapshot_keys.items()}
         return observables.snapshot(self.state, self.props, self.table, {
             "box": np.asarray(self.disks.box, dtype=np.float64),
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
@@ -402,8 +425,8 @@ class Simulation:
         is converted, every spring carried over: without that, one side of every pair would
         be lost or counted twice."""
         registry.load(self.fields(), arrays, optional="team.", write=self._write_fields)
-        self.id_map.refresh(self.order)
-        self.walls.refresh()
+        self.id_map.refresh_from(arrays["order.ids"], arrays["order.sorted_at"])
+        self.walls.refresh(arrays["walls.gap_lo"], arrays["walls.gap_hi"])
         self.flags.clear()
         if table_kind != self.table.kind:
             # The totals (force, torque) are those of the last step in either kind: only the

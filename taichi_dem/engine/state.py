@@ -148,6 +148,22 @@ def load(state, props, gear, pos, vel, omega, radius, mass, inertia,
     in the same copy, ``{name: (field, array)}`` (the walls' planes, the slots' ids). In
     bulk (:mod:`taichi_dem.engine.backend.transfer`): a kernel per dtype, where a
     ``from_numpy`` or ``fill`` per field set up a dozen."""
+    write_values(load_values(state, props, gear, pos, vel, omega, radius, mass, inertia,
+                             active, also))
+
+
+def write_values(loaded: dict[str, tuple[object, np.ndarray]]) -> None:
+    """Copy ``{name: (field, array)}`` (:func:`load_values`) in, in bulk."""
+    Transfer({k: f for k, (f, _v) in loaded.items()}, ways="in").from_numpy(
+        {k: v for k, (_f, v) in loaded.items()})
+
+
+def load_values(state, props, gear, pos, vel, omega, radius, mass, inertia,
+                active: np.ndarray | None = None,
+                also: dict[str, tuple[object, np.ndarray]] | None = None
+                ) -> dict[str, tuple[object, np.ndarray]]:
+    """What :func:`load` copies in, ``{name: (field, array)}``, each array in its field's
+    dtype and shape, for a caller that copies it together with other fields."""
     n = state.n
     fields = {"pos": state.pos, "vel": state.vel, "omega": state.omega, "force": state.force,
               "torque": state.torque, "ext_force": state.ext_force, "active": state.active}
@@ -163,7 +179,7 @@ def load(state, props, gear, pos, vel, omega, radius, mass, inertia,
         arrays["gear." + name] = np.zeros(*array_spec(field))
     for name, (field, v) in (also or {}).items():
         fields[name], arrays[name] = field, v
-    Transfer(fields).from_numpy(arrays)
+    return {k: (f, arrays[k]) for k, f in fields.items()}
 
 
 def set_rows(field, values, idx=None) -> None:

@@ -64,7 +64,8 @@ class StateView:
 
 
 def view_copy(state, props) -> transfer.Transfer:
-    """The bulk copy a view reads (built once per Simulation)."""
+    """The bulk copy a view reads, and the settle test (its ``inertia`` too): built once
+    per Simulation."""
     return transfer.Transfer({"pos": state.pos, "vel": state.vel, "omega": state.omega,
                               "radius": props.radius, "mass": props.mass,
-                              "active": state.active})
+                              "inertia": props.inertia, "active": state.active}, ways="out")

@@ -96,9 +96,12 @@ class Walls:
         self.gap_hi[wall] = hi
         self.refresh()
 
-    def refresh(self) -> None:
-        """Recompute ``any_open`` from the gap fields (after they were loaded)."""
-        self.any_open = any(self.gap_hi[w] > self.gap_lo[w] for w in range(self.n))
+    def refresh(self, gap_lo=None, gap_hi=None) -> None:
+        """Recompute ``any_open`` from the gap fields, or from the arrays just loaded into
+        them (no read back)."""
+        lo = self.gap_lo.to_numpy() if gap_lo is None else np.asarray(gap_lo)
+        hi = self.gap_hi.to_numpy() if gap_hi is None else np.asarray(gap_hi)
+        self.any_open = bool(np.any(hi[:self.n] > lo[:self.n]))
 
     def gap(self, wall: int) -> tuple[float, float]:
         return float(self.gap_lo[wall]), float(self.gap_hi[wall])
