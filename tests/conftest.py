@@ -28,6 +28,12 @@ os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(1 << 30))
 # stored end states (tests/exact.py, tests/golden.py) compile as production runs do
 # (tests.helpers.production_compile).
 os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
+# One compile thread per worker: the suite already runs a worker per core, and Taichi's
+# default of 4 threads per process oversubscribed them (five modules, cold, in pairs on the
+# 2-core AMD EPYC, 2026-12-24: 77.4 and 78.4 s against 84.4 and 85.8 s with 4 threads, 83.7
+# against 81.9 s with 2; from the warm cache 51.6 against 58.2 s). The compiled code is
+# the same.
+os.environ.setdefault("TI_NUM_COMPILE_THREADS", "1")
 
 
 # The heaviest modules first, by their measured cold time (worker seconds, 2-core AMD EPYC,
