@@ -80,6 +80,7 @@ class Simulation:
         self.id_map = IdMap(n)  # every slot holds its own id (order.ids, loaded below)
         self._transfer = None  # bulk copies of fields() (transfer.Transfer), made when needed
         self._state_copy = None  # bulk copies of the fields state_view() reads
+        self._snapshot_copy = None  # and of those snapshot() reads, until _transfer exists
         self.material, self.gravity = cfg.material, upright(cfg.run.gravity_vector,
                                                             self.state.dim)
         self.stop_requested = False
@@ -384,8 +385,16 @@ class Simulation:
         """NumPy copy of the active disks and of every contact with its force
         (docs/FORMATS.md), and ``periodic_x``: whether x wraps (the analysis then takes the
         minimum image, docs/MODEL.md 1.8)."""
-        every = self.field_arrays()  # the bulk copy of every field: no kernel of its own
-        arrays = {name: every[key] for name, key in self._snapshot_keys.items()}
+        if self._transfer is not None:  # the bulk copy of every field is compiled already
+            every = self.field_arrays()
+            arrays = {name: every[key] for name, key in self._snapshot_keys.items()}
+        else:  # a copy of the snapshot's fields only: a smaller kernel to compile
+            if self._snapshot_copy is None:
+                key_of = {k: name for name, k in self._snapshot_keys.items()}
+                self._snapshot_copy = transfer.Transfer(
+                    {key_of[k]: f for k, f in self.fields().items() if k in key_of},
+                    ways="out")
+            arrays = self._snapshot_copy.to_numpy()
         return observables.snapshot(self.state, self.props, self.table, {
             "box": np.asarray(self.disks.box, dtype=np.float64),
             "periodic_x": np.bool_(self.cfg.packing.periodic_x),
