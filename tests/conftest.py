@@ -36,18 +36,22 @@ os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 os.environ.setdefault("TI_NUM_COMPILE_THREADS", "1")
 
 
-# The heaviest modules first, by their measured cold time (worker seconds, 2-core AMD EPYC,
-# 2026-12-24): xdist's --dist loadfile hands modules to the workers in collection order, so
-# the last to finish are small ones and the two workers end together (they ended 21 s
-# apart in alphabetical order). Unlisted modules follow in their own order.
+# The heaviest modules first, by their measured cold time (worker seconds in an instrumented
+# cold run, 2-core AMD EPYC, 2026-12-24, 1cd08aa): xdist's --dist loadfile with
+# --no-loadscope-reorder (pyproject.toml) hands modules to the workers in collection order,
+# so the last to finish are small ones and the two workers end together. (By default xdist
+# orders the modules by their number of tests: the one-test heavy modules came last and the
+# workers ended 37 s apart.) Unlisted modules follow in their own order.
 HEAVY_FIRST = (
-    "test_interop_lammps.py", "test_stability.py", "test_interactive_controller.py",
-    "test_reorder.py", "test_team.py", "test_exact.py", "test_doc_recipes.py",
-    "test_grid.py", "test_cli.py", "test_integrators.py", "test_periodic.py",
-    "test_moving_walls.py", "test_reliability_restart.py", "test_rolling_resistance.py",
-    "test_deposition.py", "test_hertz_mindlin.py", "test_resume_modes.py",
-    "test_cohesion_sjkr.py", "test_config.py", "test_bench_lammps.py",
-    "test_parallel_deposition.py", "test_trajectory.py",
+    "test_interop_lammps.py", "test_stability.py", "test_lammps_3d.py", "test_team.py",
+    "test_interactive_controller.py", "test_doc_recipes.py", "test_reorder.py",
+    "test_exact.py", "test_cli.py", "test_periodic.py", "test_integrators.py", "test_grid.py",
+    "test_reliability_fuzz.py", "test_reliability_restart.py", "test_spheres_servo_lid.py",
+    "test_resume_modes.py", "test_deposition.py", "test_moving_walls.py",
+    "test_close_packing.py", "test_trajectory.py", "test_parallel_deposition.py",
+    "test_rolling_resistance.py", "test_config.py", "test_interactive_window.py",
+    "test_rotation.py", "test_hertz_mindlin.py", "test_bench_lammps.py",
+    "test_analytic_motion.py", "test_cohesion_sjkr.py", "test_stages.py",
 )
 
 
