@@ -111,4 +111,3 @@ def test_the_docs_commands_are_the_runs_the_expensive_sources_make():
     assert f"`taichi-dem biaxial --mu M --dense-only --seeds {seeds}`" in gallery
     dense = [mu for sample, mu in dn.BIAXIAL_RUNS.values() if sample == "dense"]
     assert "| mu | " + " | ".join(f"{mu:g}" for mu in sorted(dense)) + " |" in gallery
-

@@ -24,12 +24,9 @@ class IdMap:
         self.slot_of: np.ndarray | None = None
         self.sorted_at = 0
 
-    def refresh(self, order) -> None:
-        """Read the host copies again from the order's fields (after a sort or a load)."""
-        self.refresh_from(order.ids.to_numpy(), order.sorted_at[None])
-
     def refresh_from(self, ids: np.ndarray, sorted_at) -> None:
-        """Take the host copies from the arrays just written to the order's fields."""
+        """Take the host copies from the arrays just written to the order's fields (the
+        slots' ids and the build count of the last sort: after a sort or a load)."""
         ids = np.array(ids)
         self.ids = None if np.array_equal(ids, np.arange(self.n)) else ids
         self.slot_of = None if self.ids is None else inverse(ids)
